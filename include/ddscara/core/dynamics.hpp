@@ -1,0 +1,137 @@
+#pragma once
+//! Euler-Lagrange dynamics of the planar SCARA with reducers, rotor inertia and friction
+//! (Liu et al. 2024, eqs. 11-22 and 26-27). Templated on the scalar (double, float, AD types);
+//! all functions are noexcept and allocate nothing.
+//!
+//! Link side: T = M(θ) θ̈ + c(θ, θ̇)   (M of eqs. 11-14, c from the Christoffel terms 15-16).
+//! Motor side, eqs. (21)-(22):  τ_i = J_i N_i θ̈_i + Bv_i N_i θ̇_i + Fc_i sign(N_i θ̇_i) + T_i / N_i.
+//! The rotor inertia is counted about the motor axis only (the paper's reduced model): the
+//! gyroscopic coupling of a rotor carried by link 0 is neglected.
+
+#include <ddscara/core/scara_model.hpp>
+#include <ddscara/core/types.hpp>
+
+#include <cmath>
+
+namespace ddscara {
+
+//! Sign used for Coulomb friction. width <= 0: the exact sign of eq. (18) (0 at v = 0);
+//! width > 0: the smooth tanh(v / width), which the planner needs for derivatives.
+template <typename T>
+T coulomb_sign(const T& v, double width) noexcept {
+  using std::tanh;
+  if (width > 0.0) return tanh(v / T(width));
+  if (v > T(0)) return T(1);
+  if (v < T(0)) return T(-1);
+  return T(0);
+}
+
+//! Inertia matrix M(θ) of eqs. (11)-(14), link side [kg·m²]. Depends on θ2 only.
+template <typename T>
+JointMat<T> mass_matrix(const ScaraModel& m, const JointVec<T>& q) noexcept {
+  using std::cos;
+  const T cq2 = cos(q(1));
+  JointMat<T> M;
+  M(0, 0) = T(m.a()) + T(2.0 * m.b()) * cq2;  // eq. (12), corrected
+  M(0, 1) = T(m.c()) + T(m.b()) * cq2;        // eq. (13)
+  M(1, 0) = M(0, 1);
+  M(1, 1) = T(m.c());  // eq. (14)
+  return M;
+}
+
+//! Christoffel coefficient h = -m2 L1 Lc2 sin θ2 of eq. (16) [kg·m²]; C121 = C211 = C221 = -C112 = h.
+template <typename T>
+T christoffel_h(const ScaraModel& m, const JointVec<T>& q) noexcept {
+  using std::sin;
+  return -T(m.b()) * sin(q(1));
+}
+
+//! Centripetal and Coriolis torques c(θ, θ̇), link side [N·m], from eqs. (15)-(16):
+//!   c1 = (C121 + C211) θ̇1 θ̇2 + C221 θ̇2² = h (2 θ̇1 θ̇2 + θ̇2²),  c2 = C112 θ̇1² = -h θ̇1².
+template <typename T>
+JointVec<T> coriolis_torque(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v) noexcept {
+  const T h = christoffel_h(m, q);
+  JointVec<T> c;
+  c(0) = h * (T(2) * v(0) * v(1) + v(1) * v(1));
+  c(1) = -h * v(0) * v(0);
+  return c;
+}
+
+//! Link-side joint torque T = M(θ) θ̈ + c(θ, θ̇) [N·m] (rigid arm, no friction, no rotors).
+template <typename T>
+JointVec<T> link_torque(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v,
+                        const JointVec<T>& a) noexcept {
+  return mass_matrix(m, q) * a + coriolis_torque(m, q, v);
+}
+
+//! Coupling disturbance torques of eqs. (19)-(20), link side [N·m]: what joint j's motion
+//! imposes on joint i. τd1 = M12 θ̈2 + h (2 θ̇1 θ̇2 + θ̇2²),  τd2 = M21 θ̈1 - h θ̇1².
+template <typename T>
+JointVec<T> coupling_torque(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v,
+                            const JointVec<T>& a) noexcept {
+  const JointMat<T> M = mass_matrix(m, q);
+  const JointVec<T> c = coriolis_torque(m, q, v);
+  JointVec<T> d;
+  d(0) = M(0, 1) * a(1) + c(0);  // eq. (19)
+  d(1) = M(1, 0) * a(0) + c(1);  // eq. (20)
+  return d;
+}
+
+//! Motor-side friction of eq. (18) at link rates v: Bv N θ̇ + Fc sign(N θ̇) [N·m].
+template <typename T>
+JointVec<T> friction_torque(const ScaraModel& m, const JointVec<T>& v, double coulomb_width = 0.0) noexcept {
+  JointVec<T> f;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const T qd = T(m.ratio()(i)) * v(i);
+    f(i) = T(m.viscous()(i)) * qd + T(m.coulomb()(i)) * coulomb_sign(qd, coulomb_width);
+  }
+  return f;
+}
+
+//! Motor torques τ of eqs. (21)-(22) [N·m] for link state (θ, θ̇, θ̈).
+//! coulomb_width: 0 for the exact sign, > 0 for the smoothed tanh (see coulomb_sign).
+template <typename T>
+JointVec<T> motor_torque(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v, const JointVec<T>& a,
+                         double coulomb_width = 0.0) noexcept {
+  const JointVec<T> link = link_torque(m, q, v, a);
+  const JointVec<T> fr = friction_torque(m, v, coulomb_width);
+  JointVec<T> tau;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const T N = T(m.ratio()(i));
+    tau(i) = T(m.rotor_inertia()(i)) * N * a(i) + fr(i) + link(i) / N;  // eqs. (21)-(22)
+  }
+  return tau;
+}
+
+//! Effective inertia seen at the link side, M(θ) + diag(J N²) [kg·m²]: eqs. (21)-(22) multiplied
+//! row-wise by N_i. Symmetric positive definite for a valid model.
+template <typename T>
+JointMat<T> reflected_mass_matrix(const ScaraModel& m, const JointVec<T>& q) noexcept {
+  JointMat<T> M = mass_matrix(m, q);
+  for (int i = 0; i < kNumJoints; ++i) {
+    const double N = m.ratio()(i);
+    M(i, i) += T(m.rotor_inertia()(i) * N * N);
+  }
+  return M;
+}
+
+//! Forward dynamics θ̈ = f(θ, θ̇, τ) [rad/s²] for motor torques τ [N·m]: eqs. (21)-(22) solved for θ̈,
+//!   (M + diag(J N²)) θ̈ = N ∘ (τ - friction) - c.
+//! Equivalent to eqs. (26)-(27) for any N, with the friction terms that those equations drop.
+template <typename T>
+JointVec<T> forward_dynamics(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v,
+                             const JointVec<T>& tau, double coulomb_width = 0.0) noexcept {
+  const JointMat<T> A = reflected_mass_matrix(m, q);
+  const JointVec<T> c = coriolis_torque(m, q, v);
+  const JointVec<T> fr = friction_torque(m, v, coulomb_width);
+  JointVec<T> rhs;
+  for (int i = 0; i < kNumJoints; ++i) rhs(i) = T(m.ratio()(i)) * (tau(i) - fr(i)) - c(i);
+  // Closed-form 2x2 solve (no pivoting needed: A is symmetric positive definite).
+  const T det = A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
+  JointVec<T> acc;
+  acc(0) = (A(1, 1) * rhs(0) - A(0, 1) * rhs(1)) / det;
+  acc(1) = (A(0, 0) * rhs(1) - A(1, 0) * rhs(0)) / det;
+  return acc;
+}
+
+}  // namespace ddscara

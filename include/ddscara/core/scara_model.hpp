@@ -1,0 +1,67 @@
+#pragma once
+//! ScaraModel: a validated RobotParams with the constants of the dynamics precomputed.
+
+#include <ddscara/core/robot_params.hpp>
+#include <ddscara/core/types.hpp>
+
+namespace ddscara {
+
+//! Validated, immutable model of a two-joint SCARA. Construction checks every parameter
+//! (throws ConfigError) and precomputes the inertia coefficients of eqs. (12)-(14):
+//!   M11 = a + 2 b cos θ2,  M12 = M21 = c + b cos θ2,  M22 = c,
+//!   a = m1 Lc1² + I1 + m2 (L1² + Lc2²) + I2,  b = m2 L1 Lc2,  c = m2 Lc2² + I2,
+//! with the effective links (elbow body folded into link 0, payload into link 1). Eq. (12) as
+//! printed carries spurious terms 2 L1 Lc2 + 2 L1 Lc2²; the form above is the corrected one.
+class ScaraModel {
+ public:
+  explicit ScaraModel(const RobotParams& params) : params_(params) {
+    params_.validate<true>();
+    const EffectiveLink e0 = effective_link(params_, 0);
+    const EffectiveLink e1 = effective_link(params_, 1);
+    const double L1 = params_.joints[0].link_length;
+    a_ = e0.mass * e0.com_distance * e0.com_distance + e0.inertia +
+         e1.mass * (L1 * L1 + e1.com_distance * e1.com_distance) + e1.inertia;
+    b_ = e1.mass * L1 * e1.com_distance;
+    c_ = e1.mass * e1.com_distance * e1.com_distance + e1.inertia;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const JointParams& j = params_.joints[static_cast<std::size_t>(i)];
+      length_(i) = j.link_length;
+      rotor_inertia_(i) = j.rotor_inertia;
+      ratio_(i) = j.ratio;
+      viscous_(i) = j.viscous;
+      coulomb_(i) = j.coulomb;
+      torque_constant_(i) = j.torque_constant;
+      resistance_(i) = j.resistance;
+      torque_limit_(i) = j.torque_limit;
+    }
+  }
+
+  const RobotParams& params() const noexcept { return params_; }
+
+  double a() const noexcept { return a_; }  ///< Constant part of M11 [kg·m²].
+  double b() const noexcept { return b_; }  ///< m2 L1 Lc2, coupling coefficient [kg·m²].
+  double c() const noexcept { return c_; }  ///< M22 [kg·m²].
+
+  const JointVec<>& link_length() const noexcept { return length_; }          ///< L [m].
+  const JointVec<>& rotor_inertia() const noexcept { return rotor_inertia_; }  ///< J [kg·m²].
+  const JointVec<>& ratio() const noexcept { return ratio_; }                  ///< N [-].
+  const JointVec<>& viscous() const noexcept { return viscous_; }              ///< Bv [N·m·s/rad].
+  const JointVec<>& coulomb() const noexcept { return coulomb_; }              ///< Fc [N·m].
+  const JointVec<>& torque_constant() const noexcept { return torque_constant_; }  ///< Kt [N·m/A].
+  const JointVec<>& resistance() const noexcept { return resistance_; }        ///< R [Ω].
+  const JointVec<>& torque_limit() const noexcept { return torque_limit_; }    ///< [N·m], motor side.
+
+ private:
+  RobotParams params_;
+  double a_{0.0}, b_{0.0}, c_{0.0};
+  JointVec<> length_{JointVec<>::Zero()};
+  JointVec<> rotor_inertia_{JointVec<>::Zero()};
+  JointVec<> ratio_{JointVec<>::Ones()};
+  JointVec<> viscous_{JointVec<>::Zero()};
+  JointVec<> coulomb_{JointVec<>::Zero()};
+  JointVec<> torque_constant_{JointVec<>::Ones()};
+  JointVec<> resistance_{JointVec<>::Ones()};
+  JointVec<> torque_limit_{JointVec<>::Ones()};
+};
+
+}  // namespace ddscara

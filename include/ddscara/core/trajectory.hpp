@@ -1,0 +1,156 @@
+#pragma once
+//! The Trajectory concept shared by the S-curve generator, planned trajectories and sequences of
+//! moves, plus an owning type-erased wrapper (AnyTrajectory) and a move/rest sequence.
+
+#include <ddscara/core/types.hpp>
+
+#include <algorithm>
+#include <concepts>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace ddscara {
+
+//! Link-side setpoint at one instant.
+struct TrajectorySample {
+  JointVec<> q{JointVec<>::Zero()};  ///< Angles [rad].
+  JointVec<> v{JointVec<>::Zero()};  ///< Rates [rad/s].
+  JointVec<> a{JointVec<>::Zero()};  ///< Accelerations [rad/s²].
+};
+
+//! A joint-space trajectory on [0, duration()]: sample(t) is defined for every t (held at the
+//! end points outside the interval), noexcept and allocation-free.
+template <typename T>
+concept Trajectory = requires(const T& tr, double t) {
+  { tr.duration() } -> std::convertible_to<double>;
+  { tr.sample(t) } noexcept -> std::same_as<TrajectorySample>;
+};
+
+//! A Trajectory that can also list the instants where it is not smooth (phase boundaries);
+//! quadrature over it splits there.
+template <typename T>
+concept PiecewiseSmoothTrajectory = Trajectory<T> && requires(const T& tr) {
+  { tr.breakpoints() } -> std::convertible_to<std::vector<double>>;
+};
+
+//! Owning, copyable, type-erased Trajectory (copies share the immutable implementation).
+class AnyTrajectory {
+ public:
+  AnyTrajectory() = default;
+  template <Trajectory T>
+    requires(!std::same_as<std::remove_cvref_t<T>, AnyTrajectory>)
+  AnyTrajectory(T tr)  // NOLINT(google-explicit-constructor): a Trajectory *is* an AnyTrajectory
+      : impl_(std::make_shared<Model<T>>(std::move(tr))) {}
+
+  bool empty() const noexcept { return impl_ == nullptr; }
+  //! [s]; 0 for an empty wrapper.
+  double duration() const noexcept { return impl_ ? impl_->duration() : 0.0; }
+  //! Setpoint at time t [s]; zeros for an empty wrapper.
+  TrajectorySample sample(double t) const noexcept { return impl_ ? impl_->sample(t) : TrajectorySample{}; }
+  //! Instants [s] in (0, duration) where the trajectory is not smooth.
+  std::vector<double> breakpoints() const { return impl_ ? impl_->breakpoints() : std::vector<double>{}; }
+  //! The wrapped object when it is a T, else nullptr.
+  template <typename T>
+  const T* target() const noexcept {
+    const auto* m = dynamic_cast<const Model<T>*>(impl_.get());
+    return m ? &m->tr : nullptr;
+  }
+
+ private:
+  struct Concept {
+    virtual ~Concept() = default;
+    virtual double duration() const noexcept = 0;
+    virtual TrajectorySample sample(double t) const noexcept = 0;
+    virtual std::vector<double> breakpoints() const = 0;
+  };
+  template <typename T>
+  struct Model final : Concept {
+    explicit Model(T t) : tr(std::move(t)) {}
+    double duration() const noexcept override { return tr.duration(); }
+    TrajectorySample sample(double t) const noexcept override { return tr.sample(t); }
+    std::vector<double> breakpoints() const override {
+      if constexpr (PiecewiseSmoothTrajectory<T>) {
+        return tr.breakpoints();
+      } else {
+        return {};
+      }
+    }
+    T tr;
+  };
+  std::shared_ptr<const Concept> impl_;
+};
+
+//! Moves and rests played one after another: a multi-segment task such as the square of Fig. 15.
+//! A rest holds the end position of the previous move with zero rate and acceleration.
+class TrajectorySequence {
+ public:
+  //! Appends a move. Throws ConfigError if it is empty or has a non-positive duration.
+  TrajectorySequence& add_move(AnyTrajectory move) {
+    if (move.empty() || !(move.duration() > 0.0))
+      throw ConfigError("TrajectorySequence.add_move: duration = " + std::to_string(move.duration()) +
+                        " is invalid: must be > 0 s");
+    const double d = move.duration();
+    push(Segment{std::move(move), d});
+    return *this;
+  }
+  //! Appends a rest of `duration` [s] at the current end position. Throws ConfigError if duration < 0
+  //! or no move precedes it.
+  TrajectorySequence& add_rest(double duration) {
+    if (!(duration >= 0.0))
+      throw ConfigError("TrajectorySequence.add_rest: duration = " + std::to_string(duration) +
+                        " is invalid: must be >= 0 s");
+    if (segments_.empty())
+      throw ConfigError("TrajectorySequence.add_rest: a rest needs a preceding move (the position to hold)");
+    if (duration > 0.0) push(Segment{AnyTrajectory{}, duration});
+    return *this;
+  }
+  double duration() const noexcept { return starts_.empty() ? 0.0 : starts_.back() + segments_.back().duration; }
+  TrajectorySample sample(double t) const noexcept {
+    if (segments_.empty()) return {};
+    // Segment containing t (the last one whose start is <= t).
+    const auto it = std::upper_bound(starts_.begin(), starts_.end(), t);
+    std::size_t k = it == starts_.begin() ? 0 : static_cast<std::size_t>(it - starts_.begin()) - 1;
+    const Segment& s = segments_[k];
+    if (!s.move.empty()) return s.move.sample(t - starts_[k]);
+    TrajectorySample hold;
+    hold.q = hold_position_[k];
+    return hold;
+  }
+  std::vector<double> breakpoints() const {
+    std::vector<double> out;
+    for (std::size_t k = 0; k < segments_.size(); ++k) {
+      if (k > 0) out.push_back(starts_[k]);
+      for (double b : segments_[k].move.breakpoints()) out.push_back(starts_[k] + b);
+    }
+    return out;
+  }
+  //! Number of segments (moves and rests).
+  std::size_t size() const noexcept { return segments_.size(); }
+  //! Start time [s] of segment k.
+  double segment_start(std::size_t k) const { return starts_.at(k); }
+  //! True when segment k is a rest.
+  bool is_rest(std::size_t k) const { return segments_.at(k).move.empty(); }
+
+ private:
+  struct Segment {
+    AnyTrajectory move;  // empty = rest
+    double duration;
+  };
+  void push(Segment s) {
+    const double start = duration();
+    JointVec<> hold = JointVec<>::Zero();
+    if (!segments_.empty()) hold = sample(start).q;  // end of the previous segment
+    if (!s.move.empty()) hold = s.move.sample(s.duration).q;
+    starts_.push_back(start);
+    hold_position_.push_back(hold);
+    segments_.push_back(std::move(s));
+  }
+  std::vector<Segment> segments_;
+  std::vector<double> starts_;
+  std::vector<JointVec<>> hold_position_;
+};
+
+}  // namespace ddscara

@@ -1,0 +1,41 @@
+#pragma once
+//! Robot files in TOML: load, save (atomically) and parse. Part of ddscara::io (compiled).
+//!
+//! Layout (SI units; every key optional unless the preset is "none"):
+//!   preset = "paper_ddscara"          # or "paper_reducer" (then `ratio` of each joint applies), or "none"
+//!   copper_loss_phase_factor = 1.0    # 1 = eq. (29), 3 = three-phase with Kt in N·m/A_rms
+//!   [joint0]  link_length = 0.2  com_distance = 0.095  link_mass = 1.55  link_inertia = ...
+//!             rotor_inertia, ratio, viscous, coulomb, torque_constant, resistance, inductance,
+//!             continuous_current, peak_current, torque_limit, position_min, position_max
+//!   [joint1]  ... the same keys ...
+//!   [elbow_body] mass, inertia        [payload] mass, inertia
+//! Fields not given keep the preset's value. Unknown keys are errors (they are usually typos).
+
+#include <ddscara/core/robot_params.hpp>
+#include <ddscara/core/types.hpp>
+
+#include <string>
+
+namespace ddscara {
+
+//! A robot file could not be read, parsed or validated. what() names the file, the key path and
+//! the problem, e.g. "robot.toml: joint1.ratio = 0.5 is invalid: must be >= 1 (1 = direct drive)".
+class RobotFileError : public ConfigError {
+ public:
+  using ConfigError::ConfigError;
+};
+
+//! Parses TOML text; `source` names it in messages. Throws RobotFileError.
+RobotParams parse_robot_toml(const std::string& text, const std::string& source = "<string>");
+
+//! Reads and validates a robot file. Throws RobotFileError.
+RobotParams load_robot(const std::string& path);
+
+//! Serializes every field of `params` (validated first) as TOML text with units in comments.
+std::string robot_to_toml(const RobotParams& params);
+
+//! Writes `params` to `path` atomically: a temporary file beside it, then rename. Throws
+//! RobotFileError on I/O failure (the target is then untouched).
+void save_robot(const RobotParams& params, const std::string& path);
+
+}  // namespace ddscara

@@ -1,0 +1,5 @@
+add_library(ddscara_io STATIC robot_file.cpp)
+add_library(ddscara::io ALIAS ddscara_io)
+target_link_libraries(ddscara_io PUBLIC ddscara_core PRIVATE tomlplusplus::tomlplusplus
+                      $<BUILD_INTERFACE:ddscara_warnings>)
+set_target_properties(ddscara_io PROPERTIES EXPORT_NAME io)
