@@ -1,0 +1,310 @@
+"""Figures of the report and of the CLI commands (matplotlib, Agg backend, PNG).
+
+Every plot function takes numpy arrays in SI units (converted for display where a figure reads
+better in degrees, Hz or mm; the axis labels state the unit), writes one PNG atomically and
+returns its path. Seed values are drawn as black markers or dashed lines labelled "seed".
+PNG files carry no timestamp, so re-running yields identical bytes.
+"""
+from __future__ import annotations
+
+import io as _io
+from pathlib import Path
+from typing import Mapping, Optional, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import numpy.typing as npt  # noqa: E402
+
+from .io import PathLike, atomic_write_bytes  # noqa: E402
+
+#: Colour per curve family, stable across figures.
+COLORS: dict[str, str] = {
+    "scurve": "#1f5fa8",
+    "dcm": "#d9541e",
+    "ddscara": "#1f5fa8",
+    "reducer": "#6a9a2f",
+    "off": "#b03a5b",
+    "on": "#1f8a70",
+    "ref": "#555555",
+    "seed": "#000000",
+}
+_CYCLE = ["#1f5fa8", "#d9541e", "#6a9a2f", "#8e44ad", "#b8860b", "#17a2b8"]
+
+_STYLE: dict[str, object] = {
+    "figure.dpi": 100,
+    "savefig.dpi": 110,
+    "font.size": 10,
+    "axes.titlesize": 11,
+    "axes.labelsize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.35,
+    "grid.linestyle": "-",
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "legend.fontsize": 8.5,
+    "legend.framealpha": 0.85,
+    "lines.linewidth": 1.5,
+    "axes.prop_cycle": matplotlib.cycler(color=_CYCLE),
+}
+
+
+def save(fig: "plt.Figure", path: PathLike) -> Path:
+    """Writes ``fig`` as PNG atomically (no metadata timestamp) and closes it."""
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def _figure(nrows: int, ncols: int, width: float = 10.0, height_per_row: float = 3.0, **kw: object):
+    with plt.rc_context(_STYLE):
+        fig, axes = plt.subplots(nrows, ncols, figsize=(width, height_per_row * nrows + 0.6), squeeze=False, **kw)
+    return fig, axes
+
+
+class Series:
+    """One curve: x, y, legend label, colour key or colour, line style."""
+
+    def __init__(
+        self,
+        x: npt.ArrayLike,
+        y: npt.ArrayLike,
+        label: str,
+        color: Optional[str] = None,
+        style: str = "-",
+        width: float = 1.5,
+    ) -> None:
+        self.x = np.asarray(x, dtype=float)
+        self.y = np.asarray(y, dtype=float)
+        self.label = label
+        self.color = COLORS.get(color, color) if color else None
+        self.style = style
+        self.width = width
+
+
+def panels(
+    path: PathLike,
+    title: str,
+    grid: Sequence[Sequence[tuple[str, str, Sequence[Series]]]],
+    *,
+    width: float = 11.0,
+    height_per_row: float = 2.8,
+    sharex: bool = False,
+    notes: Optional[Sequence[Sequence[str]]] = None,
+) -> Path:
+    """A grid of line plots. ``grid[row][col] = (panel title, y label, series)``; x is time [s]
+    unless a series says otherwise through the panel's x label "xlabel|ylabel".
+
+    ``notes[row][col]`` is an optional text drawn in the panel's corner (e.g. an MAE figure).
+    """
+    nrows = len(grid)
+    ncols = max(len(r) for r in grid)
+    with plt.rc_context(_STYLE):
+        fig, axes = _figure(nrows, ncols, width, height_per_row, sharex=sharex)
+        for i, row in enumerate(grid):
+            for j in range(ncols):
+                ax = axes[i][j]
+                if j >= len(row):
+                    ax.set_visible(False)
+                    continue
+                ptitle, ylabel, series = row[j]
+                xlabel = "time t [s]"
+                if "|" in ylabel:
+                    xlabel, ylabel = ylabel.split("|", 1)
+                for s in series:
+                    ax.plot(s.x, s.y, s.style, color=s.color, label=s.label, linewidth=s.width)
+                ax.set_title(ptitle)
+                ax.set_ylabel(ylabel)
+                if i == nrows - 1 or not sharex:
+                    ax.set_xlabel(xlabel)
+                if any(s.label for s in series):
+                    ax.legend(loc="best")
+                if notes is not None and i < len(notes) and j < len(notes[i]) and notes[i][j]:
+                    ax.text(0.01, 0.97, notes[i][j], transform=ax.transAxes, va="top", ha="left", fontsize=8.5,
+                            bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "#bbb", "alpha": 0.9})
+        fig.suptitle(title, fontsize=12.5, fontweight="bold")
+        fig.tight_layout()
+        return save(fig, path)
+
+
+def grouped_bars(
+    path: PathLike,
+    title: str,
+    groups: Sequence[str],
+    bars: Mapping[str, Sequence[float]],
+    ylabel: str,
+    *,
+    seed: Optional[Mapping[str, Sequence[Optional[float]]]] = None,
+    colors: Optional[Mapping[str, str]] = None,
+    annotate: bool = True,
+) -> Path:
+    """Grouped bar chart; ``seed[name][k]`` (if given, None to skip) is drawn as a black diamond
+    on bar ``name`` of group ``k``."""
+    names = list(bars)
+    n = len(names)
+    x = np.arange(len(groups), dtype=float)
+    w = 0.8 / max(n, 1)
+    with plt.rc_context(_STYLE):
+        fig, axes = _figure(1, 1, width=max(6.0, 1.3 * len(groups) * max(n, 1) + 2.0), height_per_row=3.8)
+        ax = axes[0][0]
+        seed_drawn = False
+        for k, name in enumerate(names):
+            vals = np.asarray(bars[name], dtype=float)
+            col = (colors or {}).get(name)
+            col = COLORS.get(col, col) if col else _CYCLE[k % len(_CYCLE)]
+            pos = x - 0.4 + w * (k + 0.5)
+            rects = ax.bar(pos, vals, w * 0.92, label=name, color=col, alpha=0.9)
+            if annotate:
+                for r, v in zip(rects, vals):
+                    if np.isfinite(v):
+                        ax.annotate(f"{v:.3g}", (r.get_x() + r.get_width() / 2, r.get_height()),
+                                    ha="center", va="bottom", fontsize=7.5, xytext=(0, 1), textcoords="offset points")
+            if seed and name in seed:
+                for p, sv in zip(pos, seed[name]):
+                    if sv is not None and np.isfinite(sv):
+                        ax.plot([p], [sv], "D", color="black", markersize=6, markerfacecolor="white",
+                                markeredgewidth=1.5, label=None if seed_drawn else "seed (paper)")
+                        seed_drawn = True
+        ax.set_xticks(x)
+        ax.set_xticklabels(groups)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, fontweight="bold")
+        ax.legend(loc="best")
+        ax.set_ylim(bottom=0)
+        fig.tight_layout()
+        return save(fig, path)
+
+
+def paths_xy(
+    path: PathLike,
+    title: str,
+    series: Sequence[Series],
+    *,
+    points: Optional[Mapping[str, tuple[float, float]]] = None,
+    reach: Optional[tuple[float, float]] = None,
+    joint_series: Optional[Sequence[Series]] = None,
+) -> Path:
+    """Tool-point paths in the plane [mm] (left) and, optionally, joint-space paths [deg] (right).
+
+    ``series`` x/y are in metres; ``joint_series`` x/y are θ1/θ2 in radians; ``reach`` =
+    (r_min, r_max) [m] draws the workspace annulus.
+    """
+    ncols = 2 if joint_series else 1
+    with plt.rc_context(_STYLE):
+        fig, axes = _figure(1, ncols, width=5.2 * ncols + 0.6, height_per_row=4.6)
+        ax = axes[0][0]
+        if reach is not None:
+            th = np.linspace(0, 2 * np.pi, 361)
+            for r in reach:
+                if r > 0:
+                    ax.plot(1e3 * r * np.cos(th), 1e3 * r * np.sin(th), ":", color="#999", linewidth=1)
+        for s in series:
+            ax.plot(1e3 * s.x, 1e3 * s.y, s.style, color=s.color, label=s.label, linewidth=s.width)
+        if points:
+            for name, (px, py) in points.items():
+                ax.plot([1e3 * px], [1e3 * py], "ko", markersize=5)
+                ax.annotate(name, (1e3 * px, 1e3 * py), xytext=(5, 5), textcoords="offset points", fontweight="bold")
+        ax.plot([0], [0], "k+", markersize=10)
+        allx = np.concatenate([s.x for s in series] + [np.array([0.0])])
+        ally = np.concatenate([s.y for s in series] + [np.array([0.0])])
+        pad = 0.03
+        ax.set_xlim(1e3 * (allx.min() - pad), 1e3 * (allx.max() + pad))
+        ax.set_ylim(1e3 * (ally.min() - pad), 1e3 * (ally.max() + pad))
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_title("tool-point path (base at +)")
+        ax.legend(loc="best")
+        if joint_series:
+            ax2 = axes[0][1]
+            for s in joint_series:
+                ax2.plot(np.degrees(s.x), np.degrees(s.y), s.style, color=s.color, label=s.label, linewidth=s.width)
+            ax2.set_xlabel("θ1 [deg]")
+            ax2.set_ylabel("θ2 [deg]")
+            ax2.set_title("joint-space path")
+            ax2.legend(loc="best")
+        fig.suptitle(title, fontsize=12.5, fontweight="bold")
+        fig.tight_layout()
+        return save(fig, path)
+
+
+def bode(
+    path: PathLike,
+    title: str,
+    curves: Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike, npt.ArrayLike, str]],
+    *,
+    seed_freqs: Sequence[float] = (),
+    margins: Optional[Mapping[str, tuple[float, float]]] = None,
+    mag_lines: Sequence[tuple[float, str]] = (),
+) -> Path:
+    """Bode plot: ``curves`` = (label, f [Hz], magnitude [dB], phase [deg], colour key).
+
+    ``seed_freqs`` [Hz] are drawn as dashed vertical lines (the seed's resonances);
+    ``margins[label] = (crossover [Hz], phase margin [deg])`` marks each curve's phase margin;
+    ``mag_lines`` = (level [dB], label) horizontal reference lines.
+    """
+    with plt.rc_context(_STYLE):
+        fig, axes = _figure(2, 1, width=10.0, height_per_row=3.1, sharex=True)
+        am, ap = axes[0][0], axes[1][0]
+        for label, f, mag, ph, col in curves:
+            c = COLORS.get(col, col)
+            am.semilogx(f, mag, color=c, label=label)
+            ap.semilogx(f, ph, color=c, label=label)
+            if margins and label in margins:
+                fc, pm = margins[label]
+                if np.isfinite(fc) and np.isfinite(pm):
+                    am.plot([fc], [0.0], "o", color=c, markersize=5)
+                    ap.plot([fc, fc], [-180.0, -180.0 + pm], "-", color=c, linewidth=3, alpha=0.6)
+                    ap.annotate(f"PM {pm:.1f}°", (fc, -180.0 + pm), xytext=(6, 4), textcoords="offset points",
+                                color=c, fontsize=8.5, fontweight="bold")
+        for k, fs in enumerate(seed_freqs):
+            for a in (am, ap):
+                a.axvline(fs, color="black", linestyle="--", linewidth=0.9, alpha=0.6,
+                          label="seed resonance" if (k == 0 and a is am) else None)
+        for lvl, lab in mag_lines:
+            am.axhline(lvl, color="#777", linestyle=":", linewidth=1)
+            am.annotate(lab, (am.get_xlim()[0], lvl), xytext=(4, 2), textcoords="offset points", fontsize=7.5,
+                        color="#555")
+        am.axhline(0.0, color="#333", linewidth=0.8)
+        ap.axhline(-180.0, color="#333", linewidth=0.8)
+        am.set_ylabel("magnitude [dB]")
+        ap.set_ylabel("phase [deg]")
+        ap.set_xlabel("frequency f [Hz]")
+        am.legend(loc="best")
+        am.set_title(title, fontweight="bold")
+        fig.tight_layout()
+        return save(fig, path)
+
+
+def sweep(
+    path: PathLike,
+    title: str,
+    panels_: Sequence[tuple[str, str, Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike, str]],
+                            Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike]]]],
+    xlabel: str,
+) -> Path:
+    """Side-by-side line+marker plots of a quantity against a parameter.
+
+    Each panel: (title, y label, curves (label, x, y, colour), seed points (label, x, y)).
+    """
+    n = len(panels_)
+    with plt.rc_context(_STYLE):
+        fig, axes = _figure(1, n, width=4.2 * n + 0.8, height_per_row=3.6)
+        for k, (ptitle, ylabel, curves, seeds) in enumerate(panels_):
+            ax = axes[0][k]
+            for label, x, y, col in curves:
+                ax.plot(x, y, "o-", color=COLORS.get(col, col), label=label)
+            for label, x, y in seeds:
+                ax.plot(x, y, "D", color="black", markerfacecolor="white", markeredgewidth=1.5, markersize=7,
+                        label=label, linestyle="none")
+            ax.set_title(ptitle)
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.set_ylim(bottom=0)
+            ax.legend(loc="best")
+        fig.suptitle(title, fontsize=12.5, fontweight="bold")
+        fig.tight_layout()
+        return save(fig, path)

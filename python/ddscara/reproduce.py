@@ -1,0 +1,568 @@
+"""``ddscara reproduce``: the seed's study (Liu et al., IEEE Access 2024) on a robot, as a report.
+
+Sections (each needs only the parts of the extension it uses; a missing part or a failure is
+reported loudly in the report and makes :func:`run` return a non-zero status):
+
+1. Coupling disturbance of axis 1 on axis 0 for N = 1, 20, 100 (Figs. 3-4)         core only
+2. Table 2, S-curve rows: copper loss of the A -> B move, DDSCARA and reducer        core only
+3. Table 2, DCM rows, with the currents and paths of Figs. 9-10                    planner
+4. Bode plot of axis 0 at θ2 = 47°, without / with the scheduled filters (Fig. 13)  servo + simulator
+5. DFF off / on: position error and currents (Fig. 14)                             servo + simulator
+6. Square task for several tm, S-curve vs DCM in closed loop (Figs. 16-20, Table 6) servo + simulator + planner
+
+Every figure is written as PNG with the data behind it as CSV, every table as CSV, and the key
+figures of the whole run as ``summary.json``. Sentences comparing with the seed are computed
+from the data (:func:`compare_value` and friends), never written in.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from . import plotting as pl
+from .io import atomic_write_text, write_csv, write_json, write_rows_csv
+from .progress import Progress
+from .report import DataLinks, Error, Figure, Heading, Note, Paragraph, Report, Table
+
+DEG = math.pi / 180.0
+
+#: The seed's numbers used as references (section, figure or table in the paper).
+SEED: dict[str, Any] = {
+    # Table 2 (A -> B in 400 ms), copper loss by eq. (29) [J]: (axis 0, axis 1, total)
+    "table2": {
+        ("S-curve", "DDSCARA"): (5.1, 2.3, 7.4),
+        ("S-curve", "Reducer"): (7.3, 3.6, 10.9),
+        ("DCM", "DDSCARA"): (3.5, 0.4, 3.9),
+        ("DCM", "Reducer"): (4.7, 2.4, 7.1),
+    },
+    "table2_A": (0.18, 0.10),  # [m]
+    "table2_B": (0.275, 0.27),  # [m]
+    "table2_tm": 0.4,  # [s]
+    # Fig. 13 / Section V-B: resonances [Hz] of axis 0 at θ2 = 47°, phase margin with filters [deg]
+    "bode_theta2_deg": 47.0,
+    "bode_resonances_hz": (20.0, 73.7, 271.7),
+    "bode_phase_margin_deg": 35.0,
+    "bode_filtered_peak_db": -20.0,
+    # Fig. 14: DFF reduces the position error about ten times
+    "dff_error_ratio": 10.0,
+    # Table 6: MAE [deg] per axis at tm = 0.3 / 0.4 s; percentage decrease with the DCM
+    "table6": {
+        ("S-curve", 0.3): (0.034, 0.0631),
+        ("S-curve", 0.4): (0.0145, 0.0222),
+        ("DCM", 0.3): (0.0162, 0.0203),
+        ("DCM", 0.4): (0.0112, 0.0145),
+    },
+    "table6_decrease_pct": {0.3: (52.4, 67.8), 0.4: (22.8, 34.7)},
+    # Fig. 20 / abstract: power loss reduction by the DCM at tm = 0.3 s [%]
+    "fig20_loss_reduction_pct": {0.3: 50.3},
+    # Table 5
+    "alpha": 0.2,
+    "beta": 0.2,
+    "square_tm": (0.3, 0.35, 0.4, 0.45),
+    "square_rest": 0.1,
+}
+
+
+class MissingApiError(RuntimeError):
+    """A section needs a part of the extension module that this build does not contain."""
+
+
+@dataclass
+class Settings:
+    """How much work a run does. ``quick`` is the reduced setting for tests and previews."""
+
+    quick: bool = False
+    segments: int = 50  #: collocation segments per move (planner)
+    tm_list: tuple[float, ...] = SEED["square_tm"]  #: motion times of the square task [s]
+    bode_points: int = 600  #: frequency points of the Bode sweep
+    bode_fmin: float = 1.0  #: [Hz]
+    bode_fmax: float = 1000.0  #: [Hz]
+    coupling_samples: int = 801
+    reducer_ratio: float = 100.0
+    sections: Optional[tuple[str, ...]] = None  #: run only these section keys (None = all)
+
+    @staticmethod
+    def make(quick: bool = False, **overrides: Any) -> "Settings":
+        """Full or quick defaults, then any explicit overrides (None values are ignored)."""
+        s = Settings(quick=quick)
+        if quick:
+            s.segments = 20
+            s.tm_list = (0.3, 0.4)
+            s.bode_points = 200
+            s.coupling_samples = 201
+        for k, v in overrides.items():
+            if v is not None:
+                setattr(s, k, v)
+        return s
+
+
+@dataclass
+class Context:
+    """State shared by the sections of one run."""
+
+    dd: Any  #: the ddscara module
+    robot: Any  #: the robot under study (the "DDSCARA")
+    robot_label: str
+    out: Path
+    settings: Settings
+    summary: dict[str, Any] = field(default_factory=dict)
+    cache: dict[str, Any] = field(default_factory=dict)
+    files: list[str] = field(default_factory=list)
+
+    def path(self, name: str) -> Path:
+        """Absolute path of an output file; remembers it for the file list."""
+        self.files.append(name)
+        return self.out / name
+
+    def require(self, *names: str) -> None:
+        """Raises MissingApiError naming every attribute of ddscara that is absent."""
+        missing = [n for n in names if _resolve(self.dd, n) is None]
+        if missing:
+            raise MissingApiError(
+                "this build of the ddscara extension lacks "
+                + ", ".join(f"`ddscara.{n}`" for n in missing)
+                + " (rebuild with the servo/simulator/planner components, see README)"
+            )
+
+
+def _resolve(obj: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            return None
+    return obj
+
+
+# ----------------------------------------------------------------------------- comparisons
+def pct_change(new: float, old: float) -> float:
+    """(new - old) / old in percent."""
+    return 100.0 * (new - old) / old if old != 0 else float("nan")
+
+
+def compare_value(name: str, value: float, seed: float, unit: str, rel_tol: float = 0.25) -> Note:
+    """A sentence placing a computed figure beside the seed's, with the relative difference."""
+    d = pct_change(value, seed)
+    agree = abs(d) <= 100.0 * rel_tol
+    word = "agrees with" if agree else ("is above" if d > 0 else "is below")
+    return Note(
+        f"{name}: computed **{value:.3g} {unit}**, seed {seed:.3g} {unit} "
+        f"({d:+.0f} %); the computed figure {word} the seed's"
+        + (f" within ±{100 * rel_tol:.0f} %." if agree else f" by more than ±{100 * rel_tol:.0f} %."),
+        "agree" if agree else "differ",
+    )
+
+
+def compare_direction(claim: str, holds: bool, detail: str) -> Note:
+    """A sentence on whether a qualitative claim of the seed holds in the computed data."""
+    return Note(
+        f"Seed: {claim} Here: {detail} — "
+        + ("**the same direction as the seed**." if holds else "**the opposite of the seed**."),
+        "agree" if holds else "differ",
+    )
+
+
+def fmt(x: float, digits: int = 3) -> str:
+    """Table cell for a number."""
+    if x is None or not np.isfinite(x):
+        return "–"
+    return f"{x:.{digits}g}"
+
+
+# ----------------------------------------------------------------------------- helpers
+def with_ratio(dd: Any, robot: Any, N: float) -> Any:
+    """A copy of ``robot`` with reduction ratio N on both joints (links and motors unchanged)."""
+    p = robot.params
+    joints = p.joints
+    for j in joints:
+        j.ratio = float(N)
+    p.joints = joints
+    return dd.Robot(p)
+
+
+def sample(traj: Any, n: int = 801) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, q, v, a) of a trajectory on n uniform samples over its duration."""
+    t = np.linspace(0.0, float(traj.duration), n)
+    q, v, a = traj.sample(t)
+    return t, np.asarray(q), np.asarray(v), np.asarray(a)
+
+
+def currents(robot: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Dynamics currents τ/Kt [A] (eq. 25) at many states, shape (n, 2)."""
+    return np.asarray(robot.feedforward_current(q, v, a))
+
+
+def reach_annulus(robot: Any) -> tuple[float, float]:
+    """(r_min, r_max) of the workspace [m]."""
+    L = np.asarray(robot.link_length)
+    return abs(float(L[0] - L[1])), float(L[0] + L[1])
+
+
+def attr(obj: Any, *names: str) -> Any:
+    """The first attribute of ``obj`` among ``names`` (API names may vary across builds).
+
+    Raises MissingApiError naming the first when none is present.
+    """
+    for n in names:
+        if hasattr(obj, n):
+            v = getattr(obj, n)
+            return v() if callable(v) and not hasattr(v, "__len__") and n.startswith("get_") else v
+    raise MissingApiError(f"{type(obj).__name__} has no attribute {names[0]!r}")
+
+
+# ----------------------------------------------------------------------------- section 1
+def section_coupling(ctx: Context, rep: Report) -> None:
+    """Figs. 3-4: θ1 held at 0, θ2 0 -> 90° in 400 ms; axis-0 motor torque for N = 1, 20, 100."""
+    dd, s = ctx.dd, ctx.settings
+    rep.add(Heading("1. Coupling disturbance of axis 1 on axis 0 (Figs. 3–4)"))
+    tm = 0.4
+    traj = dd.scurve([0.0, 0.0], [0.0, 90.0 * DEG], tm, alpha=SEED["alpha"], beta=SEED["beta"])
+    t, q, v, a = sample(traj, s.coupling_samples)
+    ratios = (1.0, 20.0, 100.0)
+    tau: dict[float, np.ndarray] = {}
+    for N in ratios:
+        rN = ctx.robot if N == 1.0 and np.allclose(ctx.robot.ratio, 1.0) else with_ratio(dd, ctx.robot, N)
+        tau[N] = np.asarray(rN.motor_torque(q, v, a))[:, 0]
+    # Independent path: the reflected disturbance of eq. (21) is τd1 / N1 (eq. 19) when θ1 is held.
+    td1 = np.asarray(ctx.robot.coupling_torque(q, v, a))[:, 0]
+    check = max(float(np.max(np.abs(tau[N] - td1 / N))) for N in ratios)
+    write_csv(ctx.path("coupling.csv"),
+              ["t_s", "theta2_deg", "theta2_rate_deg_s", "tau0_N1_Nm", "tau0_N20_Nm", "tau0_N100_Nm"],
+              [t, q[:, 1] / DEG, v[:, 1] / DEG, tau[1.0], tau[20.0], tau[100.0]])
+    pl.panels(
+        ctx.path("fig03_04_coupling.png"),
+        "Axis-0 motor torque needed to hold θ1 = 0 while θ2 moves 0 → 90° in 400 ms",
+        [[
+            ("motion of axis 1 (S-curve, α = β = 0.2)", "θ2 [deg]  /  θ̇2 [deg/s ÷ 10]",
+             [pl.Series(t, q[:, 1] / DEG, "θ2 [deg]", "ref"), pl.Series(t, v[:, 1] / DEG / 10, "θ̇2 / 10", "ref", "--")]),
+            ("Fig. 3: with reducers", "axis-0 motor torque τ1 [N·m]",
+             [pl.Series(t, tau[20.0], "N = 20", "#6a9a2f"), pl.Series(t, tau[100.0], "N = 100", "#8e44ad")]),
+            ("Fig. 4: direct drive", "axis-0 motor torque τ1 [N·m]", [pl.Series(t, tau[1.0], "N = 1 (DDSCARA)", "dcm")]),
+        ]],
+        width=14.0, height_per_row=3.6,
+    )
+    peak = {N: float(np.max(np.abs(tau[N]))) for N in ratios}
+    rms = {N: float(np.sqrt(np.trapezoid(tau[N] ** 2, t) / tm)) for N in ratios}
+    ctx.summary["coupling"] = {"peak_Nm": {str(int(N)): peak[N] for N in ratios},
+                               "rms_Nm": {str(int(N)): rms[N] for N in ratios}, "tau_over_N_check_Nm": check}
+    write_json(ctx.path("coupling.json"), ctx.summary["coupling"])
+    rep.add(Paragraph(
+        f"Axis 1 moves 0 → 90° in {tm * 1e3:.0f} ms on the seed's S-curve (α = β = 0.2) while axis 0 is held at 0°. "
+        "With θ̇1 = θ̈1 = 0, eq. (21) leaves only the coupling term: the axis-0 motor must supply "
+        "τ1 = τd1 / N1 with τd1 = M12 θ̈2 + C221 θ̇2² (eq. 19). The curves are computed from `motor_torque` "
+        f"(eqs. 21–22) for the robot's links with both ratios set to N; they match τd1/N from `coupling_torque` "
+        f"to {check:.1e} N·m."))
+    rep.add(Table(["N", "peak |τ1| [N·m]", "RMS τ1 [N·m]", "peak relative to N = 1"],
+                  [[f"{int(N)}", fmt(peak[N]), fmt(rms[N]), fmt(peak[N] / peak[1.0])] for N in ratios],
+                  "Axis-0 torque needed to reject the coupling of axis 1"))
+    rep.add(Figure("fig03_04_coupling.png",
+                   "Figs. 3–4 reproduced: axis-0 motor torque for N = 20 and 100 (middle) and N = 1 (right)."))
+    rep.add(DataLinks(["coupling.csv", "coupling.json"]))
+    dec = peak[1.0] > peak[20.0] > peak[100.0]
+    rep.add(compare_direction(
+        "the disturbance of axis 1 on axis 0 shrinks as the reduction ratio grows and is large and irregular "
+        "for the DDSCARA (the figures give no numbers).", dec,
+        f"peak |τ1| = {peak[1.0]:.3g} N·m at N = 1, {peak[20.0]:.3g} N·m at N = 20 and {peak[100.0]:.3g} N·m "
+        f"at N = 100 (factor {peak[1.0] / peak[100.0]:.0f} between N = 1 and 100; in this rigid model the "
+        "reflected disturbance scales exactly as 1/N, so the shape is the same for every N)"))
+
+
+# ----------------------------------------------------------------------------- section 2/3
+def _table2_task(ctx: Context) -> tuple[np.ndarray, np.ndarray, Any]:
+    dd = ctx.dd
+    qA = np.asarray(ctx.robot.inverse_kinematics(SEED["table2_A"], 1))
+    qB = np.asarray(ctx.robot.inverse_kinematics(SEED["table2_B"], 1))
+    if "reducer" not in ctx.cache:
+        ctx.cache["reducer"] = dd.Robot.paper_reducer(ctx.settings.reducer_ratio)
+    return qA, qB, ctx.cache["reducer"]
+
+
+def section_table2_scurve(ctx: Context, rep: Report) -> None:
+    """Table 2, S-curve rows: loss of the A -> B move for the DDSCARA and the reducer SCARA."""
+    dd = ctx.dd
+    rep.add(Heading("2. Copper loss of the S-curve A → B (Table 2, S-curve rows)"))
+    qA, qB, red = _table2_task(ctx)
+    tm = SEED["table2_tm"]
+    rows = []
+    res: dict[str, Any] = {}
+    for label, rob in (("DDSCARA", ctx.robot), ("Reducer", red)):
+        traj = dd.scurve(qA, qB, tm, alpha=SEED["alpha"], beta=SEED["beta"])
+        loss = np.asarray(dd.copper_loss(rob, traj))
+        seed = SEED["table2"][("S-curve", label)]
+        res[label] = {"axis0_J": float(loss[0]), "axis1_J": float(loss[1]), "total_J": float(loss.sum())}
+        rows.append(["S-curve", label, fmt(loss[0]), fmt(loss[1]), fmt(loss.sum()), fmt(seed[2]),
+                     f"{pct_change(loss.sum(), seed[2]):+.0f} %"])
+        ctx.cache[("scurve", label)] = (traj, loss)
+    ctx.summary["table2_scurve"] = res
+    write_rows_csv(ctx.path("table2_scurve.csv"),
+                   ["method", "structure", "axis0_J", "axis1_J", "total_J", "seed_total_J"],
+                   [["S-curve", k, v["axis0_J"], v["axis1_J"], v["total_J"], SEED["table2"][("S-curve", k)][2]]
+                    for k, v in res.items()])
+    rep.add(Paragraph(
+        f"Task of Section IV: A = ({SEED['table2_A'][0]}, {SEED['table2_A'][1]}) m → B = ({SEED['table2_B'][0]}, "
+        f"{SEED['table2_B'][1]}) m in {tm * 1e3:.0f} ms, elbow branch θ2 > 0, joint-space S-curve with "
+        f"α = β = 0.2 (Table 5). Loss ∫ k(i1² R1 + i2² R2) dt, eq. (29), k = {ctx.robot.params.copper_loss_phase_factor:g}, "
+        f"currents from the motor-side inverse dynamics. DDSCARA = {ctx.robot_label}; reducer = "
+        f"`Robot.paper_reducer(N={ctx.settings.reducer_ratio:g})`."))
+    rep.add(Table(["method", "structure", "axis 0 [J]", "axis 1 [J]", "total [J]", "seed total [J]", "vs seed"],
+                  rows, "S-curve copper loss, A → B in 400 ms"))
+    rep.add(DataLinks(["table2_scurve.csv"]))
+    for label in ("DDSCARA", "Reducer"):
+        rep.add(compare_value(f"S-curve loss, {label}", res[label]["total_J"],
+                              SEED["table2"][("S-curve", label)][2], "J"))
+    dd_vs_red = res["DDSCARA"]["total_J"] < res["Reducer"]["total_J"]
+    rep.add(compare_direction(
+        "the reducer SCARA dissipates more than the DDSCARA on the S-curve (10.9 J vs 7.4 J).", dd_vs_red,
+        f"{res['Reducer']['total_J']:.3g} J (reducer) vs {res['DDSCARA']['total_J']:.3g} J (DDSCARA); the seed "
+        "gives no data on the reducer arm's motors, so the reducer preset's motors are assumptions (docs/model.md)"))
+
+
+def _plan(ctx: Context, robot: Any, q0: npt.ArrayLike, q1: npt.ArrayLike, tm: float) -> Any:
+    plan = ctx.dd.plan_ptp(robot, np.asarray(q0, float), np.asarray(q1, float), tm, segments=ctx.settings.segments)
+    status = attr(plan, "status")
+    ok_names = ("solved", "converged", "ok", "success", "acceptable")
+    sname = str(getattr(status, "name", status)).lower()
+    if not any(k in sname for k in ok_names) and not (isinstance(status, (int, np.integer)) and int(status) == 0):
+        raise RuntimeError(f"planner returned status {status} for tm = {tm} s")
+    return plan
+
+
+def section_table2_dcm(ctx: Context, rep: Report) -> None:
+    """Table 2, DCM rows, and Figs. 9-10 (currents and paths of both methods and both arms)."""
+    dd = ctx.dd
+    rep.add(Heading("3. Minimum-loss trajectory (DCM) vs S-curve, DDSCARA vs reducer (Table 2, Figs. 9–10)"))
+    ctx.require("plan_ptp")
+    if ("scurve", "DDSCARA") not in ctx.cache:
+        raise RuntimeError("section 2 (S-curve rows) did not run; it provides the S-curve reference")
+    qA, qB, red = _table2_task(ctx)
+    tm = SEED["table2_tm"]
+    res: dict[str, Any] = {}
+    rows = []
+    curves: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    csv_cols: list[np.ndarray] = []
+    csv_head: list[str] = []
+    n = 401
+    for label, rob in (("DDSCARA", ctx.robot), ("Reducer", red)):
+        plan = _plan(ctx, rob, qA, qB, tm)
+        loss_dcm = np.asarray(attr(plan, "loss_per_axis"), float)
+        traj_dcm = attr(plan, "trajectory")
+        # Independent re-evaluation of the planned trajectory by the copper-loss evaluator (eq. 29).
+        loss_eval = np.asarray(dd.copper_loss(rob, traj_dcm))
+        traj_s, loss_s = ctx.cache[("scurve", label)]
+        for meth, traj in (("S-curve", traj_s), ("DCM", traj_dcm)):
+            t, q, v, a = sample(traj, n)
+            i = currents(rob, q, v, a)
+            xy = np.asarray(rob.forward_kinematics(q))
+            curves[(meth, label)] = (t, i, xy, q)
+            tag = f"{'scurve' if meth == 'S-curve' else 'dcm'}_{label.lower()}"
+            csv_head += [f"i0_{tag}_A", f"i1_{tag}_A", f"x_{tag}_m", f"y_{tag}_m", f"q0_{tag}_rad", f"q1_{tag}_rad"]
+            csv_cols += [i[:, 0], i[:, 1], xy[:, 0], xy[:, 1], q[:, 0], q[:, 1]]
+        saving = pct_change(loss_dcm.sum(), loss_s.sum())
+        res[label] = {"scurve_J": loss_s.tolist(), "dcm_J": loss_dcm.tolist(), "dcm_reevaluated_J": loss_eval.tolist(),
+                      "scurve_total_J": float(loss_s.sum()), "dcm_total_J": float(loss_dcm.sum()),
+                      "saving_pct": -saving}
+        seed = SEED["table2"][("DCM", label)]
+        rows.append(["DCM", label, fmt(loss_dcm[0]), fmt(loss_dcm[1]), fmt(loss_dcm.sum()), fmt(seed[2]),
+                     f"{-saving:.1f} %", f"{-pct_change(seed[2], SEED['table2'][('S-curve', label)][2]):.1f} %"])
+    ctx.summary["table2_dcm"] = res
+    write_csv(ctx.path("fig09_10_currents_paths.csv"), ["t_s"] + csv_head, [curves[("S-curve", "DDSCARA")][0]] + csv_cols)
+    write_rows_csv(ctx.path("table2.csv"),
+                   ["method", "structure", "axis0_J", "axis1_J", "total_J", "seed_axis0_J", "seed_axis1_J", "seed_total_J"],
+                   [[m, k, *(res[k]["scurve_J"] if m == "S-curve" else res[k]["dcm_J"]),
+                     (sum(res[k]["scurve_J"]) if m == "S-curve" else sum(res[k]["dcm_J"])), *SEED["table2"][(m, k)]]
+                    for m in ("S-curve", "DCM") for k in ("DDSCARA", "Reducer")])
+    # Fig. 9: currents
+    grid = []
+    for label in ("DDSCARA", "Reducer"):
+        row = []
+        for ax in (0, 1):
+            row.append((f"{label}, axis {ax}", f"current i{ax + 1} [A]",
+                        [pl.Series(curves[(m, label)][0], curves[(m, label)][1][:, ax], m,
+                                   "scurve" if m == "S-curve" else "dcm") for m in ("S-curve", "DCM")]))
+        grid.append(row)
+    pl.panels(ctx.path("fig09_currents.png"), "Fig. 9: currents of the A → B move, S-curve vs DCM (tm = 0.4 s)", grid)
+    # Fig. 10: paths
+    series = []
+    jseries = []
+    for label, style in (("DDSCARA", "-"), ("Reducer", "--")):
+        for m in ("S-curve", "DCM"):
+            _, _, xy, q = curves[(m, label)]
+            col = "scurve" if m == "S-curve" else "dcm"
+            series.append(pl.Series(xy[:, 0], xy[:, 1], f"{m}, {label}", col, style))
+            jseries.append(pl.Series(q[:, 0], q[:, 1], f"{m}, {label}", col, style))
+    pl.paths_xy(ctx.path("fig10_paths.png"), "Fig. 10: paths of the A → B move", series,
+                points={"A": SEED["table2_A"], "B": SEED["table2_B"]}, reach=reach_annulus(ctx.robot),
+                joint_series=jseries)
+    groups = ["DDSCARA axis 0", "DDSCARA axis 1", "DDSCARA total", "Reducer axis 0", "Reducer axis 1", "Reducer total"]
+
+    def vals(m: str) -> list[float]:
+        key = "scurve_J" if m == "S-curve" else "dcm_J"
+        return [*res["DDSCARA"][key], sum(res["DDSCARA"][key]), *res["Reducer"][key], sum(res["Reducer"][key])]
+
+    pl.grouped_bars(ctx.path("table2_losses.png"), "Table 2: copper loss of the A → B move (eq. 29)", groups,
+                    {"S-curve": vals("S-curve"), "DCM": vals("DCM")}, "copper loss [J]",
+                    seed={m: [*SEED["table2"][(m, "DDSCARA")], *SEED["table2"][(m, "Reducer")]] for m in ("S-curve", "DCM")},
+                    colors={"S-curve": "scurve", "DCM": "dcm"})
+    rep.add(Paragraph(
+        f"The DCM rows come from `plan_ptp` (Hermite–Simpson collocation, {ctx.settings.segments} segments, "
+        "minimum of eq. 29 subject to eqs. 30–32). The planned trajectory is re-evaluated by the independent "
+        "copper-loss integrator: "
+        + "; ".join(f"{k} {sum(res[k]['dcm_J']):.4g} J planned vs {sum(res[k]['dcm_reevaluated_J']):.4g} J re-evaluated"
+                    for k in res) + "."))
+    rep.add(Table(["method", "structure", "axis 0 [J]", "axis 1 [J]", "total [J]", "seed total [J]",
+                   "saving vs S-curve", "seed saving"], rows, "DCM copper loss, A → B in 400 ms"))
+    rep.add(Figure("table2_losses.png", "Table 2 reproduced: bars are computed, ◇ the seed's values."))
+    rep.add(Figure("fig09_currents.png", "Fig. 9 reproduced: currents of both axes, DDSCARA (top) and reducer (bottom)."))
+    rep.add(Figure("fig10_paths.png", "Fig. 10 reproduced: tool-point paths (left) and joint-space paths (right)."))
+    rep.add(DataLinks(["table2.csv", "fig09_10_currents_paths.csv"]))
+    for label in ("DDSCARA", "Reducer"):
+        rep.add(compare_value(f"DCM loss, {label}", res[label]["dcm_total_J"], SEED["table2"][("DCM", label)][2], "J"))
+    s_dd, s_red = res["DDSCARA"]["saving_pct"], res["Reducer"]["saving_pct"]
+    rep.add(compare_direction(
+        "the DCM saves more on the DDSCARA (47 %) than on the reducer SCARA (35 %).", s_dd > s_red,
+        f"the DCM saves {s_dd:.1f} % on the DDSCARA and {s_red:.1f} % on the reducer SCARA"))
+    dev = {}
+    for label in ("DDSCARA", "Reducer"):
+        a_ = curves[("S-curve", label)][2]
+        b_ = curves[("DCM", label)][2]
+        dev[label] = float(np.max(np.linalg.norm(a_ - b_, axis=1)))
+    ctx.summary["table2_dcm"]["path_deviation_m"] = dev
+    rep.add(compare_direction(
+        "the reducer SCARA's optimal path stays close to the S-curve path while the DDSCARA's departs from it (Fig. 10).",
+        dev["DDSCARA"] > dev["Reducer"],
+        f"largest distance between the DCM and S-curve tool paths {dev['DDSCARA'] * 1e3:.1f} mm (DDSCARA) vs "
+        f"{dev['Reducer'] * 1e3:.1f} mm (reducer)"))
+
+
+# ----------------------------------------------------------------------------- servo/sim helpers
+def servo_plant(ctx: Context) -> tuple[Any, Any]:
+    """The servo and plant configurations of the run (paper defaults for the robot)."""
+    dd = ctx.dd
+    if "servo" not in ctx.cache:
+        ctx.require("ServoConfig.paper_default", "PlantConfig.paper_default")
+        ctx.cache["servo"] = dd.ServoConfig.paper_default(ctx.robot)
+        ctx.cache["plant"] = dd.PlantConfig.paper_default(ctx.robot)
+    return ctx.cache["servo"], ctx.cache["plant"]
+
+
+# ----------------------------------------------------------------------------- section 4
+def section_bode(ctx: Context, rep: Report) -> None:  # filled in when the simulator lands
+    """Fig. 13: open-loop Bode of axis 0 at θ2 = 47°, without and with the scheduled filters."""
+    rep.add(Heading("4. Resonances and filters: Bode plot of axis 0 at θ2 = 47° (Fig. 13)"))
+    ctx.require("frequency_response", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    raise MissingApiError("section not wired yet")
+
+
+# ----------------------------------------------------------------------------- section 5
+def section_dff(ctx: Context, rep: Report) -> None:
+    """Fig. 14: closed-loop position error and currents with the DFF off and on."""
+    rep.add(Heading("5. Dynamics feedforward off / on (Fig. 14)"))
+    ctx.require("simulate", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    raise MissingApiError("section not wired yet")
+
+
+# ----------------------------------------------------------------------------- section 6
+def section_square(ctx: Context, rep: Report) -> None:
+    """Figs. 16-20 and Table 6: the square task in closed loop, S-curve vs DCM, several tm."""
+    rep.add(Heading("6. Square task in closed loop, S-curve vs DCM (Figs. 16–20, Table 6)"))
+    ctx.require("simulate", "plan_ptp", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    raise MissingApiError("section not wired yet")
+
+
+SECTIONS: list[tuple[str, str, Callable[[Context, Report], None]]] = [
+    ("coupling", "Coupling disturbance (Figs. 3–4)", section_coupling),
+    ("table2_scurve", "Table 2, S-curve rows", section_table2_scurve),
+    ("table2_dcm", "Table 2, DCM rows, Figs. 9–10", section_table2_dcm),
+    ("bode", "Bode plot and filters (Fig. 13)", section_bode),
+    ("dff", "Dynamics feedforward (Fig. 14)", section_dff),
+    ("square", "Square task (Figs. 16–20, Table 6)", section_square),
+]
+SECTION_KEYS: tuple[str, ...] = tuple(k for k, _, _ in SECTIONS)
+
+
+@dataclass
+class RunResult:
+    """Outcome of :func:`run`."""
+
+    report_md: Path
+    report_html: Path
+    summary: dict[str, Any]
+    errors: list[tuple[str, str]]
+    seconds: float
+
+    @property
+    def ok(self) -> bool:
+        """True when every section ran."""
+        return not self.errors
+
+
+def run(
+    robot: Any,
+    out: Path,
+    settings: Settings,
+    *,
+    robot_label: str = "the embedded default robot",
+    robot_source: str = "",
+    quiet: bool = False,
+    dd: Any = None,
+) -> RunResult:
+    """Runs every selected section, writes the report, figures, data and ``summary.json`` into ``out``.
+
+    A section that raises (missing API, solver failure, ...) is reported as an error block in the
+    report and in the result; the other sections still run.
+    """
+    if dd is None:
+        import ddscara as dd  # noqa: PLC0415
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    ctx = Context(dd=dd, robot=robot, robot_label=robot_label, out=out, settings=settings)
+    rep = Report("ddscara — reproduction of Liu et al. (IEEE Access 2024)")
+    toml = robot.to_toml()
+    digest = hashlib.sha256(toml.encode()).hexdigest()[:12]
+    atomic_write_text(out / "robot_used.toml", toml)
+    ctx.files.append("robot_used.toml")
+    rep.add(Paragraph(
+        f"Robot: {robot_label}{f' (`{robot_source}`)' if robot_source else ''}, parameters written to "
+        f"[`robot_used.toml`](robot_used.toml) (sha256 {digest}…). ddscara {getattr(dd, '__version__', '?')}, "
+        f"{'quick' if settings.quick else 'full'} setting: {settings.segments} collocation segments, "
+        f"tm ∈ {{{', '.join(f'{x:g}' for x in settings.tm_list)}}} s, {settings.bode_points} Bode points. "
+        "Every figure and table stands beside the seed's value where the paper gives one; the sentences marked "
+        "*Agreement* / *Difference* are computed from the data of this run."))
+    selected = [s for s in SECTIONS if settings.sections is None or s[0] in settings.sections]
+    errors: list[tuple[str, str]] = []
+    with Progress(len(selected), quiet=quiet) as prog:
+        for key, title, fn in selected:
+            prog.label(title)
+            n_before = len(rep.blocks)
+            try:
+                fn(ctx, rep)
+            except Exception as e:  # noqa: BLE001 - every failure is reported, none is swallowed
+                msg = f"{type(e).__name__}: {e}"
+                if not isinstance(e, MissingApiError):
+                    tb = traceback.extract_tb(e.__traceback__)
+                    if tb:
+                        msg += f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})"
+                if not any(isinstance(b, Heading) for b in rep.blocks[n_before:]):
+                    rep.add(Heading(title))
+                rep.add(Error(title, msg))
+                errors.append((key, msg))
+            prog.step()
+    seconds = time.monotonic() - t0
+    if errors:
+        rep.blocks.insert(1, Error("this run", f"{len(errors)} of {len(selected)} sections failed: "
+                                   + "; ".join(k for k, _ in errors) + " (details in each section)."))
+    summary = {"ok": not errors, "errors": {k: m for k, m in errors}, "sections": [k for k, _, _ in selected],
+               "quick": settings.quick, "segments": settings.segments, "tm_list": list(settings.tm_list),
+               "robot_sha256_12": digest, **ctx.summary}
+    write_json(out / "summary.json", summary)
+    md = atomic_write_text(out / "report.md", rep.to_markdown())
+    html_path = atomic_write_text(out / "report.html", rep.to_html(base_dir=out))
+    return RunResult(md, html_path, summary, errors, seconds)
