@@ -12,3 +12,7 @@
 #include <ddscara/core/status.hpp>
 #include <ddscara/core/trajectory.hpp>
 #include <ddscara/core/types.hpp>
+#include <ddscara/core/biquad.hpp>
+#include <ddscara/core/filter_bank.hpp>
+#include <ddscara/core/posture_schedule.hpp>
+#include <ddscara/core/servo.hpp>

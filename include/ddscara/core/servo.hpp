@@ -1,0 +1,527 @@
+#pragma once
+//! Two-axis real-time servo of the seed's control system (Liu et al. 2024, Section III, Fig. 5).
+//!
+//! Per axis, three loops in series:
+//!   position P       v_cmd = Kpp (q_ref − q) + [velocity FF] v_ref,          clamped to ±velocity_command_limit
+//!   velocity PI      i_pi  = Kvp (v_cmd − v) + ∫ Kvi (v_cmd − v) dt,          clamped to ±current_limit
+//!   filter bank      i_fb  = F(θ2)[i_pi]  (low-pass, notch, 2 Bi-Quads, eq. 24, scheduled on θ2)
+//!   + DFF            i_ref = i_fb + [DFF] I_FF,  I_FF = τ(q_ref, v_ref, a_ref) / Kt (eq. 25),
+//!                                                                               clamped to ±current_limit
+//!   current PI (q)   u     = Kcp (i_ref − i) + ∫ Kci (i_ref − i) dt + [decoupling] Ke ω_motor,
+//!                                                                               clamped to ±Vdc/√3 (SVPWM)
+//! The current loop runs every tick at f_cur; the position/velocity loops, the filter bank, its
+//! posture update and the DFF every k-th tick (f_cur / k), holding i_ref in between. q and v are
+//! the link-side angle and rate measured by the motor encoder: q = counts · 2π / (cpr · N), v the
+//! count difference over one outer period. θ2 for the schedules is the measured elbow angle.
+//!
+//! Anti-windup (both PIs): the integrator is clamped to the output limit and does not integrate
+//! while the output is saturated in the direction of the error (conditional integration).
+//!
+//! Protections (latched until reset()): following error |q_ref − q| > limit; measured current
+//! |i| > overcurrent_limit; i²t: E += (i² − Ic²) dt (E ≥ 0) exceeding (Ilim² − Ic²) · i2t_time;
+//! link speed |v| > velocity_limit; any non-finite input; encoder fault (flagged invalid by the
+//! interface or an implausible count jump); bus voltage outside [bus_voltage_min, bus_voltage_max].
+//! While a fault is latched the output is the safe state: zero voltage, zero current reference,
+//! integrators and filters cleared. The output is never NaN.
+//!
+//! Real-time contract: step() is noexcept, allocation-free and takes/returns fixed-size structs.
+//! Configuration is validated in the constructor (throws ConfigError naming field, value, limit).
+
+#include <ddscara/core/biquad.hpp>
+#include <ddscara/core/dynamics.hpp>
+#include <ddscara/core/feedforward.hpp>
+#include <ddscara/core/filter_bank.hpp>
+#include <ddscara/core/posture_schedule.hpp>
+#include <ddscara/core/scara_model.hpp>
+#include <ddscara/core/trajectory.hpp>
+#include <ddscara/core/types.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+#include <string>
+
+namespace ddscara {
+
+//! Gains, limits, filters and encoder of one axis. Velocities are link side; currents q-axis.
+struct AxisServoConfig {
+  // --- position loop
+  double position_gain{60.0};             ///< Kpp [1/s]
+  double velocity_command_limit{15.0};    ///< clamp of v_cmd [rad/s]
+  // --- velocity loop
+  double velocity_gain{10.0};             ///< Kvp [A/(rad/s)]
+  double velocity_integral_gain{600.0};   ///< Kvi [A/rad]
+  double velocity_filter_cutoff{0.0};     ///< 1st-order low-pass on the encoder velocity [Hz], 0 = off
+  FilterBankConfig filters{};             ///< bank on the velocity-PI output (current command)
+  // --- current loop
+  double current_limit{30.0};             ///< clamp of i_pi and i_ref, i²t "peak" current [A]
+  double current_gain{30.0};              ///< Kcp [V/A]
+  double current_integral_gain{4000.0};   ///< Kci [V/(A·s)]
+  double back_emf_constant{1.0};          ///< Ke, motor side [V·s/rad] (= Kt in SI)
+  // --- encoder
+  std::int64_t encoder_counts_per_rev{8388608};  ///< motor-side counts per revolution (23 bit)
+  std::int64_t encoder_max_jump{0};       ///< max |Δcounts| per tick, 0 = 4 × velocity_limit [counts]
+  // --- protections
+  double following_error_limit{0.2};      ///< [rad]
+  double velocity_limit{20.0};            ///< link-side speed trip [rad/s]
+  double overcurrent_limit{37.5};         ///< measured-current trip [A]
+  double continuous_current{15.0};        ///< i²t continuous rating Ic [A]
+  double i2t_time{1.0};                   ///< time allowed at current_limit from cold [s]
+};
+
+//! Servo configuration (both axes), validated at Servo construction.
+struct ServoConfig {
+  double current_loop_rate{20000.0};      ///< f_cur [Hz]
+  int outer_loop_divider{1};              ///< k: position/velocity loops at f_cur / k
+  std::array<AxisServoConfig, kNumJoints> axes{};
+  double bus_voltage_nominal{310.0};      ///< Vdc for design and Python defaults [V]
+  double bus_voltage_min{50.0};           ///< undervoltage trip [V]
+  double bus_voltage_max{420.0};          ///< overvoltage trip [V]
+  double voltage_limit_factor{0.57735026918962576451};  ///< |u_q| <= factor · Vdc (SVPWM 1/√3)
+  bool dff_enabled{true};                 ///< dynamics feedforward, eq. (25)
+  bool velocity_ff_enabled{true};         ///< v_ref added to the velocity command
+  bool back_emf_decoupling{true};         ///< Ke ω added to the voltage
+  bool filters_enabled{true};             ///< master switch of the filter banks
+  double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
+
+  //! Checks every field. Throw = true: throws ConfigError naming field, value and limit.
+  template <bool Throw>
+  bool validate(std::string* why = nullptr) const;
+
+  //! Gains for paper_ddscara() (or any model) by the design rule of docs/servo.md:
+  //! current loop ωc = 2π·1 kHz (Kcp = L ωc, Kci = R ωc, pole-zero cancellation);
+  //! velocity loop ωv = 2π·40 Hz on the link-side inertia at θ2 = 47° (Kvp = J ωv / (N Kt),
+  //! Kvi = Kvp ωv / 4); position loop Kpp = ωv / 4 (10 Hz). Filters: low-pass 1 kHz, and notch /
+  //! Bi-Quads at the seed's resonances (272, 74, 20 Hz at θ2 = 47°, Fig. 13) scheduled on θ2 by
+  //! f(θ2) = f(47°) · sqrt(J(47°) / J(θ2)) (assumption: stiffness constant, load inertia varies).
+  static ServoConfig paper_default(const ScaraModel& model);
+};
+
+//! Servo inputs of one tick.
+struct ServoInput {
+  TrajectorySample setpoint{};                                ///< link-side q [rad], v [rad/s], a [rad/s²]
+  std::array<std::int64_t, kNumJoints> encoder_counts{};      ///< motor-side absolute counts
+  JointVec<> current_q{JointVec<>::Zero()};                   ///< measured q-axis currents [A]
+  double bus_voltage{310.0};                                  ///< DC bus [V]
+  std::array<bool, kNumJoints> encoder_ok{{true, true}};      ///< false = encoder reports an error
+};
+
+//! Fault bits (OR-ed into ServoOutput::faults).
+enum class ServoFault : std::uint32_t {
+  None = 0,
+  FollowingError = 1u << 0,
+  OverCurrent = 1u << 1,
+  I2t = 1u << 2,
+  OverVelocity = 1u << 3,
+  NonFiniteInput = 1u << 4,
+  EncoderFault = 1u << 5,
+  BusVoltage = 1u << 6,
+};
+
+constexpr std::uint32_t operator|(ServoFault a, ServoFault b) noexcept {
+  return static_cast<std::uint32_t>(a) | static_cast<std::uint32_t>(b);
+}
+constexpr bool has_fault(std::uint32_t faults, ServoFault f) noexcept {
+  return (faults & static_cast<std::uint32_t>(f)) != 0u;
+}
+constexpr const char* to_string(ServoFault f) noexcept {
+  switch (f) {
+    case ServoFault::None: return "None";
+    case ServoFault::FollowingError: return "FollowingError";
+    case ServoFault::OverCurrent: return "OverCurrent";
+    case ServoFault::I2t: return "I2t";
+    case ServoFault::OverVelocity: return "OverVelocity";
+    case ServoFault::NonFiniteInput: return "NonFiniteInput";
+    case ServoFault::EncoderFault: return "EncoderFault";
+    case ServoFault::BusVoltage: return "BusVoltage";
+  }
+  return "Unknown";
+}
+
+//! Servo outputs of one tick.
+struct ServoOutput {
+  JointVec<> voltage_q{JointVec<>::Zero()};          ///< q-axis voltage command [V] (0 in the safe state)
+  JointVec<> current_ref{JointVec<>::Zero()};        ///< q-axis current reference incl. feedforward [A]
+  JointVec<> current_ff{JointVec<>::Zero()};         ///< DFF part, eq. (25) [A]
+  JointVec<> position{JointVec<>::Zero()};           ///< measured link position from the encoder [rad]
+  JointVec<> velocity_estimate{JointVec<>::Zero()};  ///< link side [rad/s]
+  JointVec<> following_error{JointVec<>::Zero()};    ///< q_ref − q [rad]
+  JointVec<> velocity_command{JointVec<>::Zero()};   ///< position-loop output [rad/s]
+  JointVec<> i2t_level{JointVec<>::Zero()};          ///< i²t energy / trip level [-], trips at 1
+  std::uint32_t faults{0};                           ///< OR of ServoFault bits; latched
+  std::array<std::uint32_t, kNumJoints> axis_faults{};  ///< per-axis fault bits
+  bool saturated{false};                             ///< voltage or current clamp active this tick
+  double posture{0.0};                               ///< θ2 used for the filter schedule [rad]
+};
+
+//! The two-axis servo; one step() per current-loop tick.
+class Servo {
+ public:
+  //! Validates config (throws ConfigError) and builds the filter banks.
+  Servo(const ScaraModel& model, const ServoConfig& config);
+
+  //! One current-loop tick (noexcept, allocation-free).
+  ServoOutput step(const ServoInput& in) noexcept;
+  //! Clears integrators, filters, i²t state and latched faults; the next step() takes its encoder
+  //! counts as the velocity reference (no velocity spike). q_link sets the assumed position [rad].
+  void reset(const JointVec<>& q_link) noexcept;
+  double dt() const noexcept { return dt_; }  ///< 1 / current_loop_rate [s]
+  double outer_dt() const noexcept { return dt_ * config_.outer_loop_divider; }  ///< [s]
+  const ServoConfig& config() const noexcept { return config_; }
+  const ScaraModel& model() const noexcept { return model_; }
+  std::uint32_t faults() const noexcept { return faults_; }
+  //! The filter bank of `axis` (its current coefficients, response()).
+  const FilterBank<double>& filter_bank(int axis) const noexcept { return axes_[static_cast<std::size_t>(axis)].bank; }
+  //! Encoder counts → link angle [rad] of `axis`.
+  double counts_to_link(int axis, std::int64_t counts) const noexcept {
+    return static_cast<double>(counts) * rad_per_count_(axis);
+  }
+  //! Link angle [rad] → nearest encoder count of `axis`.
+  std::int64_t link_to_counts(int axis, double q_link) const noexcept {
+    return static_cast<std::int64_t>(std::llround(q_link / rad_per_count_(axis)));
+  }
+
+ private:
+  struct AxisState {
+    explicit AxisState(const FilterBankConfig& c, double fs) : bank(c, fs) {}
+    FilterBank<double> bank;
+    double vel_integral{0.0};       // [A]
+    double cur_integral{0.0};       // [V]
+    double velocity{0.0};           // [rad/s]
+    double velocity_cmd{0.0};       // [rad/s]
+    double current_ref{0.0};        // [A]
+    double current_ff{0.0};         // [A]
+    double i2t{0.0};                // [A²·s]
+    std::int64_t prev_counts{0};    // last tick
+    std::int64_t outer_counts{0};   // last outer update
+    bool ref_saturated{false};
+  };
+  static std::array<AxisState, kNumJoints> make_axes(const ServoConfig& c);
+  void safe_state(ServoOutput* out) noexcept;
+
+  ScaraModel model_;
+  ServoConfig config_;
+  double dt_{5e-5};
+  JointVec<> rad_per_count_{JointVec<>::Ones()};
+  std::array<AxisState, kNumJoints> axes_;
+  std::array<std::int64_t, kNumJoints> max_jump_{};
+  std::uint32_t faults_{0};
+  std::array<std::uint32_t, kNumJoints> axis_faults_{};
+  int tick_{0};
+  bool first_{true};
+};
+
+// ---------------------------------------------------------------------------------------------
+// Implementation
+
+template <bool Throw>
+bool ServoConfig::validate(std::string* why) const {
+  detail::FieldChecker<Throw> c(why);
+  const auto fin = [](double v) { return std::isfinite(v); };
+  c.require(fin(current_loop_rate) && current_loop_rate > 0.0, "ServoConfig.current_loop_rate", current_loop_rate,
+            "> 0 Hz");
+  c.require(outer_loop_divider >= 1 && outer_loop_divider <= 1000, "ServoConfig.outer_loop_divider",
+            outer_loop_divider, "in [1, 1000]");
+  c.require(fin(bus_voltage_nominal) && bus_voltage_nominal > 0.0, "ServoConfig.bus_voltage_nominal",
+            bus_voltage_nominal, "> 0 V");
+  c.require(fin(bus_voltage_min) && bus_voltage_min >= 0.0, "ServoConfig.bus_voltage_min", bus_voltage_min, ">= 0 V");
+  c.require(fin(bus_voltage_max) && bus_voltage_max > bus_voltage_min, "ServoConfig.bus_voltage_max",
+            bus_voltage_max, "> bus_voltage_min (" + std::to_string(bus_voltage_min) + " V)");
+  c.require(fin(voltage_limit_factor) && voltage_limit_factor > 0.0 && voltage_limit_factor <= 1.0,
+            "ServoConfig.voltage_limit_factor", voltage_limit_factor, "in (0, 1] (1/sqrt(3) for SVPWM)");
+  c.require(fin(dff_coulomb_width) && dff_coulomb_width >= 0.0, "ServoConfig.dff_coulomb_width", dff_coulomb_width,
+            ">= 0 rad/s");
+  if (!c.ok()) return false;
+  const double f_outer = current_loop_rate / outer_loop_divider;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const AxisServoConfig& a = axes[static_cast<std::size_t>(i)];
+    const std::string p = "ServoConfig.axes[" + std::to_string(i) + "].";
+    const auto pos = [&](double v, const char* name, const char* unit) {
+      c.require(fin(v) && v > 0.0, p + name, v, std::string("> 0 ") + unit);
+    };
+    const auto nonneg = [&](double v, const char* name, const char* unit) {
+      c.require(fin(v) && v >= 0.0, p + name, v, std::string(">= 0 ") + unit);
+    };
+    nonneg(a.position_gain, "position_gain", "1/s");
+    pos(a.velocity_command_limit, "velocity_command_limit", "rad/s");
+    nonneg(a.velocity_gain, "velocity_gain", "A/(rad/s)");
+    nonneg(a.velocity_integral_gain, "velocity_integral_gain", "A/rad");
+    c.require(fin(a.velocity_filter_cutoff) && a.velocity_filter_cutoff >= 0.0 &&
+                  a.velocity_filter_cutoff < kMaxFilterFrequencyRatio * f_outer,
+              p + "velocity_filter_cutoff", a.velocity_filter_cutoff,
+              ">= 0 Hz and < 0.45 x outer loop rate (" + std::to_string(kMaxFilterFrequencyRatio * f_outer) + " Hz)");
+    pos(a.current_limit, "current_limit", "A");
+    nonneg(a.current_gain, "current_gain", "V/A");
+    nonneg(a.current_integral_gain, "current_integral_gain", "V/(A·s)");
+    nonneg(a.back_emf_constant, "back_emf_constant", "V·s/rad");
+    c.require(a.encoder_counts_per_rev >= 4, p + "encoder_counts_per_rev", static_cast<double>(a.encoder_counts_per_rev),
+              ">= 4 counts/rev");
+    c.require(a.encoder_max_jump >= 0, p + "encoder_max_jump", static_cast<double>(a.encoder_max_jump),
+              ">= 0 counts (0 = derived from velocity_limit)");
+    pos(a.following_error_limit, "following_error_limit", "rad");
+    pos(a.velocity_limit, "velocity_limit", "rad/s");
+    c.require(fin(a.overcurrent_limit) && a.overcurrent_limit >= a.current_limit, p + "overcurrent_limit",
+              a.overcurrent_limit, ">= current_limit (" + std::to_string(a.current_limit) + " A)");
+    c.require(fin(a.continuous_current) && a.continuous_current > 0.0 && a.continuous_current < a.current_limit,
+              p + "continuous_current", a.continuous_current,
+              "> 0 A and < current_limit (" + std::to_string(a.current_limit) + " A)");
+    pos(a.i2t_time, "i2t_time", "s");
+    if (!c.ok()) return false;
+    if (!a.filters.validate<Throw>(f_outer, p + "filters", why)) return false;
+  }
+  return c.ok();
+}
+
+namespace detail {
+//! Link-side inertia seen by axis i at elbow angle θ2 with the other axis free [kg·m²]
+//! (axis 0: M11 + J0 N0²; axis 1: M22 − M12²/M11 + J1 N1²).
+inline double axis_inertia(const ScaraModel& m, int axis, double theta2) {
+  const JointMat<> M = mass_matrix(m, JointVec<>(0.0, theta2));
+  const double N = m.ratio()(axis), J = m.rotor_inertia()(axis) * N * N;
+  if (axis == 0) return M(0, 0) + J;
+  return M(1, 1) - M(0, 1) * M(0, 1) / (M(0, 0) + m.rotor_inertia()(0) * m.ratio()(0) * m.ratio()(0)) + J;
+}
+}  // namespace detail
+
+inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
+  ServoConfig cfg;
+  constexpr double kTwoPi = detail::kTwoPi;
+  const double theta_nom = 47.0 * kTwoPi / 360.0;  // Fig. 13 posture
+  const double wc = kTwoPi * 1000.0;               // current-loop bandwidth [rad/s]
+  const double wv = kTwoPi * 40.0;                 // velocity-loop bandwidth [rad/s]
+  const RobotParams& rp = model.params();
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisServoConfig& a = cfg.axes[static_cast<std::size_t>(i)];
+    const JointParams& jp = rp.joints[static_cast<std::size_t>(i)];
+    const double N = jp.ratio, Kt = jp.torque_constant;
+    const double J = detail::axis_inertia(model, i, theta_nom);
+    a.current_gain = jp.inductance * wc;
+    a.current_integral_gain = jp.resistance * wc;
+    a.back_emf_constant = Kt;
+    a.velocity_gain = J * wv / (N * Kt);
+    a.velocity_integral_gain = a.velocity_gain * wv / 4.0;
+    a.position_gain = wv / 4.0;
+    a.current_limit = jp.peak_current;
+    a.overcurrent_limit = 1.25 * jp.peak_current;
+    a.continuous_current = jp.continuous_current;
+    a.i2t_time = 1.0;
+    a.velocity_limit = 20.0;
+    a.velocity_command_limit = 15.0;
+    a.following_error_limit = 0.2;
+    a.encoder_counts_per_rev = 8388608;
+    // Filter bank: low-pass, notch, two Bi-Quads (Section III-B).
+    FilterBankConfig& fb = a.filters;
+    fb.slots[0].enabled = true;
+    fb.slots[0].type = FilterType::LowPass;
+    fb.slots[0].schedule = PostureSchedule::constant(BiquadParams{kTwoPi * 1000.0, 0.0, kTwoPi * 1000.0, 0.7});
+    struct Res {
+      FilterType type;
+      double f47, xz, xp;
+    };
+    const std::array<Res, 3> res{{{FilterType::Notch, 272.0, 0.0, 0.25},
+                                  {FilterType::Biquad, 74.0, 0.05, 0.3},
+                                  {FilterType::Biquad, 20.0, 0.1, 0.3}}};
+    const double lo = rp.joints[1].position_min, hi = rp.joints[1].position_max;
+    constexpr int kKnots = 9;
+    const double J47 = detail::axis_inertia(model, i, theta_nom);
+    for (std::size_t r = 0; r < res.size(); ++r) {
+      std::array<ScheduleKnot, kKnots> knots{};
+      for (int k = 0; k < kKnots; ++k) {
+        const double th = lo + (hi - lo) * k / (kKnots - 1);
+        const double w = kTwoPi * res[r].f47 * std::sqrt(J47 / detail::axis_inertia(model, i, th));
+        knots[static_cast<std::size_t>(k)] = ScheduleKnot{th, BiquadParams{w, res[r].xz, w, res[r].xp}};
+      }
+      fb.slots[r + 1].enabled = true;
+      fb.slots[r + 1].type = res[r].type;
+      fb.slots[r + 1].schedule = PostureSchedule::pchip(knots);
+    }
+  }
+  return cfg;
+}
+
+inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ServoConfig& c) {
+  c.validate<true>();
+  const double f_outer = c.current_loop_rate / c.outer_loop_divider;
+  return {AxisState(c.axes[0].filters, f_outer), AxisState(c.axes[1].filters, f_outer)};
+}
+
+inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
+    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(config)) {
+  for (int i = 0; i < kNumJoints; ++i) {
+    const AxisServoConfig& a = config_.axes[static_cast<std::size_t>(i)];
+    rad_per_count_(i) = detail::kTwoPi / (static_cast<double>(a.encoder_counts_per_rev) * model_.ratio()(i));
+    std::int64_t jump = a.encoder_max_jump;
+    if (jump == 0) {
+      jump = static_cast<std::int64_t>(std::ceil(4.0 * a.velocity_limit * dt_ / rad_per_count_(i))) + 2;
+    }
+    max_jump_[static_cast<std::size_t>(i)] = jump;
+  }
+  reset(JointVec<>::Zero());
+}
+
+inline void Servo::reset(const JointVec<>& q_link) noexcept {
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisState& s = axes_[static_cast<std::size_t>(i)];
+    s.bank.reset(0.0);
+    s.bank.update(q_link(1));
+    s.vel_integral = s.cur_integral = s.velocity = s.velocity_cmd = 0.0;
+    s.current_ref = s.current_ff = s.i2t = 0.0;
+    s.prev_counts = s.outer_counts = std::isfinite(q_link(i)) ? link_to_counts(i, q_link(i)) : 0;
+    s.ref_saturated = false;
+  }
+  faults_ = 0;
+  axis_faults_ = {};
+  tick_ = 0;
+  first_ = true;
+}
+
+inline void Servo::safe_state(ServoOutput* out) noexcept {
+  for (auto& s : axes_) {
+    s.vel_integral = s.cur_integral = 0.0;
+    s.current_ref = s.current_ff = 0.0;
+    s.bank.reset(0.0);
+  }
+  out->voltage_q.setZero();
+  out->current_ref.setZero();
+  out->current_ff.setZero();
+  out->velocity_command.setZero();
+}
+
+inline ServoOutput Servo::step(const ServoInput& in) noexcept {
+  ServoOutput out;
+  const ServoConfig& c = config_;
+  std::uint32_t f = 0;
+  std::array<std::uint32_t, kNumJoints> af{};
+  const auto trip = [&](int axis, ServoFault bit) {
+    f |= static_cast<std::uint32_t>(bit);
+    if (axis >= 0) af[static_cast<std::size_t>(axis)] |= static_cast<std::uint32_t>(bit);
+  };
+
+  // --- inputs
+  const TrajectorySample& sp = in.setpoint;
+  const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite();
+  for (int i = 0; i < kNumJoints; ++i) {
+    if (!std::isfinite(in.current_q(i)) || !sp_finite) trip(i, ServoFault::NonFiniteInput);
+  }
+  if (!std::isfinite(in.bus_voltage)) trip(-1, ServoFault::NonFiniteInput);
+  else if (in.bus_voltage < c.bus_voltage_min || in.bus_voltage > c.bus_voltage_max) trip(-1, ServoFault::BusVoltage);
+
+  // --- encoder
+  JointVec<> q;
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisState& s = axes_[static_cast<std::size_t>(i)];
+    const std::int64_t cnt = in.encoder_counts[static_cast<std::size_t>(i)];
+    if (first_) s.prev_counts = s.outer_counts = cnt;
+    const std::int64_t jump = cnt - s.prev_counts;
+    if (!in.encoder_ok[static_cast<std::size_t>(i)] || jump > max_jump_[static_cast<std::size_t>(i)] ||
+        jump < -max_jump_[static_cast<std::size_t>(i)])
+      trip(i, ServoFault::EncoderFault);
+    s.prev_counts = cnt;
+    q(i) = counts_to_link(i, cnt);
+  }
+  first_ = false;
+  out.position = q;
+  out.posture = q(1);
+
+  // --- outer loops (position P, velocity PI, filter bank, DFF) every k-th tick
+  const bool outer = tick_ == 0;
+  tick_ = (tick_ + 1) % c.outer_loop_divider;
+  const double Td = dt_ * c.outer_loop_divider;
+  JointVec<> i_ff = JointVec<>::Zero();
+  if (outer && c.dff_enabled && sp_finite) {
+    i_ff = feedforward_current<double>(model_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
+    if (!i_ff.allFinite()) i_ff.setZero();
+  }
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisState& s = axes_[static_cast<std::size_t>(i)];
+    const AxisServoConfig& a = c.axes[static_cast<std::size_t>(i)];
+    const double e_q = sp_finite ? sp.q(i) - q(i) : 0.0;
+    out.following_error(i) = e_q;
+    if (std::abs(e_q) > a.following_error_limit) trip(i, ServoFault::FollowingError);
+    if (outer) {
+      const std::int64_t cnt = in.encoder_counts[static_cast<std::size_t>(i)];
+      const double v_raw = static_cast<double>(cnt - s.outer_counts) * rad_per_count_(i) / Td;
+      s.outer_counts = cnt;
+      if (a.velocity_filter_cutoff > 0.0) {
+        const double alpha = 1.0 - std::exp(-detail::kTwoPi * a.velocity_filter_cutoff * Td);
+        s.velocity += alpha * (v_raw - s.velocity);
+      } else {
+        s.velocity = v_raw;
+      }
+      if (std::abs(s.velocity) > a.velocity_limit) trip(i, ServoFault::OverVelocity);
+      // Position P + velocity feedforward.
+      double v_cmd = a.position_gain * e_q + (c.velocity_ff_enabled && sp_finite ? sp.v(i) : 0.0);
+      v_cmd = std::clamp(v_cmd, -a.velocity_command_limit, a.velocity_command_limit);
+      s.velocity_cmd = v_cmd;
+      // Velocity PI with clamp + conditional integration.
+      const double e_v = v_cmd - s.velocity;
+      const double p_term = a.velocity_gain * e_v;
+      double i_pi = p_term + s.vel_integral;
+      const bool sat_hi = i_pi >= a.current_limit || s.ref_saturated;
+      const bool sat_lo = i_pi <= -a.current_limit || s.ref_saturated;
+      if (!((sat_hi && e_v > 0.0) || (sat_lo && e_v < 0.0))) {
+        s.vel_integral += a.velocity_integral_gain * e_v * Td;
+        s.vel_integral = std::clamp(s.vel_integral, -a.current_limit, a.current_limit);
+      }
+      i_pi = std::clamp(p_term + s.vel_integral, -a.current_limit, a.current_limit);
+      // Filter bank on the current command, scheduled on the measured θ2.
+      double i_fb = i_pi;
+      if (c.filters_enabled) {
+        s.bank.update(q(1));
+        i_fb = s.bank.step(i_pi);
+      }
+      s.current_ff = i_ff(i);
+      const double i_ref = i_fb + s.current_ff;
+      s.current_ref = std::clamp(i_ref, -a.current_limit, a.current_limit);
+      s.ref_saturated = s.current_ref != i_ref;
+    }
+    out.velocity_estimate(i) = s.velocity;
+    out.velocity_command(i) = s.velocity_cmd;
+    out.current_ff(i) = s.current_ff;
+    out.current_ref(i) = s.current_ref;
+    if (s.ref_saturated) out.saturated = true;
+  }
+
+  // --- current loop every tick
+  const double v_max = (std::isfinite(in.bus_voltage) ? std::max(in.bus_voltage, 0.0) : 0.0) * c.voltage_limit_factor;
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisState& s = axes_[static_cast<std::size_t>(i)];
+    const AxisServoConfig& a = c.axes[static_cast<std::size_t>(i)];
+    const double i_meas = std::isfinite(in.current_q(i)) ? in.current_q(i) : 0.0;
+    if (std::abs(i_meas) > a.overcurrent_limit) trip(i, ServoFault::OverCurrent);
+    // i²t against the continuous rating.
+    const double Ic2 = a.continuous_current * a.continuous_current;
+    const double E_max = (a.current_limit * a.current_limit - Ic2) * a.i2t_time;
+    s.i2t = std::max(0.0, s.i2t + (i_meas * i_meas - Ic2) * dt_);
+    out.i2t_level(i) = s.i2t / E_max;
+    if (s.i2t > E_max) trip(i, ServoFault::I2t);
+    const double e_i = s.current_ref - i_meas;
+    const double omega_motor = s.velocity * model_.ratio()(i);
+    const double u_dec = c.back_emf_decoupling ? a.back_emf_constant * omega_motor : 0.0;
+    const double p_term = a.current_gain * e_i;
+    const double u_unclamped = p_term + s.cur_integral + u_dec;
+    const bool sat_hi = u_unclamped >= v_max, sat_lo = u_unclamped <= -v_max;
+    if (!((sat_hi && e_i > 0.0) || (sat_lo && e_i < 0.0))) {
+      s.cur_integral += a.current_integral_gain * e_i * dt_;
+      s.cur_integral = std::clamp(s.cur_integral, -v_max, v_max);
+    }
+    const double u = p_term + s.cur_integral + u_dec;
+    const double u_c = std::clamp(u, -v_max, v_max);
+    if (u_c != u) out.saturated = true;
+    out.voltage_q(i) = u_c;
+  }
+
+  // --- faults latch; safe state; never NaN out
+  if (!out.voltage_q.allFinite() || !out.current_ref.allFinite()) trip(-1, ServoFault::NonFiniteInput);
+  faults_ |= f;
+  for (int i = 0; i < kNumJoints; ++i) axis_faults_[static_cast<std::size_t>(i)] |= af[static_cast<std::size_t>(i)];
+  out.faults = faults_;
+  out.axis_faults = axis_faults_;
+  if (faults_ != 0u) safe_state(&out);
+  if (!out.velocity_estimate.allFinite()) out.velocity_estimate.setZero();
+  if (!out.following_error.allFinite()) out.following_error.setZero();
+  return out;
+}
+
+}  // namespace ddscara
