@@ -1,0 +1,1 @@
+ddscara_add_benchmark(core_bench core_bench.cpp)
