@@ -323,18 +323,30 @@ inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
                                   {FilterType::Biquad, 74.0, 0.05, 0.3},
                                   {FilterType::Biquad, 20.0, 0.1, 0.3}}};
     const double lo = rp.joints[1].position_min, hi = rp.joints[1].position_max;
-    constexpr int kKnots = 9;
+    // Knots: 9 evenly spaced over the elbow range, plus the measured posture 47° (replacing a
+    // grid point closer than 1/4 of the spacing).
+    constexpr int kGrid = 9;
+    std::array<double, kGrid + 1> th{};
+    int nk = 0;
+    for (int k = 0; k < kGrid; ++k) {
+      const double t = lo + (hi - lo) * k / (kGrid - 1);
+      if (std::abs(t - theta_nom) < 0.25 * (hi - lo) / (kGrid - 1)) continue;
+      if (nk > 0 && th[static_cast<std::size_t>(nk - 1)] < theta_nom && t > theta_nom && theta_nom > lo && theta_nom < hi)
+        th[static_cast<std::size_t>(nk++)] = theta_nom;
+      th[static_cast<std::size_t>(nk++)] = t;
+    }
     const double J47 = detail::axis_inertia(model, i, theta_nom);
     for (std::size_t r = 0; r < res.size(); ++r) {
-      std::array<ScheduleKnot, kKnots> knots{};
-      for (int k = 0; k < kKnots; ++k) {
-        const double th = lo + (hi - lo) * k / (kKnots - 1);
-        const double w = kTwoPi * res[r].f47 * std::sqrt(J47 / detail::axis_inertia(model, i, th));
-        knots[static_cast<std::size_t>(k)] = ScheduleKnot{th, BiquadParams{w, res[r].xz, w, res[r].xp}};
+      std::array<ScheduleKnot, kGrid + 1> knots{};
+      for (int k = 0; k < nk; ++k) {
+        const double t = th[static_cast<std::size_t>(k)];
+        const double w = kTwoPi * res[r].f47 * std::sqrt(J47 / detail::axis_inertia(model, i, t));
+        knots[static_cast<std::size_t>(k)] = ScheduleKnot{t, BiquadParams{w, res[r].xz, w, res[r].xp}};
       }
       fb.slots[r + 1].enabled = true;
       fb.slots[r + 1].type = res[r].type;
-      fb.slots[r + 1].schedule = PostureSchedule::pchip(knots);
+      fb.slots[r + 1].schedule =
+          PostureSchedule::pchip(std::span<const ScheduleKnot>(knots.data(), static_cast<std::size_t>(nk)));
     }
   }
   return cfg;
