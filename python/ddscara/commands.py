@@ -26,12 +26,9 @@ def _dd() -> Any:
 
 
 def time_grid(duration: float, rate: float) -> np.ndarray:
-    """Samples 0, 1/rate, ... up to and including ``duration`` [s]."""
-    n = int(math.floor(duration * rate + 1e-9))
-    t = np.arange(n + 1, dtype=float) / rate
-    if duration - t[-1] > 1e-12:
-        t = np.append(t, duration)
-    return t
+    """Uniform samples from 0 to ``duration`` [s] inclusive, spaced at most 1/rate."""
+    n = max(int(math.ceil(duration * rate - 1e-9)), 1)
+    return np.linspace(0.0, duration, n + 1)
 
 
 def current_stats(robot: Any, traj: Any, n: int = 20001) -> dict[str, np.ndarray]:

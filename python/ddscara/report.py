@@ -119,7 +119,7 @@ class Report:
     # -------------------------------------------------------------------- HTML
     def to_html(self, base_dir: Optional[Path] = None) -> str:
         """A self-contained HTML page; figures under ``base_dir`` are embedded as data URIs."""
-        body: list[str] = [f"<h1>{html.escape(self.title)}</h1>"]
+        body: list[str] = []
         toc: list[str] = []
         n_sec = 0
         for b in self.blocks:
@@ -161,11 +161,12 @@ class Report:
             elif isinstance(b, DataLinks):
                 links = ", ".join(f'<a href="{html.escape(p)}"><code>{html.escape(p)}</code></a>' for p in b.paths)
                 body.append(f'<p class="data">Data: {links}</p>')
-        nav = f'<nav><b>Contents</b><ol>{"".join(toc)}</ol></nav>' if toc else ""
+        nav = f'<nav><b>Contents</b><ul>{"".join(toc)}</ul></nav>' if toc else ""
         return (
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
             f"<title>{html.escape(self.title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n<main>\n"
+            + f"<h1>{html.escape(self.title)}</h1>\n"
             + nav
             + "\n"
             + "\n".join(body)
@@ -181,7 +182,7 @@ h1{font-size:28px;margin:8px 0 4px;color:#14213d}
 h2{font-size:21px;margin:36px 0 8px;padding-top:8px;border-top:2px solid #e3e7ee;color:#14213d}
 h3{font-size:17px;margin:20px 0 6px}
 nav{background:#f0f3f8;border-radius:6px;padding:8px 16px;margin:12px 0 8px;font-size:14px}
-nav ol{margin:4px 0;padding-left:22px;columns:2}
+nav ul{margin:4px 0;padding-left:4px;columns:2;list-style:none}
 nav a{color:#24508f;text-decoration:none}
 table{border-collapse:collapse;margin:10px 0 14px;font-size:14px;font-variant-numeric:tabular-nums}
 caption{caption-side:top;text-align:left;font-style:italic;padding-bottom:4px;color:#445}
@@ -210,6 +211,7 @@ def _md_alt(s: str) -> str:
 
 def _inline_html(s: str) -> str:
     t = html.escape(str(s), quote=False)
+    t = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", r'<a href="\2">\1</a>', t)
     t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
     t = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
     t = re.sub(r"(?<![*\w])\*([^*\s][^*]*)\*(?![*\w])", r"<i>\1</i>", t)
