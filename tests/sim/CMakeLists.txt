@@ -1,0 +1,7 @@
+set(DDSCARA_SIM_TESTS plant_test.cpp)
+foreach(src closed_loop_test.cpp frequency_response_test.cpp)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
+    list(APPEND DDSCARA_SIM_TESTS ${src})
+  endif()
+endforeach()
+ddscara_add_gtest(sim_tests ${DDSCARA_SIM_TESTS} LIBS ddscara_sim)
