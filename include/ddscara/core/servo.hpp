@@ -319,9 +319,13 @@ inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
       FilterType type;
       double f47, xz, xp;
     };
+    // Depths ξz/ξp: full notch at 272 Hz, −12 dB at 74 Hz, −6 dB at 20 Hz. The 20 Hz mode lies
+    // below the 40 Hz velocity crossover, so its Bi-Quad is kept shallow and broad: deeper
+    // (−9.5 dB, ξp = 0.3) splits the crossover and leaves ~25° phase margin on a rigid arm,
+    // this choice keeps one crossover at ~35 Hz with ~70° (docs/servo.md).
     const std::array<Res, 3> res{{{FilterType::Notch, 272.0, 0.0, 0.25},
-                                  {FilterType::Biquad, 74.0, 0.05, 0.3},
-                                  {FilterType::Biquad, 20.0, 0.1, 0.3}}};
+                                  {FilterType::Biquad, 74.0, 0.05, 0.2},
+                                  {FilterType::Biquad, 20.0, 0.2, 0.4}}};
     const double lo = rp.joints[1].position_min, hi = rp.joints[1].position_max;
     // Knots: 9 evenly spaced over the elbow range, plus the measured posture 47° (replacing a
     // grid point closer than 1/4 of the spacing).
