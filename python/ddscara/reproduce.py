@@ -31,6 +31,8 @@ from . import plotting as pl
 from .io import atomic_write_text, write_csv, write_json, write_rows_csv
 from .progress import Progress
 from .report import DataLinks, Error, Figure, Heading, Note, Paragraph, Report, Table
+from . import simtools as st
+from .simtools import MissingApiError
 
 DEG = math.pi / 180.0
 
@@ -70,9 +72,6 @@ SEED: dict[str, Any] = {
     "square_rest": 0.1,
 }
 
-
-class MissingApiError(RuntimeError):
-    """A section needs a part of the extension module that this build does not contain."""
 
 
 @dataclass
@@ -189,9 +188,9 @@ def with_ratio(dd: Any, robot: Any, N: float) -> Any:
 
 def sample(traj: Any, n: int = 801) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(t, q, v, a) of a trajectory on n uniform samples over its duration."""
-    t = np.linspace(0.0, float(traj.duration), n)
-    q, v, a = traj.sample(t)
-    return t, np.asarray(q), np.asarray(v), np.asarray(a)
+    import ddscara as dd  # noqa: PLC0415
+
+    return st.sample(dd, traj, n)
 
 
 def currents(robot: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -326,11 +325,8 @@ def section_table2_scurve(ctx: Context, rep: Report) -> None:
 
 def _plan(ctx: Context, robot: Any, q0: npt.ArrayLike, q1: npt.ArrayLike, tm: float) -> Any:
     plan = ctx.dd.plan_ptp(robot, np.asarray(q0, float), np.asarray(q1, float), tm, segments=ctx.settings.segments)
-    status = attr(plan, "status")
-    ok_names = ("solved", "converged", "ok", "success", "acceptable")
-    sname = str(getattr(status, "name", status)).lower()
-    if not any(k in sname for k in ok_names) and not (isinstance(status, (int, np.integer)) and int(status) == 0):
-        raise RuntimeError(f"planner returned status {status} for tm = {tm} s")
+    if not bool(attr(plan, "ok")):
+        raise RuntimeError(f"planner returned status {plan.status} ({getattr(plan, 'message', '')}) for tm = {tm} s")
     return plan
 
 
@@ -352,7 +348,7 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
     for label, rob in (("DDSCARA", ctx.robot), ("Reducer", red)):
         plan = _plan(ctx, rob, qA, qB, tm)
         loss_dcm = np.asarray(attr(plan, "loss_per_axis"), float)
-        traj_dcm = attr(plan, "trajectory")
+        traj_dcm = st.as_trajectory(dd, attr(plan, "trajectory"))
         # Independent re-evaluation of the planned trajectory by the copper-loss evaluator (eq. 29).
         loss_eval = np.asarray(dd.copper_loss(rob, traj_dcm))
         traj_s, loss_s = ctx.cache[("scurve", label)]
@@ -442,38 +438,315 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
 
 
 # ----------------------------------------------------------------------------- servo/sim helpers
-def servo_plant(ctx: Context) -> tuple[Any, Any]:
-    """The servo and plant configurations of the run (paper defaults for the robot)."""
+def servo_plant(ctx: Context, *, dff: bool = True, filters: bool = True) -> tuple[Any, Any]:
+    """Paper-default servo (with the given switches) and plant configurations for the robot."""
     dd = ctx.dd
-    if "servo" not in ctx.cache:
-        ctx.require("ServoConfig.paper_default", "PlantConfig.paper_default")
-        ctx.cache["servo"] = dd.ServoConfig.paper_default(ctx.robot)
-        ctx.cache["plant"] = dd.PlantConfig.paper_default(ctx.robot)
-    return ctx.cache["servo"], ctx.cache["plant"]
+    servo = st.paper_servo(dd, ctx.robot, dff=dff, filters=filters)
+    if "plant" not in ctx.cache:
+        ctx.cache["plant"] = st.paper_plant(dd, ctx.robot)
+    return servo, ctx.cache["plant"]
+
+
+def _check_faults(log: st.SimLog, what: str) -> None:
+    txt = st.faults_text(log.faults)
+    if txt:
+        raise RuntimeError(f"the servo faulted during {what}: {txt}")
 
 
 # ----------------------------------------------------------------------------- section 4
-def section_bode(ctx: Context, rep: Report) -> None:  # filled in when the simulator lands
+def section_bode(ctx: Context, rep: Report) -> None:
     """Fig. 13: open-loop Bode of axis 0 at θ2 = 47°, without and with the scheduled filters."""
+    dd, s = ctx.dd, ctx.settings
     rep.add(Heading("4. Resonances and filters: Bode plot of axis 0 at θ2 = 47° (Fig. 13)"))
     ctx.require("frequency_response", "ServoConfig.paper_default", "PlantConfig.paper_default")
-    raise MissingApiError("section not wired yet")
+    th2 = SEED["bode_theta2_deg"] * DEG
+    f = np.logspace(np.log10(s.bode_fmin), np.log10(s.bode_fmax), s.bode_points)
+    servo_off, plant = servo_plant(ctx, filters=False)
+    servo_on, _ = servo_plant(ctx, filters=True)
+    off = st.frequency_response(dd, ctx.robot, servo_off, plant, th2, 0, f)
+    on = st.frequency_response(dd, ctx.robot, servo_on, plant, th2, 0, f)
+    peaks = st.resonance_peaks(off.f, off.mag_db)
+    write_csv(ctx.path("fig13_bode.csv"),
+              ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_filters_dB", "phase_filters_deg"],
+              [off.f, off.mag_db, off.phase_deg, np.interp(off.f, on.f, on.mag_db), np.interp(off.f, on.f, on.phase_deg)])
+    above = on.f > (on.crossover_hz * 1.5 if np.isfinite(on.crossover_hz) else 0.0)
+    hf = {"max_mag_above_crossover_dB": float(on.mag_db[above].max()) if above.any() else float("nan"),
+          "max_mag_above_300Hz_dB": float(on.mag_db[on.f > 300].max()) if (on.f > 300).any() else float("nan")}
+    res = {"theta2_deg": SEED["bode_theta2_deg"], "axis": 0,
+           "without_filters": {"crossover_Hz": off.crossover_hz, "phase_margin_deg": off.phase_margin_deg,
+                               "gain_margin_dB": off.gain_margin_db},
+           "with_filters": {"crossover_Hz": on.crossover_hz, "phase_margin_deg": on.phase_margin_deg,
+                            "gain_margin_dB": on.gain_margin_db, **hf},
+           "resonance_peaks_Hz_dB": peaks}
+    ctx.summary["bode"] = res
+    write_json(ctx.path("fig13_margins.json"), res)
+    pl.bode(ctx.path("fig13_bode.png"), "Fig. 13: open loop of axis 0 at θ2 = 47°",
+            [("without filters", off.f, off.mag_db, off.phase_deg, "off"),
+             ("with scheduled filters", on.f, on.mag_db, on.phase_deg, "on")],
+            seed_freqs=SEED["bode_resonances_hz"],
+            margins={"without filters": (off.crossover_hz, off.phase_margin_deg),
+                     "with scheduled filters": (on.crossover_hz, on.phase_margin_deg)},
+            mag_lines=[(-20.0, "−20 dB (seed: resonances after filtering)")])
+    rep.add(Paragraph(
+        "Open-loop frequency response of the axis-0 velocity loop (servo PI, filter bank, current loop, compliant-"
+        "joint plant linearized at θ1 = 0, θ2 = 47°) from `frequency_response`, once with the filter banks switched "
+        "off (`filters_enabled = False`) and once with the posture-scheduled notch/Bi-Quad filters of the paper-"
+        f"default servo. {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. Margins are read "
+        "at the last 0 dB crossing."))
+    rows = [["without filters", fmt(off.crossover_hz), fmt(off.phase_margin_deg), fmt(off.gain_margin_db), "–"],
+            ["with filters", fmt(on.crossover_hz), fmt(on.phase_margin_deg), fmt(on.gain_margin_db),
+             fmt(SEED["bode_phase_margin_deg"])]]
+    rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "seed phase margin [deg]"],
+                  rows, "Margins of the axis-0 loop at θ2 = 47°"))
+    seed_f = SEED["bode_resonances_hz"]
+    prow = []
+    for fs in seed_f:
+        if peaks:
+            fp, mp = min(peaks, key=lambda p: abs(math.log10(p[0] / fs)))
+            prow.append([f"{fs:g}", fmt(fp), f"{pct_change(fp, fs):+.0f} %", fmt(mp)])
+        else:
+            prow.append([f"{fs:g}", "–", "–", "–"])
+    rep.add(Table(["seed resonance [Hz]", "nearest computed peak [Hz]", "difference", "peak level [dB]"], prow,
+                  "Resonance peaks of the unfiltered loop"))
+    rep.add(Figure("fig13_bode.png", "Fig. 13 reproduced: magnitude and phase without and with the scheduled "
+                   "filters; dashed lines mark the seed's resonances (20, 73.7, 271.7 Hz), bars the phase margins."))
+    rep.add(DataLinks(["fig13_bode.csv", "fig13_margins.json"]))
+    pm_on, pm_off = on.phase_margin_deg, off.phase_margin_deg
+    rep.add(compare_direction(
+        "adding the filters removes the resonances and leaves the loop stable with a phase margin of about 35°.",
+        bool(np.isfinite(pm_on) and pm_on > 0 and (not np.isfinite(pm_off) or pm_on > pm_off)),
+        f"phase margin {pm_off:.1f}° without filters and {pm_on:.1f}° with them"))
+    if np.isfinite(pm_on):
+        rep.add(compare_value("Phase margin with filters", pm_on, SEED["bode_phase_margin_deg"], "°", rel_tol=0.3))
+    if np.isfinite(hf["max_mag_above_crossover_dB"]):
+        lvl = hf["max_mag_above_crossover_dB"]
+        rep.add(compare_direction(
+            "after filtering, the resonances lie below −20 dB (and everything above 300 Hz below −10 dB).",
+            lvl < -20.0 + 1e-9 or (np.isfinite(hf["max_mag_above_300Hz_dB"]) and hf["max_mag_above_300Hz_dB"] < -10.0
+                                   and lvl < -10.0),
+            f"the filtered loop peaks at {lvl:.1f} dB above 1.5× crossover and at "
+            f"{hf['max_mag_above_300Hz_dB']:.1f} dB above 300 Hz"))
+    for fs, r in zip(seed_f, prow):
+        if r[1] != "–":
+            rep.add(compare_value(f"Resonance near {fs:g} Hz", float(r[1]), fs, "Hz", rel_tol=0.1))
 
 
 # ----------------------------------------------------------------------------- section 5
 def section_dff(ctx: Context, rep: Report) -> None:
     """Fig. 14: closed-loop position error and currents with the DFF off and on."""
+    dd = ctx.dd
     rep.add(Heading("5. Dynamics feedforward off / on (Fig. 14)"))
     ctx.require("simulate", "ServoConfig.paper_default", "PlantConfig.paper_default")
-    raise MissingApiError("section not wired yet")
+    qA, qB, _ = _table2_task(ctx)
+    tm = SEED["table2_tm"]
+    seq = dd.TrajectorySequence()
+    seq.add_move(dd.Trajectory(dd.scurve(qA, qB, tm, alpha=SEED["alpha"], beta=SEED["beta"])))
+    seq.add_rest(SEED["square_rest"])
+    traj = dd.Trajectory(seq)
+    logs: dict[str, st.SimLog] = {}
+    for key, on in (("off", False), ("on", True)):
+        servo, plant = servo_plant(ctx, dff=on)
+        logs[key] = st.run_simulation(dd, ctx.robot, traj, servo, plant)
+        _check_faults(logs[key], f"the DFF-{key} run")
+    ratio = logs["off"].mae_deg / logs["on"].mae_deg
+    res = {key: {"mae_deg": lg.mae_deg.tolist(), "max_error_deg": lg.max_error_deg.tolist(),
+                 "copper_loss_J": lg.copper_loss.tolist(), "peak_current_A": lg.peak_current.tolist()}
+           for key, lg in logs.items()}
+    res["mae_ratio_off_over_on"] = ratio.tolist()
+    ctx.summary["dff"] = res
+    write_json(ctx.path("fig14_dff.json"), res)
+    on_, off_ = logs["on"], logs["off"]
+    t = on_.t
+    i_model = currents(ctx.robot, *sample(traj, len(t))[1:])
+    cols = [t, np.interp(t, off_.t, off_.error[:, 0]), np.interp(t, off_.t, off_.error[:, 1]), on_.error[:, 0],
+            on_.error[:, 1], np.interp(t, off_.t, off_.current[:, 0]), np.interp(t, off_.t, off_.current[:, 1]),
+            on_.current[:, 0], on_.current[:, 1]]
+    write_csv(ctx.path("fig14_dff.csv"), ["t_s", "err0_off_rad", "err1_off_rad", "err0_on_rad", "err1_on_rad",
+                                          "i0_off_A", "i1_off_A", "i0_on_A", "i1_on_A"], cols)
+    tt = np.linspace(0, float(traj.duration), len(i_model))
+    grid = []
+    for ax in (0, 1):
+        grid.append([
+            (f"axis {ax}: position error", "following error [deg]",
+             [pl.Series(off_.t, np.degrees(off_.error[:, ax]), "DFF off", "off"),
+              pl.Series(on_.t, np.degrees(on_.error[:, ax]), "DFF on", "on")]),
+            (f"axis {ax}: current", f"current i{ax + 1} [A]",
+             [pl.Series(off_.t, off_.current[:, ax], "DFF off", "off", width=1.0),
+              pl.Series(on_.t, on_.current[:, ax], "DFF on", "on", width=1.0),
+              pl.Series(tt, i_model[:, ax], "model τ/Kt (eq. 25)", "ref", "--", 1.0)]),
+        ])
+    notes = [[f"MAE off {off_.mae_deg[ax]:.3g}°, on {on_.mae_deg[ax]:.3g}° (×{ratio[ax]:.1f})", ""] for ax in (0, 1)]
+    pl.panels(ctx.path("fig14_dff.png"), "Fig. 14: A → B (S-curve, tm = 0.4 s) in closed loop, DFF off vs on",
+              grid, notes=notes)
+    rep.add(Paragraph(
+        "The A → B move of Table 2 (S-curve, 0.4 s, then a 0.1 s rest) run in closed loop by `simulate` with the "
+        "paper-default servo and plant, once with the dynamics feedforward (eq. 25) switched off and once on; "
+        "velocity feedforward stays on in both runs."))
+    rep.add(Table(["DFF", "MAE axis 0 [deg]", "MAE axis 1 [deg]", "max error axis 0 [deg]", "max error axis 1 [deg]",
+                   "peak current axis 0 [A]", "peak current axis 1 [A]"],
+                  [[k, fmt(lg.mae_deg[0]), fmt(lg.mae_deg[1]), fmt(lg.max_error_deg[0]), fmt(lg.max_error_deg[1]),
+                    fmt(lg.peak_current[0]), fmt(lg.peak_current[1])] for k, lg in logs.items()],
+                  "Closed-loop tracking with and without the DFF"))
+    rep.add(Figure("fig14_dff.png", "Fig. 14 reproduced: following error (left) and current (right) of both axes."))
+    rep.add(DataLinks(["fig14_dff.csv", "fig14_dff.json"]))
+    rep.add(compare_direction("the DFF lowers the position error about ten times (Fig. 14).", bool(np.all(ratio > 1.0)),
+                              f"the MAE falls by a factor {ratio[0]:.1f} on axis 0 and {ratio[1]:.1f} on axis 1"))
+    rep.add(compare_value("Error reduction by the DFF (axis 0 MAE ratio)", float(ratio[0]), SEED["dff_error_ratio"],
+                          "×", rel_tol=0.5))
 
 
 # ----------------------------------------------------------------------------- section 6
 def section_square(ctx: Context, rep: Report) -> None:
     """Figs. 16-20 and Table 6: the square task in closed loop, S-curve vs DCM, several tm."""
+    dd, s = ctx.dd, ctx.settings
     rep.add(Heading("6. Square task in closed loop, S-curve vs DCM (Figs. 16–20, Table 6)"))
-    ctx.require("simulate", "plan_ptp", "ServoConfig.paper_default", "PlantConfig.paper_default")
-    raise MissingApiError("section not wired yet")
+    ctx.require("simulate", "plan_sequence", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    servo, plant = servo_plant(ctx)
+    runs: dict[tuple[str, float], st.SimLog] = {}
+    planned: dict[tuple[str, float], np.ndarray] = {}
+    corners = None
+    for tm in s.tm_list:
+        task = st.square_trajectories(dd, ctx.robot, tm, s.segments, rest=SEED["square_rest"],
+                                      alpha=SEED["alpha"], beta=SEED["beta"])
+        corners = task["corners"]
+        planned[("S-curve", tm)] = np.asarray(task["plan"].scurve_loss_per_axis, float)
+        planned[("DCM", tm)] = np.asarray(task["plan"].loss_per_axis, float)
+        for meth, key in (("S-curve", "scurve"), ("DCM", "dcm")):
+            lg = st.run_simulation(dd, ctx.robot, task[key], servo, plant)
+            _check_faults(lg, f"the square task ({meth}, tm = {tm} s)")
+            runs[(meth, tm)] = lg
+            tag = f"{key}_tm{int(round(tm * 1000))}"
+            write_csv(ctx.path(f"square_log_{tag}.csv"),
+                      ["t_s", "q_ref0_rad", "q_ref1_rad", "q0_rad", "q1_rad", "v0_rad_s", "v1_rad_s", "i0_A", "i1_A"],
+                      [lg.t, lg.q_ref[:, 0], lg.q_ref[:, 1], lg.q[:, 0], lg.q[:, 1], lg.v[:, 0], lg.v[:, 1],
+                       lg.current[:, 0], lg.current[:, 1]])
+    assert corners is not None
+    # ---- tables
+    rows6, rows_loss, summary = [], [], {}
+    for tm in s.tm_list:
+        sc, dc = runs[("S-curve", tm)], runs[("DCM", tm)]
+        dec = [-pct_change(dc.mae_deg[k], sc.mae_deg[k]) for k in (0, 1)]
+        loss_s, loss_d = float(sc.copper_loss.sum()), float(dc.copper_loss.sum())
+        red = -pct_change(loss_d, loss_s)
+        summary[f"{tm:g}"] = {"mae_scurve_deg": sc.mae_deg.tolist(), "mae_dcm_deg": dc.mae_deg.tolist(),
+                              "mae_decrease_pct": dec, "loss_scurve_J": sc.copper_loss.tolist(),
+                              "loss_dcm_J": dc.copper_loss.tolist(), "loss_reduction_pct": red,
+                              "planned_loss_scurve_J": planned[("S-curve", tm)].tolist(),
+                              "planned_loss_dcm_J": planned[("DCM", tm)].tolist(),
+                              "peak_current_scurve_A": sc.peak_current.tolist(),
+                              "peak_current_dcm_A": dc.peak_current.tolist()}
+        for meth, lg in (("S-curve", sc), ("DCM", dc)):
+            seed = SEED["table6"].get((meth, tm))
+            for k in (0, 1):
+                seed_dec = SEED["table6_decrease_pct"].get(tm, (None, None))[k] if meth == "DCM" else None
+                rows6.append([f"{meth}", f"axis {k}", f"{tm * 1e3:.0f} ms", fmt(lg.mae_deg[k]),
+                              fmt(seed[k]) if seed else "–", f"{dec[k]:.1f} %" if meth == "DCM" else "–",
+                              f"{seed_dec:.1f} %" if seed_dec is not None else "–"])
+        seed_red = SEED["fig20_loss_reduction_pct"].get(tm)
+        rows_loss.append([f"{tm * 1e3:.0f} ms", fmt(loss_s), fmt(loss_d), f"{red:.1f} %",
+                          f"{seed_red:.1f} %" if seed_red else "–", fmt(float(planned[("S-curve", tm)].sum())),
+                          fmt(float(planned[("DCM", tm)].sum()))])
+    ctx.summary["square"] = {"corners_m": corners.tolist(), "by_tm": summary}
+    write_json(ctx.path("square_summary.json"), ctx.summary["square"])
+    write_rows_csv(ctx.path("table6.csv"), ["method", "axis", "tm_s", "mae_deg", "seed_mae_deg"],
+                   [[m, k, tm, runs[(m, tm)].mae_deg[k], (SEED["table6"].get((m, tm)) or (float("nan"),) * 2)[k]]
+                    for tm in s.tm_list for m in ("S-curve", "DCM") for k in (0, 1)])
+    write_rows_csv(ctx.path("fig20_losses.csv"),
+                   ["tm_s", "loss_scurve_J", "loss_dcm_J", "reduction_pct", "planned_scurve_J", "planned_dcm_J"],
+                   [[tm, runs[("S-curve", tm)].copper_loss.sum(), runs[("DCM", tm)].copper_loss.sum(),
+                     summary[f"{tm:g}"]["loss_reduction_pct"], planned[("S-curve", tm)].sum(),
+                     planned[("DCM", tm)].sum()] for tm in s.tm_list])
+    # ---- figures 16-18 for two motion times (0.3 and 0.4 s when present)
+    show = [tm for tm in s.tm_list if any(abs(tm - x) < 1e-9 for x in (0.3, 0.4))] or list(s.tm_list[:2])
+    for fig, title, fn, ylabel in (
+        ("fig16_currents", "Fig. 16: currents", lambda lg, k: lg.current[:, k], "current i{ax} [A]"),
+        ("fig17_velocities", "Fig. 17: velocities", lambda lg, k: np.degrees(lg.v[:, k]), "velocity θ̇{ax} [deg/s]"),
+        ("fig18_errors", "Fig. 18: position errors", lambda lg, k: np.degrees(lg.error[:, k]),
+         "following error axis {ax0} [deg]"),
+    ):
+        grid, notes = [], []
+        for tm in show:
+            row, nrow = [], []
+            for k in (0, 1):
+                row.append((f"tm = {tm:g} s, axis {k}", ylabel.format(ax=k + 1, ax0=k),
+                            [pl.Series(runs[(m, tm)].t, fn(runs[(m, tm)], k), m, "scurve" if m == "S-curve" else "dcm",
+                                       width=1.1) for m in ("S-curve", "DCM")]))
+                nrow.append(f"MAE S-curve {runs[('S-curve', tm)].mae_deg[k]:.3g}°, DCM {runs[('DCM', tm)].mae_deg[k]:.3g}°"
+                            if fig == "fig18_errors" else "")
+            grid.append(row)
+            notes.append(nrow)
+        pl.panels(ctx.path(f"{fig}.png"), f"{title} of the square task in closed loop, S-curve vs DCM", grid,
+                  notes=notes)
+    tm19 = 0.4 if any(abs(x - 0.4) < 1e-9 for x in s.tm_list) else s.tm_list[0]
+    ser, jser = [], []
+    for m in ("S-curve", "DCM"):
+        lg = runs[(m, tm19)]
+        xy = np.asarray(ctx.robot.forward_kinematics(lg.q_ref))
+        col = "scurve" if m == "S-curve" else "dcm"
+        ser.append(pl.Series(xy[:, 0], xy[:, 1], m, col))
+        jser.append(pl.Series(lg.q_ref[:, 0], lg.q_ref[:, 1], m, col))
+    pl.paths_xy(ctx.path("fig19_paths.png"), f"Fig. 19: square-task paths, tm = {tm19:g} s", ser,
+                points={n: (float(x), float(y)) for n, (x, y) in zip("ABCD", corners)}, reach=reach_annulus(ctx.robot),
+                joint_series=jser)
+    seed20 = {"DCM": [None] * len(s.tm_list), "S-curve": [None] * len(s.tm_list)}
+    pl.grouped_bars(ctx.path("fig20_losses.png"), "Fig. 20: copper loss of the square task (closed-loop currents)",
+                    [f"tm = {tm:g} s" for tm in s.tm_list],
+                    {"S-curve": [runs[("S-curve", tm)].copper_loss.sum() for tm in s.tm_list],
+                     "DCM": [runs[("DCM", tm)].copper_loss.sum() for tm in s.tm_list]}, "copper loss [J]",
+                    seed=seed20, colors={"S-curve": "scurve", "DCM": "dcm"})
+    pl.sweep(ctx.path("table6_mae.png"), "Table 6: mean absolute position error of the square task",
+             [(f"axis {k}", f"MAE axis {k} [deg]",
+               [(m, list(s.tm_list), [runs[(m, tm)].mae_deg[k] for tm in s.tm_list], "scurve" if m == "S-curve" else "dcm")
+                for m in ("S-curve", "DCM")],
+               [(f"seed {m}", [tm for tm in (0.3, 0.4) if (m, tm) in SEED["table6"]],
+                 [SEED["table6"][(m, tm)][k] for tm in (0.3, 0.4) if (m, tm) in SEED["table6"]]) for m in ("S-curve", "DCM")])
+              for k in (0, 1)], "motion time tm [s]")
+    # ---- text
+    rep.add(Paragraph(
+        "The task of Fig. 15: four PTP moves around the square A → B → C → D → A (corners "
+        + ", ".join(f"{n} = ({x:.3f}, {y:.3f}) m" for n, (x, y) in zip("ABCD", corners))
+        + f"), each in tm, each followed by a {SEED['square_rest'] * 1e3:.0f} ms rest; S-curve moves (α = β = 0.2) "
+        f"and DCM moves from `plan_sequence` ({s.segments} segments per move), each run in closed loop by `simulate` "
+        "(paper-default servo with DFF and filters, compliant plant). Losses are eq. (29) applied to the simulated "
+        "currents, as the seed applies it to the measured currents."))
+    rep.add(Table(["method", "axis", "tm", "MAE [deg]", "seed MAE [deg]", "decrease vs S-curve", "seed decrease"],
+                  rows6, "Table 6: mean absolute position error"))
+    rep.add(Table(["tm", "S-curve loss [J]", "DCM loss [J]", "reduction", "seed reduction", "planned S-curve [J]",
+                   "planned DCM [J]"], rows_loss, "Fig. 20: copper loss of the whole square task"))
+    rep.add(Figure("fig20_losses.png", "Fig. 20 reproduced: copper loss from the simulated currents."))
+    rep.add(Figure("table6_mae.png", "Table 6 reproduced: MAE per axis against tm; ◇ the seed's values."))
+    rep.add(Figure("fig16_currents.png", "Fig. 16 reproduced: currents of both axes."))
+    rep.add(Figure("fig17_velocities.png", "Fig. 17 reproduced: velocities of both axes."))
+    rep.add(Figure("fig18_errors.png", "Fig. 18 reproduced: position errors of both axes."))
+    rep.add(Figure("fig19_paths.png", f"Fig. 19 reproduced: reference paths, tm = {tm19:g} s."))
+    rep.add(DataLinks(["table6.csv", "fig20_losses.csv", "square_summary.json"]
+                      + [f"square_log_{k}_tm{int(round(tm * 1000))}.csv" for tm in s.tm_list for k in ("scurve", "dcm")]))
+    reds = [summary[f"{tm:g}"]["loss_reduction_pct"] for tm in s.tm_list]
+    rep.add(compare_direction("the DCM lowers the copper loss at every tm (Fig. 20).", all(r > 0 for r in reds),
+                              "reductions of " + ", ".join(f"{r:.1f} % at {tm:g} s" for r, tm in zip(reds, s.tm_list))))
+    if 0.3 in [round(x, 9) for x in s.tm_list]:
+        rep.add(compare_value("Loss reduction by the DCM at tm = 0.3 s", summary["0.3"]["loss_reduction_pct"],
+                              SEED["fig20_loss_reduction_pct"][0.3], "%"))
+    mae_better = [bool(np.all(runs[("DCM", tm)].mae_deg < runs[("S-curve", tm)].mae_deg)) for tm in s.tm_list]
+    rep.add(compare_direction("the DCM lowers the MAE of both axes (Table 6).", all(mae_better),
+                              "; ".join(f"tm = {tm:g} s: axis 0 {summary[f'{tm:g}']['mae_decrease_pct'][0]:.1f} %, "
+                                        f"axis 1 {summary[f'{tm:g}']['mae_decrease_pct'][1]:.1f} %" for tm in s.tm_list)))
+    for tm in s.tm_list:
+        for m in ("S-curve", "DCM"):
+            if (m, tm) in SEED["table6"]:
+                for k in (0, 1):
+                    rep.add(compare_value(f"MAE axis {k}, {m}, tm = {tm:g} s", float(runs[(m, tm)].mae_deg[k]),
+                                          SEED["table6"][(m, tm)][k], "°", rel_tol=0.5))
+    tms = sorted(s.tm_list)
+    grows = all(runs[("S-curve", a)].mae_deg.sum() >= runs[("S-curve", b)].mae_deg.sum() for a, b in zip(tms, tms[1:]))
+    rep.add(compare_direction("the position error grows as tm shortens.", grows,
+                              "S-curve MAE (sum of axes) " + ", ".join(
+                                  f"{runs[('S-curve', tm)].mae_deg.sum():.3g}° at {tm:g} s" for tm in tms)))
+    ax1 = all(runs[(m, tm)].mae_deg[1] > runs[(m, tm)].mae_deg[0] for m in ("S-curve", "DCM") for tm in s.tm_list)
+    rep.add(compare_direction("the error of axis 1 is consistently higher than that of axis 0.", ax1,
+                              "axis 1 above axis 0 in " + str(sum(runs[(m, tm)].mae_deg[1] > runs[(m, tm)].mae_deg[0]
+                                                                  for m in ("S-curve", "DCM") for tm in s.tm_list))
+                              + f" of {2 * len(s.tm_list)} runs"))
 
 
 SECTIONS: list[tuple[str, str, Callable[[Context, Report], None]]] = [

@@ -1,0 +1,305 @@
+"""Thin adapters between the command line / report and the compiled servo, simulator and planner.
+
+They convert the extension's result objects into plain numpy arrays with fixed names, so the rest
+of the pure-Python layer does not depend on the exact spelling of every bound attribute. When a
+needed piece is absent they raise :class:`MissingApiError` naming it — never a silent default.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+DEG = math.pi / 180.0
+
+
+class MissingApiError(RuntimeError):
+    """A part of the extension module this build does not contain."""
+
+
+def resolve(obj: Any, dotted: str) -> Any:
+    """``obj.a.b.c`` or None."""
+    for part in dotted.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            return None
+    return obj
+
+
+def require(dd: Any, *names: str) -> None:
+    """Raises MissingApiError naming every dotted attribute of ``dd`` that is absent."""
+    missing = [n for n in names if resolve(dd, n) is None]
+    if missing:
+        raise MissingApiError(
+            "this build of the ddscara extension lacks " + ", ".join(f"`ddscara.{n}`" for n in missing)
+            + " (rebuild with the servo/simulator/planner components, see README)")
+
+
+def field(obj: Any, *names: str) -> Any:
+    """The first of ``names`` that ``obj`` has (called if it is a method without arguments)."""
+    for n in names:
+        if hasattr(obj, n):
+            return getattr(obj, n)
+    raise MissingApiError(f"{type(obj).__name__} has none of the attributes {', '.join(names)}")
+
+
+def as_trajectory(dd: Any, traj: Any) -> Any:
+    """Wraps any bound trajectory in ``dd.Trajectory`` (vectorized ``sample``)."""
+    if isinstance(traj, dd.Trajectory):
+        return traj
+    return dd.Trajectory(traj)
+
+
+def sample(dd: Any, traj: Any, n: int = 801) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, q, v, a) of a trajectory at n uniform samples over its duration."""
+    tr = as_trajectory(dd, traj)
+    t = np.linspace(0.0, float(tr.duration), n)
+    q, v, a = tr.sample(t)
+    return t, np.asarray(q), np.asarray(v), np.asarray(a)
+
+
+# ----------------------------------------------------------------------------- simulation
+@dataclass
+class SimLog:
+    """A closed-loop log as arrays (SI units) and its metrics."""
+
+    t: np.ndarray  #: [s], (n,)
+    q_ref: np.ndarray  #: [rad], (n, 2)
+    q: np.ndarray  #: measured link position [rad], (n, 2)
+    v: np.ndarray  #: link velocity [rad/s], (n, 2)
+    current: np.ndarray  #: q-axis current [A], (n, 2)
+    current_ff: Optional[np.ndarray]  #: DFF current [A], (n, 2) or None
+    mae_deg: np.ndarray  #: (2,)
+    max_error_deg: np.ndarray  #: (2,)
+    copper_loss: np.ndarray  #: [J], (2,)
+    peak_current: np.ndarray  #: [A], (2,)
+    rms_current: np.ndarray  #: [A], (2,)
+    faults: Any
+    raw: Any
+
+    @property
+    def error(self) -> np.ndarray:
+        """Following error q_ref - q [rad], (n, 2)."""
+        return self.q_ref - self.q
+
+
+def _arr(log: Any, *names: str, shape2: bool = True) -> Optional[np.ndarray]:
+    for n in names:
+        if hasattr(log, n):
+            a = np.asarray(getattr(log, n), dtype=float)
+            return a
+    return None
+
+
+def to_simlog(log: Any) -> SimLog:
+    """Converts a bound simulation log into a :class:`SimLog`."""
+    t = _arr(log, "t", "time")
+    q_ref = _arr(log, "q_ref", "q_reference", "setpoint_q")
+    q = _arr(log, "q", "q_measured", "position")
+    cur = _arr(log, "current", "current_q", "i_q", "currents")
+    if t is None or q_ref is None or q is None or cur is None:
+        raise MissingApiError("the simulation log lacks t, q_ref, q or current")
+    v = _arr(log, "v", "velocity", "qd", "v_link")
+    if v is None:
+        v = np.gradient(q, t, axis=0)
+    iff = _arr(log, "current_ff", "i_ff", "dff_current")
+    mae = _arr(log, "mae_deg")
+    mae = np.degrees(np.mean(np.abs(q_ref - q), axis=0)) if mae is None else mae
+    mx = _arr(log, "max_error_deg")
+    mx = np.degrees(np.max(np.abs(q_ref - q), axis=0)) if mx is None else mx
+    loss = _arr(log, "copper_loss")
+    peak = _arr(log, "peak_current")
+    peak = np.max(np.abs(cur), axis=0) if peak is None else peak
+    rms = _arr(log, "rms_current")
+    dur = float(t[-1] - t[0]) if len(t) > 1 else 1.0
+    rms = np.sqrt(np.trapezoid(cur**2, t, axis=0) / dur) if rms is None else rms
+    if loss is None:
+        raise MissingApiError("the simulation log lacks copper_loss")
+    return SimLog(t=t, q_ref=q_ref, q=q, v=v, current=cur, current_ff=iff, mae_deg=np.asarray(mae),
+                  max_error_deg=np.asarray(mx), copper_loss=np.asarray(loss), peak_current=np.asarray(peak),
+                  rms_current=np.asarray(rms), faults=getattr(log, "faults", None), raw=log)
+
+
+def faults_text(faults: Any) -> str:
+    """'' when there is no fault, else a readable description."""
+    if faults is None:
+        return ""
+    if isinstance(faults, (int, np.integer)):
+        return "" if int(faults) == 0 else f"fault bits 0x{int(faults):x}"
+    if isinstance(faults, (list, tuple)):
+        return "; ".join(str(f) for f in faults)
+    s = str(faults)
+    return "" if s in ("", "0", "None", "[]", "ServoFault.None") else s
+
+
+def run_simulation(dd: Any, robot: Any, traj: Any, servo: Any, plant: Any) -> SimLog:
+    """``dd.simulate(robot, traj, servo=servo, plant=plant)`` as a :class:`SimLog`."""
+    require(dd, "simulate")
+    log = dd.simulate(robot, traj, servo=servo, plant=plant)
+    return to_simlog(log)
+
+
+def paper_servo(dd: Any, robot: Any, *, dff: bool = True, filters: bool = True) -> Any:
+    """The paper-default servo configuration with the DFF and filter switches set."""
+    require(dd, "ServoConfig.paper_default")
+    s = dd.ServoConfig.paper_default(robot)
+    set_switch(s, dff, "dff_enabled")
+    set_switch(s, filters, "filters_enabled")
+    return s
+
+
+def set_switch(cfg: Any, value: bool, name: str) -> None:
+    """Sets a boolean switch of a bound configuration, loudly if it is not bound."""
+    if not hasattr(cfg, name):
+        raise MissingApiError(f"{type(cfg).__name__}.{name} is not bound")
+    setattr(cfg, name, bool(value))
+
+
+def paper_plant(dd: Any, robot: Any) -> Any:
+    """The paper-default plant configuration."""
+    require(dd, "PlantConfig.paper_default")
+    return dd.PlantConfig.paper_default(robot)
+
+
+# ----------------------------------------------------------------------------- frequency response
+@dataclass
+class Bode:
+    """Open-loop frequency response of one axis at one posture."""
+
+    f: np.ndarray  #: [Hz]
+    mag_db: np.ndarray
+    phase_deg: np.ndarray  #: unwrapped, starting near the low-frequency phase
+    crossover_hz: float
+    phase_margin_deg: float
+    gain_margin_db: float
+    raw: Any
+
+
+def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
+    """(gain crossover [Hz], phase margin [deg], gain margin [dB]) of a loop response L(f).
+
+    Uses the LAST 0 dB crossing (the one that sets stability for a loop with resonances) and
+    linear interpolation in log f; the phase margin is 180° + arg L there (wrapped to (-180, 180]).
+    The gain margin is -|L| in dB at the first -180° phase crossing above... any; inf if none.
+    """
+    mag = 20 * np.log10(np.abs(L))
+    ph = np.unwrap(np.angle(L))
+    above = mag > 0
+    idx = np.nonzero(above[:-1] & ~above[1:])[0]
+    if len(idx) == 0:
+        fc, pm = float("nan"), float("nan")
+    else:
+        k = idx[-1]
+        w = mag[k] / (mag[k] - mag[k + 1])
+        lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
+        fc = 10**lf
+        phc = ph[k] + w * (ph[k + 1] - ph[k])
+        pm = (math.degrees(phc) + 180.0 + 180.0) % 360.0 - 180.0
+    # Gain margin: smallest -|L| [dB] where the phase crosses -180° (mod 360).
+    gm = float("inf")
+    wrapped = (np.degrees(ph) + 180.0) % 360.0 - 180.0  # ∈ [-180, 180)
+    for k in range(len(f) - 1):
+        a, b = wrapped[k], wrapped[k + 1]
+        if abs(a - b) > 180.0:  # a jump through ±180° means the phase crossed -180°
+            m = 0.5 * (mag[k] + mag[k + 1])
+            gm = min(gm, -m) if m > -200 else gm
+    return float(fc), float(pm), float(gm)
+
+
+def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: float, axis: int,
+                       f: np.ndarray) -> Bode:
+    """Open-loop response of ``axis`` at posture ``theta2`` [rad] at the frequencies ``f`` [Hz]."""
+    require(dd, "frequency_response")
+    fr = dd.frequency_response
+    try:
+        res = fr(robot, servo, plant, theta2=theta2, axis=axis, frequencies=np.asarray(f, float))
+    except TypeError:
+        res = fr(robot, servo, plant, theta2=theta2, axis=axis)
+    fo = np.asarray(field(res, "f", "frequency", "frequencies", "f_hz"), dtype=float)
+    L = None
+    for n in ("open_loop", "loop", "L", "response"):
+        if hasattr(res, n):
+            L = np.asarray(getattr(res, n))
+            break
+    if L is None:
+        mag = np.asarray(field(res, "magnitude_db", "mag_db", "open_loop_db"), dtype=float)
+        ph = np.asarray(field(res, "phase_deg", "open_loop_phase_deg"), dtype=float)
+        L = 10 ** (mag / 20) * np.exp(1j * np.radians(ph))
+    if not np.iscomplexobj(L):
+        raise MissingApiError("frequency_response: open-loop response is not complex")
+    fc, pm, gm = margins(fo, L)
+    for n in ("phase_margin_deg", "phase_margin"):
+        if hasattr(res, n) and np.isfinite(float(getattr(res, n))):
+            pm = float(getattr(res, n))
+            break
+    ph = np.degrees(np.unwrap(np.angle(L)))
+    ph -= 360.0 * np.round(ph[0] / 360.0)  # start in (-180, 180]
+    return Bode(fo, 20 * np.log10(np.abs(L)), ph, fc, pm, gm, res)
+
+
+def resonance_peaks(f: np.ndarray, mag_db: np.ndarray, min_prominence_db: float = 3.0,
+                    half_width_decades: float = 0.08) -> list[tuple[float, float]]:
+    """Local maxima of a magnitude curve that stand ``min_prominence_db`` above the lower of the
+    two minima within ±half_width decades: [(f [Hz], magnitude [dB]), ...] by frequency."""
+    lf = np.log10(f)
+    out = []
+    for k in range(1, len(f) - 1):
+        if mag_db[k] >= mag_db[k - 1] and mag_db[k] > mag_db[k + 1]:
+            lo = np.searchsorted(lf, lf[k] - half_width_decades)
+            hi = np.searchsorted(lf, lf[k] + half_width_decades)
+            left = mag_db[lo:k].min() if k > lo else mag_db[k]
+            right = mag_db[k + 1:hi + 1].min() if hi > k else mag_db[k]
+            if mag_db[k] - max(left, right) >= min_prominence_db:
+                out.append((float(f[k]), float(mag_db[k])))
+    return out
+
+
+# ----------------------------------------------------------------------------- square task
+def square_waypoints(dd: Any, robot: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(corner points A, B, C, D [m] (4, 2), joint waypoints [rad] (5, 2): A B C D A) of the square
+    task (Fig. 15), from the simulator's square-task builder."""
+    for name in ("square_task_corners", "square_corners", "SQUARE_CORNERS"):
+        obj = getattr(dd, name, None)
+        if obj is not None:
+            xy = np.asarray(obj(robot) if callable(obj) else obj, dtype=float).reshape(-1, 2)[:4]
+            break
+    else:
+        task = None
+        for name in ("square_task", "make_square_task"):
+            if hasattr(dd, name):
+                task = getattr(dd, name)
+                break
+        if task is None:
+            raise MissingApiError("this build of the ddscara extension lacks the square-task builder "
+                                  "(`ddscara.square_task` / `ddscara.square_task_corners`)")
+        t = task(robot, tm=0.4)
+        xy = np.asarray(field(t, "corners", "corners_xy", "points"), dtype=float).reshape(-1, 2)[:4]
+    q = np.asarray(robot.inverse_kinematics(xy, 1), dtype=float)
+    return xy, np.vstack([q, q[:1]])
+
+
+def square_trajectories(dd: Any, robot: Any, tm: float, segments: int, rest: float = 0.1,
+                        alpha: float = 0.2, beta: float = 0.2) -> dict[str, Any]:
+    """The square task at motion time ``tm``: {'scurve': Trajectory, 'dcm': Trajectory,
+    'plan': the SequencePlan, 'corners': (4, 2) m}. Needs ``dd.plan_sequence``."""
+    require(dd, "plan_sequence")
+    xy, wq = square_waypoints(dd, robot)
+    sp = dd.plan_sequence(robot, [tuple(r) for r in wq], tm, rest=rest, segments=segments, alpha=alpha, beta=beta)
+    ok = getattr(sp, "ok", True)
+    if not ok:
+        raise RuntimeError(f"planning the square task failed at tm = {tm} s: statuses "
+                           f"{[str(s) for s in getattr(sp, 'move_statuses', [])]}")
+    return {"scurve": as_trajectory(dd, sp.scurve), "dcm": as_trajectory(dd, sp.trajectory), "plan": sp,
+            "corners": xy, "waypoints": wq}
+
+
+def scurve_sequence(dd: Any, waypoints: Sequence[np.ndarray], tm: float, rest: float = 0.1,
+                    alpha: float = 0.2, beta: float = 0.2) -> Any:
+    """S-curve moves between joint waypoints, each followed by a rest (core only)."""
+    seq = dd.TrajectorySequence()
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        seq.add_move(dd.Trajectory(dd.scurve(a, b, tm, alpha=alpha, beta=beta)))
+        seq.add_rest(rest)
+    return dd.Trajectory(seq)
