@@ -1,0 +1,152 @@
+// Real-time cost of the servo core per 20 kHz tick: the two-axis Servo::step() with DFF and full
+// filter banks (4 filters per axis, posture update every tick), the filter bank alone, and the DFF
+// alone. Every tick is timed individually with std::chrono::steady_clock; the counters give the
+// median, p99 and max ns per tick and their share of the 50 µs budget. The clock's own overhead is
+// measured by BM_ClockOverhead (same loop, nothing timed) and is included in the other figures.
+// Inputs are replayed from a recorded closed-loop run (rigid arm) so the servo sees realistic,
+// changing data.
+#include <ddscara/core/dynamics.hpp>
+#include <ddscara/core/feedforward.hpp>
+#include <ddscara/core/filter_bank.hpp>
+#include <ddscara/core/presets.hpp>
+#include <ddscara/core/scurve.hpp>
+#include <ddscara/core/servo.hpp>
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+namespace {
+
+using namespace ddscara;  // NOLINT: benchmark TU
+constexpr double kBudgetNs = 50000.0;  // 1 / 20 kHz
+constexpr int kTicks = 20000;          // 1 s of recorded inputs
+
+// A closed-loop run on a rigid arm with R-L motors, recorded as servo inputs.
+std::vector<ServoInput> record_inputs() {
+  const ScaraModel m(paper_ddscara());
+  const ServoConfig c = ServoConfig::paper_default(m);
+  Servo servo(m, c);
+  const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.2, 1.6), 0.8);
+  JointVec<> q = tr.sample(0.0).q, v = JointVec<>::Zero(), i = JointVec<>::Zero();
+  servo.reset(q);
+  std::vector<ServoInput> rec(kTicks);
+  const double T = servo.dt();
+  for (int k = 0; k < kTicks; ++k) {
+    ServoInput& in = rec[static_cast<std::size_t>(k)];
+    in.setpoint = tr.sample(k * T);
+    for (int a = 0; a < kNumJoints; ++a) in.encoder_counts[static_cast<std::size_t>(a)] = servo.link_to_counts(a, q(a));
+    in.current_q = i;
+    const ServoOutput out = servo.step(in);
+    for (int a = 0; a < kNumJoints; ++a) {
+      const JointParams& jp = m.params().joints[static_cast<std::size_t>(a)];
+      const double e = std::exp(-jp.resistance * T / jp.inductance);
+      i(a) = e * i(a) + (1 - e) * (out.voltage_q(a) - jp.torque_constant * v(a)) / jp.resistance;
+    }
+    v += forward_dynamics<double>(m, q, v, m.torque_constant().cwiseProduct(i)) * T;
+    q += v * T;
+  }
+  return rec;
+}
+
+const std::vector<ServoInput>& inputs() {
+  static const std::vector<ServoInput> rec = record_inputs();
+  return rec;
+}
+
+// Runs `tick(k)` once per benchmark iteration, timing each call; sets the counters.
+template <typename F>
+void timed_ticks(benchmark::State& state, F&& tick) {
+  std::vector<double> ns;
+  ns.reserve(1 << 22);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    tick(k);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (ns.size() < ns.capacity()) ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+    k = k + 1 == kTicks ? 0 : k + 1;
+  }
+  if (ns.empty()) return;
+  std::sort(ns.begin(), ns.end());
+  const auto at = [&](double q) { return ns[std::min(ns.size() - 1, static_cast<std::size_t>(q * ns.size()))]; };
+  state.counters["median_ns"] = at(0.5);
+  state.counters["p99_ns"] = at(0.99);
+  state.counters["max_ns"] = ns.back();
+  state.counters["median_budget_pct"] = 100.0 * at(0.5) / kBudgetNs;
+  state.counters["p99_budget_pct"] = 100.0 * at(0.99) / kBudgetNs;
+  state.counters["max_budget_pct"] = 100.0 * ns.back() / kBudgetNs;
+  state.counters["ticks"] = static_cast<double>(ns.size());
+}
+
+void BM_ClockOverhead(benchmark::State& state) {
+  timed_ticks(state, [](std::size_t k) { benchmark::DoNotOptimize(k); });
+}
+BENCHMARK(BM_ClockOverhead);
+
+void BM_ServoStep_DffFullBanks(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;  // replay must not trip
+  Servo servo(m, c);
+  const auto& rec = inputs();
+  servo.reset(rec[0].setpoint.q);
+  std::uint32_t faults = 0;
+  timed_ticks(state, [&](std::size_t k) {
+    if (k == 0) servo.reset(rec[0].setpoint.q);
+    const ServoOutput out = servo.step(rec[k]);
+    faults |= out.faults;
+    benchmark::DoNotOptimize(out);
+  });
+  state.counters["faults"] = faults;
+}
+BENCHMARK(BM_ServoStep_DffFullBanks);
+
+void BM_ServoStep_NoDffNoFilters(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_enabled = false;
+  c.filters_enabled = false;
+  c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;
+  Servo servo(m, c);
+  const auto& rec = inputs();
+  timed_ticks(state, [&](std::size_t k) {
+    if (k == 0) servo.reset(rec[0].setpoint.q);
+    benchmark::DoNotOptimize(servo.step(rec[k]));
+  });
+}
+BENCHMARK(BM_ServoStep_NoDffNoFilters);
+
+template <typename T>
+void BM_FilterBankTwoAxes(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  const ServoConfig c = ServoConfig::paper_default(m);
+  FilterBank<T> b0(c.axes[0].filters, c.current_loop_rate), b1(c.axes[1].filters, c.current_loop_rate);
+  const auto& rec = inputs();
+  timed_ticks(state, [&](std::size_t k) {
+    const double th = rec[k].setpoint.q(1);
+    b0.update(th);
+    b1.update(th);
+    benchmark::DoNotOptimize(b0.step(static_cast<T>(rec[k].current_q(0))));
+    benchmark::DoNotOptimize(b1.step(static_cast<T>(rec[k].current_q(1))));
+  });
+}
+BENCHMARK(BM_FilterBankTwoAxes<double>);
+BENCHMARK(BM_FilterBankTwoAxes<float>);
+
+void BM_Dff(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  const auto& rec = inputs();
+  timed_ticks(state, [&](std::size_t k) {
+    const TrajectorySample& s = rec[k].setpoint;
+    benchmark::DoNotOptimize(feedforward_current<double>(m, s.q, s.v, s.a, 0.01));
+  });
+}
+BENCHMARK(BM_Dff);
+
+}  // namespace
+
+BENCHMARK_MAIN();
