@@ -147,3 +147,207 @@ def plan(args: argparse.Namespace) -> int:
         for f in written:
             out_print(f"wrote {f}")
     return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- simulate
+TRAJ_COLUMNS = ("t_s", "q0_rad", "q1_rad", "v0_rad_s", "v1_rad_s", "a0_rad_s2", "a1_rad_s2")
+
+
+def read_trajectory_csv(path: str) -> dict[str, np.ndarray]:
+    """Reads and checks a trajectory CSV (as written by ``ddscara plan --out``)."""
+    if not Path(path).is_file():
+        raise UserError(f"--trajectory: no such file: {path}")
+    cols = read_csv(path)
+    missing = [c for c in TRAJ_COLUMNS if c not in cols]
+    if missing:
+        raise UserError(f"{path}: missing column(s) {', '.join(missing)} (write it with `ddscara plan --out`)")
+    t = cols["t_s"]
+    if len(t) < 3:
+        raise UserError(f"{path}: needs at least 3 samples, has {len(t)}")
+    dt = np.diff(t)
+    if t[0] != 0.0 or np.any(dt <= 0) or np.max(np.abs(dt - dt.mean())) > 1e-6 * max(dt.mean(), 1e-12) + 1e-9:
+        raise UserError(f"{path}: t_s must start at 0 and be uniformly spaced (as `ddscara plan` writes it)")
+    for c in TRAJ_COLUMNS:
+        if not np.all(np.isfinite(cols[c])):
+            raise UserError(f"{path}: column {c} has non-finite values")
+    return cols
+
+
+def trajectory_from_samples(dd: Any, robot: Any, cols: dict[str, np.ndarray]) -> Any:
+    """A Trajectory through the samples: cubic Hermite positions and rates on the uniform knots
+    (the planner's interpolant class, built from the file's q, v, a)."""
+    require("CollocationTrajectory")
+    t = cols["t_s"]
+    x = np.c_[cols["q0_rad"], cols["q1_rad"], cols["v0_rad_s"], cols["v1_rad_s"]]
+    a = np.c_[cols["a0_rad_s2"], cols["a1_rad_s2"]]
+    tau = np.asarray(robot.motor_torque(x[:, :2], x[:, 2:], a))
+    tau_mid = 0.5 * (tau[:-1] + tau[1:])
+    try:
+        tr = dd.CollocationTrajectory(float(t[-1]), x, a, tau, tau_mid)
+    except TypeError:
+        from .cli import MissingComponent  # noqa: PLC0415
+
+        raise MissingComponent("this build of the ddscara extension cannot build a trajectory from samples "
+                               "(ddscara.CollocationTrajectory(tm, x_knot, a_knot, u_knot, u_mid) is not bound)") from None
+    return dd.Trajectory(tr)
+
+
+def simulate(args: argparse.Namespace) -> int:
+    """``ddscara simulate``."""
+    from . import config as cfgmod  # noqa: PLC0415
+    from . import simtools as st  # noqa: PLC0415
+
+    dd = _dd()
+    robot, label, _ = load_robot(args.robot)
+    cols = read_trajectory_csv(args.trajectory) if args.trajectory else None
+    for opt, p in (("--servo", args.servo), ("--plant", args.plant)):
+        if p is not None and not Path(p).is_file():
+            raise UserError(f"{opt}: no such file: {p}")
+    require("simulate", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    servo = cfgmod.load_servo(robot, args.servo)
+    if args.no_dff:
+        st.set_switch(servo, False, "dff_enabled")
+    plant = cfgmod.load_plant(robot, args.plant)
+    if cols is not None:
+        traj = trajectory_from_samples(dd, robot, cols)
+        what = f"trajectory {args.trajectory}"
+    elif args.method == "scurve":
+        _, wq = st.square_waypoints(dd, robot)
+        traj = st.scurve_sequence(dd, list(wq), args.tm)
+        what = f"square task, S-curve moves, tm = {args.tm:g} s"
+    else:
+        require("plan_sequence")
+        traj = st.square_trajectories(dd, robot, args.tm, args.segments)["dcm"]
+        what = f"square task, DCM moves ({args.segments} segments), tm = {args.tm:g} s"
+    log = st.run_simulation(dd, robot, traj, servo, plant)
+    out = Path(args.out)
+    head = ["t_s", "q_ref0_rad", "q_ref1_rad", "q0_rad", "q1_rad", "v0_rad_s", "v1_rad_s", "i0_A", "i1_A"]
+    cols_out = [log.t, log.q_ref[:, 0], log.q_ref[:, 1], log.q[:, 0], log.q[:, 1], log.v[:, 0], log.v[:, 1],
+                log.current[:, 0], log.current[:, 1]]
+    if log.current_ff is not None:
+        head += ["i_ff0_A", "i_ff1_A"]
+        cols_out += [log.current_ff[:, 0], log.current_ff[:, 1]]
+    write_csv(out / "log.csv", head, cols_out)
+    faults = st.faults_text(log.faults)
+    metrics = {"input": what, "robot": label, "dff": not args.no_dff, "mae_deg": log.mae_deg,
+               "max_error_deg": log.max_error_deg, "copper_loss_J": log.copper_loss,
+               "copper_loss_total_J": float(np.sum(log.copper_loss)), "peak_current_A": log.peak_current,
+               "rms_current_A": log.rms_current, "faults": faults, "duration_s": float(log.t[-1])}
+    write_json(out / "metrics.json", metrics)
+    grid = []
+    for k in (0, 1):
+        grid.append([
+            (f"axis {k}: position", f"θ{k + 1} [deg]",
+             [pl.Series(log.t, np.degrees(log.q_ref[:, k]), "reference", "ref", "--"),
+              pl.Series(log.t, np.degrees(log.q[:, k]), "measured", "scurve")]),
+            (f"axis {k}: following error", "q_ref − q [deg]", [pl.Series(log.t, np.degrees(log.error[:, k]), "", "dcm")]),
+            (f"axis {k}: current", f"i{k + 1} [A]",
+             [pl.Series(log.t, log.current[:, k], "q-axis current", "scurve", width=1.0)]
+             + ([pl.Series(log.t, log.current_ff[:, k], "DFF part", "dcm", "--", 1.0)] if log.current_ff is not None else [])),
+        ])
+    notes = [["", f"MAE {log.mae_deg[k]:.3g}°, max {log.max_error_deg[k]:.3g}°", ""] for k in (0, 1)]
+    pl.panels(out / "simulate.png", f"Closed-loop simulation: {what}", grid, width=15.0, notes=notes)
+    if not args.quiet:
+        out_print(f"{what}: {len(log.t)} samples over {log.t[-1]:.3f} s")
+        out_print(f"MAE: axis 0 {log.mae_deg[0]:.4g}°, axis 1 {log.mae_deg[1]:.4g}°; max error "
+                  f"{log.max_error_deg[0]:.4g}°, {log.max_error_deg[1]:.4g}°")
+        out_print(f"copper loss: {log.copper_loss[0]:.5g} J + {log.copper_loss[1]:.5g} J = "
+                  f"{np.sum(log.copper_loss):.5g} J; peak current {log.peak_current[0]:.4g} A, {log.peak_current[1]:.4g} A")
+        out_print(f"wrote {out / 'log.csv'}, {out / 'metrics.json'}, {out / 'simulate.png'}")
+    if faults:
+        print(f"ddscara simulate: error: the servo faulted: {faults}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- bode
+def bode(args: argparse.Namespace) -> int:
+    """``ddscara bode``."""
+    from . import config as cfgmod  # noqa: PLC0415
+    from . import simtools as st  # noqa: PLC0415
+
+    dd = _dd()
+    robot, _, _ = load_robot(args.robot)
+    j1 = robot.params.joints[1]
+    th2 = args.theta2 * DEG
+    if not (j1.position_min <= th2 <= j1.position_max):
+        raise UserError(f"--theta2 {args.theta2:g}° is outside the elbow's joint limits "
+                        f"[{j1.position_min / DEG:.1f}°, {j1.position_max / DEG:.1f}°]")
+    if args.fmin >= args.fmax:
+        raise UserError(f"--fmin {args.fmin:g} Hz must be below --fmax {args.fmax:g} Hz")
+    for opt, p in (("--servo", args.servo), ("--plant", args.plant)):
+        if p is not None and not Path(p).is_file():
+            raise UserError(f"{opt}: no such file: {p}")
+    require("frequency_response", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    servo_on = cfgmod.load_servo(robot, args.servo)
+    servo_off = cfgmod.load_servo(robot, args.servo)
+    st.set_switch(servo_off, False, "filters_enabled")
+    plant = cfgmod.load_plant(robot, args.plant)
+    f = np.logspace(np.log10(args.fmin), np.log10(args.fmax), args.points)
+    on = st.frequency_response(dd, robot, servo_on, plant, th2, args.axis, f)
+    off = st.frequency_response(dd, robot, servo_off, plant, th2, args.axis, f)
+    peaks = st.resonance_peaks(off.f, off.mag_db)
+    out = Path(args.out)
+    write_csv(out / "bode.csv", ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_filters_dB",
+                                 "phase_filters_deg"],
+              [off.f, off.mag_db, off.phase_deg, np.interp(off.f, on.f, on.mag_db), np.interp(off.f, on.f, on.phase_deg)])
+    m = {"theta2_deg": args.theta2, "axis": args.axis,
+         "without_filters": {"crossover_Hz": off.crossover_hz, "phase_margin_deg": off.phase_margin_deg,
+                             "gain_margin_dB": off.gain_margin_db},
+         "with_filters": {"crossover_Hz": on.crossover_hz, "phase_margin_deg": on.phase_margin_deg,
+                          "gain_margin_dB": on.gain_margin_db},
+         "resonance_peaks_Hz_dB": peaks}
+    write_json(out / "margins.json", m)
+    pl.bode(out / "bode.png", f"Open loop of axis {args.axis} at θ2 = {args.theta2:g}°",
+            [("without filters", off.f, off.mag_db, off.phase_deg, "off"),
+             ("with filters", on.f, on.mag_db, on.phase_deg, "on")],
+            margins={"without filters": (off.crossover_hz, off.phase_margin_deg),
+                     "with filters": (on.crossover_hz, on.phase_margin_deg)})
+    for name, b in (("without filters", off), ("with filters", on)):
+        out_print(f"{name}: crossover {b.crossover_hz:.4g} Hz, phase margin {b.phase_margin_deg:.3g}°, "
+                  f"gain margin {b.gain_margin_db:.3g} dB")
+    out_print("resonance peaks (no filters): " + (", ".join(f"{fp:.4g} Hz ({mp:+.1f} dB)" for fp, mp in peaks) or "none"))
+    out_print(f"wrote {out / 'bode.csv'}, {out / 'margins.json'}, {out / 'bode.png'}")
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- tune-filters
+def parse_grid(text: str) -> np.ndarray:
+    """'A:B:N' [deg] -> N angles [rad] from A to B."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise UserError(f"--theta2 '{text}': expected A:B:N (degrees, degrees, count), e.g. 0:150:11") from None
+    if n < 2 or not (math.isfinite(a) and math.isfinite(b)) or b <= a:
+        raise UserError(f"--theta2 '{text}': need B > A and N >= 2")
+    return np.linspace(a, b, n) * DEG
+
+
+def tune_filters(args: argparse.Namespace) -> int:
+    """``ddscara tune-filters``."""
+    from . import config as cfgmod  # noqa: PLC0415
+
+    dd = _dd()
+    robot, _, _ = load_robot(args.robot)
+    grid = parse_grid(args.theta2)
+    j1 = robot.params.joints[1]
+    if grid[0] < j1.position_min or grid[-1] > j1.position_max:
+        raise UserError(f"--theta2 {args.theta2}: the grid leaves the elbow's joint limits "
+                        f"[{j1.position_min / DEG:.1f}°, {j1.position_max / DEG:.1f}°]")
+    if args.plant is not None and not Path(args.plant).is_file():
+        raise UserError(f"--plant: no such file: {args.plant}")
+    require("tune_filters", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    servo = cfgmod.load_servo(robot, args.servo if Path(args.servo).is_file() else None)
+    plant = cfgmod.load_plant(robot, args.plant)
+    res = dd.tune_filters(robot, servo, plant, theta2_grid=np.asarray(grid))
+    tuned = getattr(res, "servo", getattr(res, "config", res))
+    target = Path(args.output or args.servo)
+    cfgmod.dump_config(tuned, target, header=(
+        "ddscara servo configuration (SI units; field reference: docs/config.md).\n"
+        f"Filters placed by `ddscara tune-filters` on the θ2 grid {args.theta2} deg."))
+    out_print(f"tuned filter schedules on {len(grid)} postures from {np.degrees(grid[0]):g}° to "
+              f"{np.degrees(grid[-1]):g}°; wrote {target}")
+    return EXIT_OK

@@ -1,0 +1,261 @@
+"""Servo and plant configuration files (TOML) on top of the bound configuration objects.
+
+A servo or plant file is read as *changes to the paper defaults for the robot*: the loader starts
+from ``ServoConfig.paper_default(robot)`` / ``PlantConfig.paper_default(robot)`` and applies every
+key of the file to the field of the same name (nested tables for nested structures, arrays of
+tables for per-axis / per-joint lists). Unknown keys and wrongly typed values are errors naming the
+file and the key path; the values themselves are validated by the C++ configuration checks
+(``ConfigError`` naming the field, the value and the limit) when the servo or plant is built.
+
+``dump_servo`` / ``dump_plant`` write every field (a complete, commented-free file that loads back
+to the same configuration); the example files under ``data/`` were produced this way.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from .io import PathLike, atomic_write_text
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[no-redef]
+
+
+class ConfigFileError(ValueError):
+    """A configuration file could not be read or does not match the configuration structure."""
+
+
+_SKIP = {"paper_default", "rigid", "validate"}
+
+
+def public_fields(obj: Any) -> list[str]:
+    """Names of the data attributes of a bound configuration object (no methods, no dunders)."""
+    names = []
+    for n in dir(obj):
+        if n.startswith("_") or n in _SKIP:
+            continue
+        try:
+            v = getattr(obj, n)
+        except Exception:  # noqa: BLE001 - a property that cannot be read is not a field
+            continue
+        if callable(v) and not _is_struct(v):
+            continue
+        names.append(n)
+    return sorted(names)
+
+
+def _is_scalar(v: Any) -> bool:
+    return isinstance(v, (bool, int, float, str, np.integer, np.floating, np.bool_))
+
+
+def _is_struct(v: Any) -> bool:
+    """A bound C++ struct: not a scalar, list, array or enum, and has public fields."""
+    if _is_scalar(v) or isinstance(v, (list, tuple, dict, np.ndarray)) or v is None:
+        return False
+    if hasattr(v, "__members__") or hasattr(type(v), "__members__"):  # pybind11 enum
+        return False
+    return type(v).__module__.startswith("ddscara")
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """Every field of a bound configuration object, recursively, as TOML-ready values."""
+    out: dict[str, Any] = {}
+    for n in public_fields(obj):
+        v = _plain(getattr(obj, n))
+        if v is not None:
+            out[n] = v
+    return out
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v)
+    if isinstance(v, str):
+        return v
+    if hasattr(type(v), "__members__"):
+        return str(getattr(v, "name", v))
+    if isinstance(v, np.ndarray):
+        return [_plain(x) for x in v.tolist()]
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if _is_struct(v):
+        return to_dict(v)
+    return None
+
+
+def apply_dict(obj: Any, data: Mapping[str, Any], source: str, prefix: str = "") -> Any:
+    """Applies ``data`` to ``obj`` field by field; returns ``obj``. Raises ConfigFileError."""
+    known = set(public_fields(obj))
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        if key not in known:
+            raise ConfigFileError(f"{source}: {path}: unknown key (expected one of {', '.join(sorted(known))})")
+        cur = getattr(obj, key)
+        new = _convert(cur, value, source, path)
+        try:
+            setattr(obj, key, new)
+        except (TypeError, AttributeError) as e:
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: {e}") from None
+    return obj
+
+
+def _convert(cur: Any, value: Any, source: str, path: str) -> Any:
+    if isinstance(cur, (bool, np.bool_)):
+        if not isinstance(value, bool):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected true or false")
+        return value
+    if isinstance(cur, (int, np.integer)):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected an integer")
+        return value
+    if isinstance(cur, (float, np.floating)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected a number "
+                                  "(units are fixed, see docs/config.md; do not write them into values)")
+        if not math.isfinite(float(value)):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: must be finite")
+        return float(value)
+    if isinstance(cur, str):
+        if not isinstance(value, str):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected a string")
+        return value
+    if hasattr(type(cur), "__members__"):  # enum by name
+        members = type(cur).__members__
+        if not isinstance(value, str) or value not in members:
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected one of {', '.join(members)}")
+        return members[value]
+    if isinstance(cur, np.ndarray):
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != cur.shape:
+            raise ConfigFileError(f"{source}: {path}: expected {cur.shape[0] if cur.ndim else 1} numbers")
+        return arr
+    if isinstance(cur, (list, tuple)):
+        if not isinstance(value, list):
+            raise ConfigFileError(f"{source}: {path}: expected an array")
+        items = list(cur)
+        if items and _is_struct(items[0]):
+            # Arrays of tables: entries update the existing elements; more entries extend the list
+            # with copies of the last element's type (e.g. more schedule knots).
+            out = []
+            for k, v in enumerate(value):
+                if not isinstance(v, dict):
+                    raise ConfigFileError(f"{source}: {path}[{k}]: expected a table")
+                base = items[k] if k < len(items) else type(items[-1])()
+                out.append(apply_dict(base, v, source, f"{path}[{k}]."))
+            if len(items) and len(out) != len(items) and isinstance(cur, tuple):
+                raise ConfigFileError(f"{source}: {path}: expected exactly {len(items)} entries")
+            return out
+        if items and len(value) != len(items) and isinstance(cur, tuple):
+            raise ConfigFileError(f"{source}: {path}: expected exactly {len(items)} values")
+        return [(_convert(items[min(k, len(items) - 1)], v, source, f"{path}[{k}]") if items else v)
+                for k, v in enumerate(value)]
+    if _is_struct(cur):
+        if not isinstance(value, dict):
+            raise ConfigFileError(f"{source}: {path}: expected a table [{path}]")
+        return apply_dict(cur, value, source, f"{path}.")
+    raise ConfigFileError(f"{source}: {path}: this field cannot be set from a file")
+
+
+def read_toml(path: PathLike) -> dict[str, Any]:
+    """Parses a TOML file; errors name the file and the line."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as e:
+        raise ConfigFileError(f"{p}: cannot read ({e.strerror})") from None
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigFileError(f"{p}: {e}") from None
+
+
+# ----------------------------------------------------------------------------- TOML writer
+def _toml_key(k: str) -> str:
+    return k if all(c.isalnum() or c in "_-" for c in k) else '"' + k.replace('"', '\\"') + '"'
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        if math.isnan(v):
+            return "nan"
+        r = repr(v)
+        return r if ("." in r or "e" in r or "n" in r) else r + ".0"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: Mapping[str, Any], header: str = "") -> str:
+    """TOML text of nested dicts / lists of dicts (arrays of tables), deterministic key order."""
+    lines: list[str] = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+
+    def emit(d: Mapping[str, Any], prefix: str) -> None:
+        scalars = {k: v for k, v in d.items() if not isinstance(v, dict)
+                   and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
+        for k in sorted(scalars):
+            lines.append(f"{_toml_key(k)} = {_toml_value(scalars[k])}")
+        for k in sorted(d):
+            v = d[k]
+            name = f"{prefix}{_toml_key(k)}"
+            if isinstance(v, dict):
+                lines.append("")
+                lines.append(f"[{name}]")
+                emit(v, name + ".")
+            elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+                for item in v:
+                    lines.append("")
+                    lines.append(f"[[{name}]]")
+                    emit(item, name + ".")
+
+    emit(data, "")
+    return "\n".join(lines).strip("\n") + "\n"
+
+
+# ----------------------------------------------------------------------------- servo / plant
+def _dd() -> Any:
+    import ddscara  # noqa: PLC0415
+
+    return ddscara
+
+
+def load_servo(robot: Any, path: Optional[PathLike] = None) -> Any:
+    """``ServoConfig.paper_default(robot)`` with the file's values applied (None: the defaults)."""
+    dd = _dd()
+    cfg = dd.ServoConfig.paper_default(robot)
+    if path is not None:
+        apply_dict(cfg, read_toml(path), str(path))
+    return cfg
+
+
+def load_plant(robot: Any, path: Optional[PathLike] = None) -> Any:
+    """``PlantConfig.paper_default(robot)`` with the file's values applied (None: the defaults)."""
+    dd = _dd()
+    cfg = dd.PlantConfig.paper_default(robot)
+    if path is not None:
+        apply_dict(cfg, read_toml(path), str(path))
+    return cfg
+
+
+def dump_config(cfg: Any, path: PathLike, header: str = "") -> Path:
+    """Writes every field of a bound configuration as TOML, atomically."""
+    return atomic_write_text(path, dumps_toml(to_dict(cfg), header))
