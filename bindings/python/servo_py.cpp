@@ -1,0 +1,427 @@
+// Python bindings of the servo core: Bi-Quad filters (eq. 24), posture schedules, filter banks,
+// ServoConfig (readable/writable gains, switches, schedules) and the two-axis Servo for scripting.
+#include "py_common.hpp"
+
+#include <ddscara/core/biquad.hpp>
+#include <ddscara/core/filter_bank.hpp>
+#include <ddscara/core/posture_schedule.hpp>
+#include <ddscara/core/servo.hpp>
+
+#include <pybind11/complex.h>
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <array>
+#include <complex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace ddscara::python {
+
+namespace {
+
+using CArray = py::array_t<std::complex<double>>;
+
+//! Applies f(ω) to a scalar or an array of ω; returns a complex scalar or array of the same shape.
+template <typename F>
+py::object map_complex(const py::object& w, F&& f) {
+  if (py::isinstance<py::float_>(w) || py::isinstance<py::int_>(w)) return py::cast(f(w.cast<double>()));
+  const Array a = w.cast<Array>();
+  std::vector<py::ssize_t> shape(a.shape(), a.shape() + a.ndim());
+  CArray out(shape);
+  const double* in = a.data();
+  std::complex<double>* o = out.mutable_data();
+  for (py::ssize_t i = 0; i < a.size(); ++i) o[i] = f(in[i]);
+  return out;
+}
+
+std::string params_repr(const BiquadParams& p) {
+  std::ostringstream s;
+  s.precision(6);
+  s << "BiquadParams(wz=" << p.wz << ", xz=" << p.xz << ", wp=" << p.wp << ", xp=" << p.xp << ")";
+  return s.str();
+}
+
+//! Python-side filter: the TPT SVF realization (default) or a direct form, chosen by name.
+class PyBiquad {
+ public:
+  PyBiquad(double wz, double xz, double wp, double xp, double fs, FilterType type, const std::string& structure)
+      : svf_(type, BiquadParams{wz, xz, wp, xp}, fs),
+        df1_(type, BiquadParams{wz, xz, wp, xp}, fs),
+        df2t_(type, BiquadParams{wz, xz, wp, xp}, fs) {
+    if (structure == "svf") {
+      which_ = 0;
+    } else if (structure == "df1") {
+      which_ = 1;
+    } else if (structure == "df2t") {
+      which_ = 2;
+    } else {
+      throw ConfigError("Biquad.structure = '" + structure + "' is invalid: must be 'svf', 'df1' or 'df2t'");
+    }
+  }
+  const detail::BiquadBase& base() const { return svf_; }
+  double step(double x) {
+    switch (which_) {
+      case 1: return df1_.step(x);
+      case 2: return df2t_.step(x);
+      default: return svf_.step(x);
+    }
+  }
+  void set_params(const BiquadParams& p) {
+    svf_.set_params(p);
+    df1_.set_params(p);
+    df2t_.set_params(p);
+  }
+  void reset(double x) {
+    svf_.reset(x);
+    df1_.reset(x);
+    df2t_.reset(x);
+  }
+  std::string structure() const { return which_ == 0 ? "svf" : which_ == 1 ? "df1" : "df2t"; }
+
+ private:
+  Biquad<double> svf_;
+  BiquadDf1<double> df1_;
+  BiquadDf2t<double> df2t_;
+  int which_{0};
+};
+
+Array knots_array(const PostureSchedule& s) {
+  const auto k = s.knots();
+  Array out({static_cast<py::ssize_t>(k.size()), py::ssize_t{5}});
+  double* o = out.mutable_data();
+  for (std::size_t i = 0; i < k.size(); ++i) {
+    o[5 * i + 0] = k[i].theta2;
+    o[5 * i + 1] = k[i].params.wz;
+    o[5 * i + 2] = k[i].params.xz;
+    o[5 * i + 3] = k[i].params.wp;
+    o[5 * i + 4] = k[i].params.xp;
+  }
+  return out;
+}
+
+PostureSchedule schedule_from_knots(const Array& a) {
+  if (a.ndim() != 2 || a.shape(1) != 5)
+    throw py::value_error("knots must have shape (n, 5): columns theta2 [rad], wz [rad/s], xz, wp [rad/s], xp");
+  std::vector<ScheduleKnot> k(static_cast<std::size_t>(a.shape(0)));
+  const double* d = a.data();
+  for (std::size_t i = 0; i < k.size(); ++i)
+    k[i] = ScheduleKnot{d[5 * i], BiquadParams{d[5 * i + 1], d[5 * i + 2], d[5 * i + 3], d[5 * i + 4]}};
+  return PostureSchedule::pchip(k);
+}
+
+template <typename T, std::size_t N>
+py::tuple refs_tuple(std::array<T, N>& arr, py::handle parent) {
+  py::tuple t(N);
+  for (std::size_t i = 0; i < N; ++i) t[i] = py::cast(&arr[i], py::return_value_policy::reference_internal, parent);
+  return t;
+}
+
+py::list fault_names(std::uint32_t bits) {
+  py::list out;
+  for (ServoFault f : {ServoFault::FollowingError, ServoFault::OverCurrent, ServoFault::I2t, ServoFault::OverVelocity,
+                       ServoFault::NonFiniteInput, ServoFault::EncoderFault, ServoFault::BusVoltage})
+    if (has_fault(bits, f)) out.append(to_string(f));
+  return out;
+}
+
+JointVec<> pair(const Array& a, const char* name) {
+  if (a.size() != 2) throw py::value_error(std::string(name) + " must have 2 entries");
+  return JointVec<>(a.data()[0], a.data()[1]);
+}
+
+}  // namespace
+
+void define_servo(py::module_& m) {
+  py::enum_<FilterType>(m, "FilterType", "Analog prototype of a filter slot (eq. 24 and special cases).")
+      .value("LowPass", FilterType::LowPass)
+      .value("Notch", FilterType::Notch)
+      .value("Biquad", FilterType::Biquad);
+
+  py::enum_<ScheduleMode>(m, "ScheduleMode")
+      .value("Constant", ScheduleMode::Constant)
+      .value("Pchip", ScheduleMode::Pchip)
+      .value("Polynomial", ScheduleMode::Polynomial);
+
+  py::enum_<ServoFault>(m, "ServoFault", py::arithmetic(), "Fault bits of ServoOutput.faults (latched).")
+      .value("None_", ServoFault::None)
+      .value("FollowingError", ServoFault::FollowingError)
+      .value("OverCurrent", ServoFault::OverCurrent)
+      .value("I2t", ServoFault::I2t)
+      .value("OverVelocity", ServoFault::OverVelocity)
+      .value("NonFiniteInput", ServoFault::NonFiniteInput)
+      .value("EncoderFault", ServoFault::EncoderFault)
+      .value("BusVoltage", ServoFault::BusVoltage);
+  m.def("fault_names", &fault_names, py::arg("bits"), "Names of the ServoFault bits set in `bits`.");
+
+  py::class_<BiquadParams>(m, "BiquadParams", "Physical parameters of eq. (24): wz, wp [rad/s], xz, xp [-].")
+      .def(py::init([](double wz, double xz, double wp, double xp) { return BiquadParams{wz, xz, wp, xp}; }),
+           py::arg("wz") = 100.0, py::arg("xz") = 0.0, py::arg("wp") = 100.0, py::arg("xp") = 0.5)
+      .def_readwrite("wz", &BiquadParams::wz, "ωz [rad/s]")
+      .def_readwrite("xz", &BiquadParams::xz, "ξz [-]")
+      .def_readwrite("wp", &BiquadParams::wp, "ωp [rad/s]")
+      .def_readwrite("xp", &BiquadParams::xp, "ξp [-]")
+      .def("__repr__", &params_repr);
+
+  m.def(
+      "discretize_biquad",
+      [](FilterType type, const BiquadParams& p, double fs) {
+        validate_biquad<true>(type, p, fs, "discretize_biquad");
+        const DigitalBiquad d = discretize(type, p, fs);
+        return py::make_tuple(std::vector<double>{d.b0, d.b1, d.b2}, std::vector<double>{1.0, d.a1, d.a2});
+      },
+      py::arg("type"), py::arg("params"), py::arg("fs"),
+      "Prewarped bilinear transform: (b, a) of H(z) with a[0] = 1.");
+
+  py::class_<PyBiquad>(m, "Biquad", R"doc(Bi-Quad filter of eq. (24), discretized by the prewarped bilinear transform.
+
+Biquad(wz, xz, wp, xp, fs, type=FilterType.Biquad, structure="svf"): frequencies in rad/s, fs in Hz.
+Notch: type=FilterType.Notch (wp is forced to wz). Low-pass: type=FilterType.LowPass (wz, xz unused).
+structure: "svf" (TPT state-variable filter, used by the servo), "df1" or "df2t" (same H(z)).)doc")
+      .def(py::init<double, double, double, double, double, FilterType, const std::string&>(), py::arg("wz"),
+           py::arg("xz"), py::arg("wp"), py::arg("xp"), py::arg("fs"), py::arg("type") = FilterType::Biquad,
+           py::arg("structure") = "svf")
+      .def_static(
+          "notch", [](double w0, double xz, double xp, double fs) {
+            return PyBiquad(w0, xz, w0, xp, fs, FilterType::Notch, "svf");
+          },
+          py::arg("w0"), py::arg("xz"), py::arg("xp"), py::arg("fs"), "Notch at w0 [rad/s], depth xz/xp.")
+      .def_static(
+          "lowpass", [](double wp, double xp, double fs) {
+            return PyBiquad(wp, 0.0, wp, xp, fs, FilterType::LowPass, "svf");
+          },
+          py::arg("wp"), py::arg("xp"), py::arg("fs"), "2nd-order low-pass wp² / (s² + 2 xp wp s + wp²).")
+      .def_property_readonly("type", [](const PyBiquad& b) { return b.base().type(); })
+      .def_property_readonly("fs", [](const PyBiquad& b) { return b.base().sample_rate(); }, "[Hz]")
+      .def_property_readonly("params", [](const PyBiquad& b) { return b.base().params(); })
+      .def_property_readonly("structure", &PyBiquad::structure)
+      .def_property_readonly(
+          "prewarp_frequency", [](const PyBiquad& b) { return prewarp_frequency(b.base().type(), b.base().params()); },
+          "ω0 [rad/s] where the discrete response equals the analog one")
+      .def_property_readonly(
+          "coefficients",
+          [](const PyBiquad& b) {
+            const DigitalBiquad d = b.base().coefficients();
+            return py::make_tuple(std::vector<double>{d.b0, d.b1, d.b2}, std::vector<double>{1.0, d.a1, d.a2});
+          },
+          "(b, a) of H(z) = (b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)")
+      .def(
+          "response", [](const PyBiquad& b, const py::object& w) { return map_complex(w, [&](double x) { return b.base().response(x); }); },
+          py::arg("omega"), "Discrete response H(exp(j ω / fs)) at ω [rad/s] (scalar or array).")
+      .def(
+          "analog_response",
+          [](const PyBiquad& b, const py::object& w) {
+            return map_complex(w, [&](double x) { return analog_response(b.base().type(), b.base().params(), x); });
+          },
+          py::arg("omega"), "Analog T(jω) of eq. (24) at ω [rad/s].")
+      .def(
+          "filter",
+          [](PyBiquad& b, const Array& x) {
+            Array y(std::vector<py::ssize_t>(x.shape(), x.shape() + x.ndim()));
+            const double* in = x.data();
+            double* out = y.mutable_data();
+            for (py::ssize_t i = 0; i < x.size(); ++i) out[i] = b.step(in[i]);
+            return y;
+          },
+          py::arg("x"), "Filters the samples x (state carries over between calls).")
+      .def("step", &PyBiquad::step, py::arg("x"), "Filters one sample.")
+      .def("set_params", &PyBiquad::set_params, py::arg("params"), "Loads new parameters (clamped, never throws).")
+      .def("reset", &PyBiquad::reset, py::arg("x") = 0.0, "Steady state for a constant input x.")
+      .def("__repr__", [](const PyBiquad& b) {
+        return std::string("Biquad(") + to_string(b.base().type()) + ", " + params_repr(b.base().params()) +
+               ", fs=" + std::to_string(b.base().sample_rate()) + ", structure='" + b.structure() + "')";
+      });
+
+  py::class_<PostureSchedule>(m, "PostureSchedule", R"doc(Filter parameters over the elbow angle θ2.
+
+PostureSchedule.constant(params), PostureSchedule.pchip(knots) with knots of shape (n, 5):
+theta2 [rad], wz [rad/s], xz, wp [rad/s], xp (monotone cubic, Fritsch-Carlson), or
+PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending powers, theta_min, theta_max).)doc")
+      .def(py::init<>())
+      .def_static("constant", &PostureSchedule::constant, py::arg("params"))
+      .def_static("pchip", &schedule_from_knots, py::arg("knots"))
+      .def_static(
+          "polynomial",
+          [](const Array& c, double lo, double hi) {
+            if (c.ndim() != 2 || c.shape(0) != 4 || c.shape(1) < 1 || c.shape(1) > kMaxScheduleDegree + 1)
+              throw py::value_error("coeffs must have shape (4, d+1) with d <= " + std::to_string(kMaxScheduleDegree));
+            std::array<std::array<double, kMaxScheduleDegree + 1>, 4> k{};
+            for (py::ssize_t j = 0; j < 4; ++j)
+              for (py::ssize_t i = 0; i < c.shape(1); ++i)
+                k[static_cast<std::size_t>(j)][static_cast<std::size_t>(i)] = c.at(j, i);
+            return PostureSchedule::polynomial(k, lo, hi);
+          },
+          py::arg("coeffs"), py::arg("theta_min"), py::arg("theta_max"))
+      .def_property_readonly("mode", &PostureSchedule::mode)
+      .def_property_readonly("knots", &knots_array, "(n, 5) array theta2, wz, xz, wp, xp")
+      .def_property_readonly("theta_min", &PostureSchedule::theta_min, "[rad]")
+      .def_property_readonly("theta_max", &PostureSchedule::theta_max, "[rad]")
+      .def("evaluate", &PostureSchedule::evaluate, py::arg("theta2"), "Parameters at θ2 [rad].")
+      .def(
+          "evaluate_array",
+          [](const PostureSchedule& s, const Array& th) {
+            Array out({th.size(), py::ssize_t{4}});
+            double* o = out.mutable_data();
+            for (py::ssize_t i = 0; i < th.size(); ++i) {
+              const BiquadParams p = s.evaluate(th.data()[i]);
+              o[4 * i] = p.wz, o[4 * i + 1] = p.xz, o[4 * i + 2] = p.wp, o[4 * i + 3] = p.xp;
+            }
+            return out;
+          },
+          py::arg("theta2"), "(n, 4) array of wz, xz, wp, xp at each θ2.")
+      .def(
+          "validate",
+          [](const PostureSchedule& s, FilterType t, double fs) { s.validate<true>(t, fs, "PostureSchedule"); },
+          py::arg("type"), py::arg("fs"), "Raises ConfigError if some posture gives invalid parameters.");
+
+  py::class_<FilterSlotConfig>(m, "FilterSlotConfig", "One slot of a filter bank.")
+      .def(py::init<>())
+      .def_readwrite("enabled", &FilterSlotConfig::enabled)
+      .def_readwrite("type", &FilterSlotConfig::type)
+      .def_readwrite("schedule", &FilterSlotConfig::schedule, "PostureSchedule (assign a new one to change it)")
+      .def("__repr__", [](const FilterSlotConfig& s) {
+        return std::string("FilterSlotConfig(enabled=") + (s.enabled ? "True" : "False") + ", type=" +
+               to_string(s.type) + ", knots=" + std::to_string(s.schedule.knot_count()) + ")";
+      });
+
+  py::class_<FilterBankConfig>(m, "FilterBankConfig", "Up to MAX_FILTERS posture-scheduled filters in series.")
+      .def(py::init<>())
+      .def_property_readonly(
+          "slots", [](py::object self) { return refs_tuple(self.cast<FilterBankConfig&>().slots, self); },
+          "Tuple of the slots (live references: slot fields can be assigned).")
+      .def(
+          "__getitem__",
+          [](FilterBankConfig& c, int i) -> FilterSlotConfig& {
+            if (i < 0 || i >= kMaxFilters) throw py::index_error("slot index out of range");
+            return c.slots[static_cast<std::size_t>(i)];
+          },
+          py::return_value_policy::reference_internal)
+      .def("__len__", [](const FilterBankConfig&) { return kMaxFilters; })
+      .def("active_count", &FilterBankConfig::active_count)
+      .def(
+          "response",
+          [](const FilterBankConfig& c, const py::object& w, double theta2, double fs) {
+            return map_complex(w, [&](double x) { return c.response(x, theta2, fs); });
+          },
+          py::arg("omega"), py::arg("theta2"), py::arg("fs"),
+          "Discrete response of the enabled slots at posture θ2 [rad], ω [rad/s], sample rate fs [Hz].")
+      .def(
+          "analog_response",
+          [](const FilterBankConfig& c, const py::object& w, double theta2) {
+            return map_complex(w, [&](double x) { return c.analog_response(x, theta2); });
+          },
+          py::arg("omega"), py::arg("theta2"));
+  m.attr("MAX_FILTERS") = kMaxFilters;
+
+  py::class_<AxisServoConfig>(m, "AxisServoConfig", "Gains, limits, filters and encoder of one axis (SI units).")
+      .def(py::init<>())
+      .def_readwrite("position_gain", &AxisServoConfig::position_gain, "Kpp [1/s]")
+      .def_readwrite("velocity_command_limit", &AxisServoConfig::velocity_command_limit, "[rad/s]")
+      .def_readwrite("velocity_gain", &AxisServoConfig::velocity_gain, "Kvp [A/(rad/s)]")
+      .def_readwrite("velocity_integral_gain", &AxisServoConfig::velocity_integral_gain, "Kvi [A/rad]")
+      .def_readwrite("velocity_filter_cutoff", &AxisServoConfig::velocity_filter_cutoff, "[Hz], 0 = off")
+      .def_readwrite("filters", &AxisServoConfig::filters, "FilterBankConfig (live reference)")
+      .def_readwrite("current_limit", &AxisServoConfig::current_limit, "[A]")
+      .def_readwrite("current_gain", &AxisServoConfig::current_gain, "Kcp [V/A]")
+      .def_readwrite("current_integral_gain", &AxisServoConfig::current_integral_gain, "Kci [V/(A·s)]")
+      .def_readwrite("back_emf_constant", &AxisServoConfig::back_emf_constant, "Ke, motor side [V·s/rad]")
+      .def_readwrite("encoder_counts_per_rev", &AxisServoConfig::encoder_counts_per_rev, "motor side")
+      .def_readwrite("encoder_max_jump", &AxisServoConfig::encoder_max_jump, "[counts/tick], 0 = derived")
+      .def_readwrite("following_error_limit", &AxisServoConfig::following_error_limit, "[rad]")
+      .def_readwrite("velocity_limit", &AxisServoConfig::velocity_limit, "link side [rad/s]")
+      .def_readwrite("overcurrent_limit", &AxisServoConfig::overcurrent_limit, "[A]")
+      .def_readwrite("continuous_current", &AxisServoConfig::continuous_current, "i²t rating [A]")
+      .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]");
+
+  py::class_<ServoConfig>(m, "ServoConfig", R"doc(Configuration of the two-axis servo (validated by Servo()).
+
+ServoConfig.paper_default(robot): the design rule of docs/servo.md (current loop 1 kHz, velocity loop
+40 Hz, position loop 10 Hz, low-pass + notch + two Bi-Quads scheduled on θ2). cfg.axes[i] are live
+references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
+      .def(py::init<>())
+      .def_static("paper_default", [](const Robot& r) { return ServoConfig::paper_default(r.model()); },
+                  py::arg("robot"))
+      .def_readwrite("current_loop_rate", &ServoConfig::current_loop_rate, "f_cur [Hz]")
+      .def_readwrite("outer_loop_divider", &ServoConfig::outer_loop_divider, "k: outer loops at f_cur / k")
+      .def_property_readonly(
+          "axes", [](py::object self) { return refs_tuple(self.cast<ServoConfig&>().axes, self); },
+          "(axis 0, axis 1) AxisServoConfig, live references")
+      .def(
+          "axis",
+          [](ServoConfig& c, int i) -> AxisServoConfig& {
+            if (i < 0 || i >= kNumJoints) throw py::index_error("axis must be 0 or 1");
+            return c.axes[static_cast<std::size_t>(i)];
+          },
+          py::arg("i"), py::return_value_policy::reference_internal)
+      .def_readwrite("bus_voltage_nominal", &ServoConfig::bus_voltage_nominal, "[V]")
+      .def_readwrite("bus_voltage_min", &ServoConfig::bus_voltage_min, "[V]")
+      .def_readwrite("bus_voltage_max", &ServoConfig::bus_voltage_max, "[V]")
+      .def_readwrite("voltage_limit_factor", &ServoConfig::voltage_limit_factor, "|u| <= factor · Vdc")
+      .def_readwrite("dff_enabled", &ServoConfig::dff_enabled, "dynamics feedforward, eq. (25)")
+      .def_readwrite("velocity_ff_enabled", &ServoConfig::velocity_ff_enabled)
+      .def_readwrite("back_emf_decoupling", &ServoConfig::back_emf_decoupling)
+      .def_readwrite("filters_enabled", &ServoConfig::filters_enabled)
+      .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
+      .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
+      .def("copy", [](const ServoConfig& c) { return ServoConfig(c); })
+      .def("__copy__", [](const ServoConfig& c) { return ServoConfig(c); })
+      .def("__deepcopy__", [](const ServoConfig& c, py::dict) { return ServoConfig(c); }, py::arg("memo"));
+
+  py::class_<ServoOutput>(m, "ServoOutput", "Outputs of one servo tick.")
+      .def_readonly("voltage_q", &ServoOutput::voltage_q, "[V]")
+      .def_readonly("current_ref", &ServoOutput::current_ref, "[A]")
+      .def_readonly("current_ff", &ServoOutput::current_ff, "DFF part, eq. (25) [A]")
+      .def_readonly("position", &ServoOutput::position, "link, from the encoder [rad]")
+      .def_readonly("velocity_estimate", &ServoOutput::velocity_estimate, "[rad/s]")
+      .def_readonly("following_error", &ServoOutput::following_error, "[rad]")
+      .def_readonly("velocity_command", &ServoOutput::velocity_command, "[rad/s]")
+      .def_readonly("i2t_level", &ServoOutput::i2t_level, "trips at 1")
+      .def_readonly("faults", &ServoOutput::faults, "OR of ServoFault bits")
+      .def_property_readonly("fault_names", [](const ServoOutput& o) { return fault_names(o.faults); })
+      .def_readonly("axis_faults", &ServoOutput::axis_faults)
+      .def_readonly("saturated", &ServoOutput::saturated)
+      .def_readonly("posture", &ServoOutput::posture, "θ2 [rad]");
+
+  py::class_<Servo>(m, "Servo", R"doc(The two-axis real-time servo (Fig. 5): one step() per current-loop tick.)doc")
+      .def(py::init([](const Robot& r, const ServoConfig& c) { return Servo(r.model(), c); }), py::arg("robot"),
+           py::arg("config"))
+      .def(
+          "step",
+          [](Servo& s, const Array& q_ref, const Array& v_ref, const Array& a_ref, const std::vector<std::int64_t>& counts,
+             const Array& current_q, double bus_voltage, const std::vector<bool>& encoder_ok) {
+            if (counts.size() != 2 || encoder_ok.size() != 2)
+              throw py::value_error("encoder_counts and encoder_ok must have 2 entries");
+            ServoInput in;
+            in.setpoint.q = pair(q_ref, "q_ref");
+            in.setpoint.v = pair(v_ref, "v_ref");
+            in.setpoint.a = pair(a_ref, "a_ref");
+            in.encoder_counts = {counts[0], counts[1]};
+            in.current_q = pair(current_q, "current_q");
+            in.bus_voltage = bus_voltage;
+            in.encoder_ok = {encoder_ok[0], encoder_ok[1]};
+            return s.step(in);
+          },
+          py::arg("q_ref"), py::arg("v_ref"), py::arg("a_ref"), py::arg("encoder_counts"), py::arg("current_q"),
+          py::arg("bus_voltage") = 310.0, py::arg("encoder_ok") = std::vector<bool>{true, true},
+          "One tick: setpoint (rad, rad/s, rad/s²), motor encoder counts, q-axis currents [A], bus [V].")
+      .def("reset", [](Servo& s, const Array& q) { s.reset(pair(q, "q_link")); }, py::arg("q_link"),
+           "Clears integrators, filters, i²t and latched faults; q_link [rad].")
+      .def_property_readonly("dt", &Servo::dt, "[s]")
+      .def_property_readonly("outer_dt", &Servo::outer_dt, "[s]")
+      .def_property_readonly("config", &Servo::config)
+      .def_property_readonly("faults", &Servo::faults)
+      .def("counts_to_link", &Servo::counts_to_link, py::arg("axis"), py::arg("counts"), "[rad]")
+      .def("link_to_counts", &Servo::link_to_counts, py::arg("axis"), py::arg("q_link"))
+      .def(
+          "filter_response",
+          [](const Servo& s, int axis, const py::object& w) {
+            if (axis < 0 || axis >= kNumJoints) throw py::index_error("axis must be 0 or 1");
+            return map_complex(w, [&](double x) { return s.filter_bank(axis).response(x); });
+          },
+          py::arg("axis"), py::arg("omega"), "Response of the axis's filter bank as currently loaded, ω [rad/s].");
+}
+
+}  // namespace ddscara::python
