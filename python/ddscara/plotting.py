@@ -141,39 +141,70 @@ def grouped_bars(
     colors: Optional[Mapping[str, str]] = None,
     annotate: bool = True,
 ) -> Path:
-    """Grouped bar chart; ``seed[name][k]`` (if given, None to skip) is drawn as a black diamond
-    on bar ``name`` of group ``k``."""
-    names = list(bars)
-    n = len(names)
-    x = np.arange(len(groups), dtype=float)
-    w = 0.8 / max(n, 1)
+    """Grouped bar chart in one panel; see :func:`bar_panels`."""
+    return bar_panels(path, title, [("", groups, bars, seed)], ylabel, colors=colors, annotate=annotate)
+
+
+def bar_panels(
+    path: PathLike,
+    title: str,
+    panels_: Sequence[tuple[str, Sequence[str], Mapping[str, Sequence[float]],
+                            Optional[Mapping[str, Sequence[Optional[float]]]]]],
+    ylabel: str,
+    *,
+    colors: Optional[Mapping[str, str]] = None,
+    annotate: bool = True,
+) -> Path:
+    """Side-by-side grouped bar charts, one per panel = (title, groups, bars, seed).
+
+    ``bars[name][k]`` is bar ``name`` of group ``k``; ``seed[name][k]`` (None to skip) is drawn as
+    a white diamond on that bar. A panel whose values span more than a factor 100 uses a log scale.
+    """
+    n_panels = len(panels_)
+    widths = [max(3.2, 0.9 * len(g) * max(len(b), 1) + 1.2) for _, g, b, _ in panels_]
     with plt.rc_context(_STYLE):
-        fig, axes = _figure(1, 1, width=max(6.0, 1.3 * len(groups) * max(n, 1) + 2.0), height_per_row=3.8)
-        ax = axes[0][0]
-        seed_drawn = False
-        for k, name in enumerate(names):
-            vals = np.asarray(bars[name], dtype=float)
-            col = (colors or {}).get(name)
-            col = COLORS.get(col, col) if col else _CYCLE[k % len(_CYCLE)]
-            pos = x - 0.4 + w * (k + 0.5)
-            rects = ax.bar(pos, vals, w * 0.92, label=name, color=col, alpha=0.9)
-            if annotate:
-                for r, v in zip(rects, vals):
-                    if np.isfinite(v):
-                        ax.annotate(f"{v:.3g}", (r.get_x() + r.get_width() / 2, r.get_height()),
-                                    ha="center", va="bottom", fontsize=7.5, xytext=(0, 1), textcoords="offset points")
-            if seed and name in seed:
-                for p, sv in zip(pos, seed[name]):
-                    if sv is not None and np.isfinite(sv):
-                        ax.plot([p], [sv], "D", color="black", markersize=6, markerfacecolor="white",
-                                markeredgewidth=1.5, label=None if seed_drawn else "seed (paper)")
-                        seed_drawn = True
-        ax.set_xticks(x)
-        ax.set_xticklabels(groups)
-        ax.set_ylabel(ylabel)
-        ax.set_title(title, fontweight="bold")
-        ax.legend(loc="best")
-        ax.set_ylim(bottom=0)
+        fig, axes = plt.subplots(1, n_panels, figsize=(sum(widths) + 0.5, 4.2), squeeze=False,
+                                 gridspec_kw={"width_ratios": widths})
+        for ax, (ptitle, groups, bars, seed) in zip(axes[0], panels_):
+            names = list(bars)
+            n = len(names)
+            x = np.arange(len(groups), dtype=float)
+            w = 0.8 / max(n, 1)
+            allv = [v for name in names for v in bars[name] if v is not None and np.isfinite(v) and v > 0]
+            if seed:
+                allv += [v for name in seed for v in seed[name] if v is not None and np.isfinite(v) and v > 0]
+            log = bool(allv) and max(allv) / min(allv) > 100.0
+            seed_drawn = False
+            for k, name in enumerate(names):
+                vals = np.asarray(bars[name], dtype=float)
+                col = (colors or {}).get(name)
+                col = COLORS.get(col, col) if col else _CYCLE[k % len(_CYCLE)]
+                pos = x - 0.4 + w * (k + 0.5)
+                rects = ax.bar(pos, vals, w * 0.92, label=name, color=col, alpha=0.9)
+                if annotate:
+                    for r, v in zip(rects, vals):
+                        if np.isfinite(v):
+                            ax.annotate(f"{v:.3g}", (r.get_x() + r.get_width() / 2, r.get_height()), ha="center",
+                                        va="bottom", fontsize=7.5, xytext=(0, 1), textcoords="offset points")
+                if seed and name in seed:
+                    for p, sv in zip(pos, seed[name]):
+                        if sv is not None and np.isfinite(sv):
+                            ax.plot([p], [sv], "D", color="black", markersize=6, markerfacecolor="white",
+                                    markeredgewidth=1.5, label=None if seed_drawn else "seed (paper)")
+                            seed_drawn = True
+            ax.set_xticks(x)
+            ax.set_xticklabels(groups)
+            ax.set_ylabel(ylabel + (" (log scale)" if log else ""))
+            top = max(allv) if allv else 1.0
+            if log:
+                ax.set_yscale("log")
+                ax.set_ylim(top=top * 6.0)
+            else:
+                ax.set_ylim(0, top * 1.3)
+            if ptitle:
+                ax.set_title(ptitle)
+            ax.legend(loc="upper center", ncol=3, fontsize=8)
+        fig.suptitle(title, fontsize=12.5, fontweight="bold")
         fig.tight_layout()
         return save(fig, path)
 
@@ -208,11 +239,7 @@ def paths_xy(
                 ax.plot([1e3 * px], [1e3 * py], "ko", markersize=5)
                 ax.annotate(name, (1e3 * px, 1e3 * py), xytext=(5, 5), textcoords="offset points", fontweight="bold")
         ax.plot([0], [0], "k+", markersize=10)
-        allx = np.concatenate([s.x for s in series] + [np.array([0.0])])
-        ally = np.concatenate([s.y for s in series] + [np.array([0.0])])
-        pad = 0.03
-        ax.set_xlim(1e3 * (allx.min() - pad), 1e3 * (allx.max() + pad))
-        ax.set_ylim(1e3 * (ally.min() - pad), 1e3 * (ally.max() + pad))
+        ax.margins(0.08)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")

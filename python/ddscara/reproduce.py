@@ -396,16 +396,14 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
     pl.paths_xy(ctx.path("fig10_paths.png"), "Fig. 10: paths of the A → B move", series,
                 points={"A": SEED["table2_A"], "B": SEED["table2_B"]}, reach=reach_annulus(ctx.robot),
                 joint_series=jseries)
-    groups = ["DDSCARA axis 0", "DDSCARA axis 1", "DDSCARA total", "Reducer axis 0", "Reducer axis 1", "Reducer total"]
-
-    def vals(m: str) -> list[float]:
-        key = "scurve_J" if m == "S-curve" else "dcm_J"
-        return [*res["DDSCARA"][key], sum(res["DDSCARA"][key]), *res["Reducer"][key], sum(res["Reducer"][key])]
-
-    pl.grouped_bars(ctx.path("table2_losses.png"), "Table 2: copper loss of the A → B move (eq. 29)", groups,
-                    {"S-curve": vals("S-curve"), "DCM": vals("DCM")}, "copper loss [J]",
-                    seed={m: [*SEED["table2"][(m, "DDSCARA")], *SEED["table2"][(m, "Reducer")]] for m in ("S-curve", "DCM")},
-                    colors={"S-curve": "scurve", "DCM": "dcm"})
+    pl.bar_panels(
+        ctx.path("table2_losses.png"), "Table 2: copper loss of the A → B move in 0.4 s (eq. 29)",
+        [(label, ["axis 0", "axis 1", "total"],
+          {m: [*res[label]["scurve_J" if m == "S-curve" else "dcm_J"], sum(res[label]["scurve_J" if m == "S-curve" else "dcm_J"])]
+           for m in ("S-curve", "DCM")},
+          {m: list(SEED["table2"][(m, label)]) for m in ("S-curve", "DCM")})
+         for label in ("DDSCARA", "Reducer")],
+        "copper loss [J]", colors={"S-curve": "scurve", "DCM": "dcm"})
     rep.add(Paragraph(
         f"The DCM rows come from `plan_ptp` (Hermite–Simpson collocation, {ctx.settings.segments} segments, "
         "minimum of eq. 29 subject to eqs. 30–32). The planned trajectory is re-evaluated by the independent "

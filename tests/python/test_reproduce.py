@@ -1,0 +1,200 @@
+"""End to end: `ddscara reproduce --quick` writes the whole report, and its key figures keep their
+physical sense. Every check recomputes the figure from the data files the run wrote (CSV), by
+formulas written here, rather than trusting the summary the code under test produced:
+
+* coupling (Figs. 3-4): the axis-0 torque equals eq. (19) evaluated here from the robot's
+  parameters (parallel-axis folding done here), divided by N;
+* Table 2: the DCM loses less than the S-curve on both arms; the S-curve loss re-integrated here;
+* Fig. 14: the DFF lowers the closed-loop MAE on both axes (MAE recomputed from the error traces);
+* Fig. 13: the filters raise the phase margin (margins recomputed here from the Bode data);
+* Figs. 16-20: the DCM loses less than the S-curve at every tm (loss re-integrated from the logs).
+"""
+from __future__ import annotations
+
+import csv
+import math
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ddscara as dd
+from ddscara.cli import main
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def load(path: Path) -> dict[str, np.ndarray]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    head, body = rows[0], rows[1:]
+    return {h: np.array([float(r[k]) for r in body]) for k, h in enumerate(head)}
+
+
+def load_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path, float]:
+    out = tmp_path_factory.mktemp("reproduce")
+    t0 = time.monotonic()
+    code = main(["reproduce", "--quick", "--quiet", "--out", str(out)])
+    return code, out, time.monotonic() - t0
+
+
+def test_every_section_ran_and_files_exist(run: tuple[int, Path, float]) -> None:
+    code, out, seconds = run
+    md = (out / "report.md").read_text(encoding="utf-8")
+    errors = re.findall(r"\*\*ERROR in ([^:]+):\*\* (.*)", md)
+    assert code == 0 and not errors, errors
+    assert (out / "report.html").stat().st_size > 10_000
+    for n in ("summary.json", "robot_used.toml"):
+        assert (out / n).is_file()
+    linked = re.findall(r"\]\(([^)\s]+\.(?:png|csv|json|toml))\)", md)
+    assert len([p for p in linked if p.endswith(".png")]) >= 12
+    for p in linked:
+        f = out / p
+        assert f.is_file(), p
+        if p.endswith(".png"):
+            assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f.stat().st_size > 15_000, p
+    for sec in ("Figs. 3–4", "Table 2", "Fig. 13", "Fig. 14", "Table 6"):
+        assert sec in md
+    # Seed comparisons are present as computed sentences.
+    assert md.count("> **Agreement:**") + md.count("> **Difference:**") >= 10
+    assert seconds < 150, f"quick reproduce took {seconds:.0f} s"
+
+
+def test_robot_used_is_the_example_file(run: tuple[int, Path, float]) -> None:
+    _, out, _ = run
+    used = dd.Robot.load(str(out / "robot_used.toml"))
+    ref = dd.Robot.load(str(REPO / "data" / "paper_ddscara.toml"))
+    np.testing.assert_allclose(used.inertia_coefficients, ref.inertia_coefficients, rtol=1e-12)
+
+
+def test_coupling_matches_eq19_over_N(run: tuple[int, Path, float]) -> None:
+    _, out, _ = run
+    d = load(out / "coupling.csv")
+    p = dd.Robot.load(str(REPO / "data" / "paper_ddscara.toml")).params
+    j0, j1 = p.joints
+    # Effective link 2: bare link + payload at the tool point (parallel-axis theorem).
+    m = j1.link_mass + p.payload.mass
+    lc = (j1.link_mass * j1.com_distance + p.payload.mass * j1.link_length) / m
+    inertia = (j1.link_inertia + j1.link_mass * (j1.com_distance - lc) ** 2 + p.payload.inertia
+               + p.payload.mass * (j1.link_length - lc) ** 2)
+    th2 = np.radians(d["theta2_deg"])
+    w2 = np.radians(d["theta2_rate_deg_s"])
+    a2 = np.gradient(w2, d["t_s"])
+    M12 = m * (lc**2 + j0.link_length * lc * np.cos(th2)) + inertia  # eq. (13)
+    h = -m * j0.link_length * lc * np.sin(th2)  # eq. (16)
+    tau_d1 = M12 * a2 + h * w2**2  # eq. (19) with θ̇1 = 0
+    scale = np.max(np.abs(tau_d1))
+    for N in (1, 20, 100):
+        err = np.abs(d[f"tau0_N{N}_Nm"] - tau_d1 / N)
+        # Finite-difference acceleration is inexact at the jerk-phase corners only.
+        assert np.median(err) < 1e-3 * scale / N and np.max(err) < 0.1 * scale / N, N
+    peaks = [np.max(np.abs(d[f"tau0_N{N}_Nm"])) for N in (1, 20, 100)]
+    assert peaks[0] > peaks[1] > peaks[2]
+
+
+def test_table2_dcm_below_scurve_and_scurve_loss(run: tuple[int, Path, float]) -> None:
+    _, out, _ = run
+    rows = {(r["method"], r["structure"]): r for r in load_rows(out / "table2.csv")}
+    for arm in ("DDSCARA", "Reducer"):
+        assert float(rows[("DCM", arm)]["total_J"]) < float(rows[("S-curve", arm)]["total_J"]), arm
+    # The S-curve loss of the table, re-integrated from the currents of Fig. 9 (eq. 29, trapezoid).
+    c = load(out / "fig09_10_currents_paths.csv")
+    R = {"ddscara": np.asarray(dd.Robot.paper_ddscara().resistance), "reducer": np.asarray(dd.Robot.paper_reducer(100).resistance)}
+    for arm in ("ddscara", "reducer"):
+        for meth in ("scurve", "dcm"):
+            loss = sum(np.trapezoid(c[f"i{k}_{meth}_{arm}_A"] ** 2 * R[arm][k], c["t_s"]) for k in (0, 1))
+            table = float(rows[("S-curve" if meth == "scurve" else "DCM", "DDSCARA" if arm == "ddscara" else "Reducer")]
+                          ["total_J"])
+            assert loss == pytest.approx(table, rel=2e-2), (arm, meth)
+        # Both methods end at B.
+        assert c[f"x_dcm_{arm}_m"][-1] == pytest.approx(0.275, abs=1e-6)
+        assert c[f"y_dcm_{arm}_m"][-1] == pytest.approx(0.27, abs=1e-6)
+
+
+def test_dff_lowers_mae(run: tuple[int, Path, float]) -> None:
+    _, out, _ = run
+    d = load(out / "fig14_dff.csv")
+    for k in (0, 1):
+        off = np.mean(np.abs(d[f"err{k}_off_rad"]))
+        on = np.mean(np.abs(d[f"err{k}_on_rad"]))
+        assert on < off, (k, on, off)
+
+
+def _phase_margin(f: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray) -> float:
+    """Phase margin at the last downward 0 dB crossing, by linear interpolation (written here)."""
+    k = np.nonzero((mag_db[:-1] > 0) & (mag_db[1:] <= 0))[0]
+    assert len(k), "no gain crossover"
+    k = k[-1]
+    w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
+    ph = phase_deg[k] + w * (phase_deg[k + 1] - phase_deg[k])
+    return (ph + 180.0 + 180.0) % 360.0 - 180.0
+
+
+def test_filters_raise_phase_margin(run: tuple[int, Path, float]) -> None:
+    _, out, _ = run
+    d = load(out / "fig13_bode.csv")
+    pm_off = _phase_margin(d["f_Hz"], d["mag_no_filters_dB"], d["phase_no_filters_deg"])
+    pm_on = _phase_margin(d["f_Hz"], d["mag_filters_dB"], d["phase_filters_deg"])
+    assert pm_on > pm_off and pm_on > 0, (pm_off, pm_on)
+    # The filters lower the resonance peaks: above 1.5x the crossover the filtered loop stays lower.
+    hi = d["f_Hz"] > 100.0
+    assert d["mag_filters_dB"][hi].max() < d["mag_no_filters_dB"][hi].max()
+
+
+def test_square_task_dcm_loses_less(run: tuple[int, Path, float]) -> None:
+    _, out, _ = run
+    R = np.asarray(dd.Robot.paper_ddscara().resistance)
+    tms = [0.3, 0.4]
+    for tm in tms:
+        loss = {}
+        for meth in ("scurve", "dcm"):
+            g = load(out / f"square_log_{meth}_tm{int(round(tm * 1000))}.csv")
+            loss[meth] = sum(np.trapezoid(g[f"i{k}_A"] ** 2 * R[k], g["t_s"]) for k in (0, 1))
+            # The closed loop tracked the task: the error stays small against the motion.
+            span = np.ptp(g["q_ref0_rad"]) + np.ptp(g["q_ref1_rad"])
+            assert np.max(np.abs(g["q_ref0_rad"] - g["q0_rad"])) < 0.05 * span
+        assert loss["dcm"] < loss["scurve"], (tm, loss)
+    rows = load_rows(out / "fig20_losses.csv")
+    for r in rows:
+        assert float(r["loss_dcm_J"]) < float(r["loss_scurve_J"])
+
+
+def test_reruns_are_byte_identical(tmp_path: Path) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        assert main(["reproduce", "--quick", "--quiet", "--only", "coupling", "table2_scurve", "--out", str(d)]) == 0
+    names = sorted(p.name for p in a.iterdir())
+    assert names == sorted(p.name for p in b.iterdir()) and "report.html" in names
+    for n in names:
+        assert (a / n).read_bytes() == (b / n).read_bytes(), n
+    assert not [p for p in a.iterdir() if p.name.startswith(".")], "temporary files left behind"
+
+
+def test_missing_component_fails_loudly(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A section whose API is absent is an error in the report and a non-zero exit, never a skip."""
+    from ddscara import reproduce as rp
+
+    class Without:
+        def __init__(self, mod: object, hidden: str) -> None:
+            self._m, self._h = mod, hidden
+
+        def __getattr__(self, n: str) -> object:
+            if n == self._h:
+                raise AttributeError(n)
+            return getattr(self._m, n)
+
+    res = rp.run(dd.Robot.paper_ddscara(), tmp_path, rp.Settings.make(quick=True, sections=("coupling", "bode")),
+                 quiet=True, dd=Without(dd, "frequency_response"))
+    assert not res.ok and [k for k, _ in res.errors] == ["bode"]
+    md = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "**ERROR in Bode plot and filters (Fig. 13):**" in md and "`ddscara.frequency_response`" in md
+    assert "ERROR in this run" in (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert math.isfinite(res.summary["coupling"]["peak_Nm"]["1"])
