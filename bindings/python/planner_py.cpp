@@ -1,0 +1,241 @@
+// Bindings of ddscara::planner: plan_ptp, plan_sequence, PlanOptions, PlanResult, PlanStatus.
+#include "py_common.hpp"
+
+#include <ddscara/core/trajectory.hpp>
+#include <ddscara/planner/planner.hpp>
+
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <array>
+#include <optional>
+#include <string>
+
+namespace ddscara::python {
+namespace {
+
+using namespace ddscara::planner;  // NOLINT: binding source only
+using Pair = std::array<double, 2>;
+
+JointVec<> jv(const Pair& p) { return JointVec<>(p[0], p[1]); }
+
+//! A plan plus its interpolant (built once with the robot's model).
+struct PyPlan {
+  PlanResult result;
+  CollocationTrajectory trajectory;
+};
+
+PyPlan make_plan(const Robot& r, PlanResult res) {
+  CollocationTrajectory tr = res.trajectory(r.model());
+  return PyPlan{std::move(res), std::move(tr)};
+}
+
+PlanOptions resolve_options(const std::optional<PlanOptions>& options, std::optional<int> segments) {
+  PlanOptions o = options.value_or(PlanOptions{});
+  if (segments) o.segments = *segments;
+  return o;
+}
+
+Eigen::MatrixXd stack_states(const PlanResult& r, int first, int count) {
+  // All 2N+1 points in time order, columns [first, first + count) of (θ1, θ2, θ̇1, θ̇2, τ1, τ2).
+  const int n = r.points.segments();
+  Eigen::MatrixXd out(2 * n + 1, count);
+  for (int p = 0; p < 2 * n + 1; ++p) {
+    const int k = p / 2;
+    for (int c = 0; c < count; ++c) {
+      const int j = first + c;
+      double v = 0.0;
+      if (j < 4) {
+        v = p % 2 == 0 ? r.points.x_knot(k, j) : r.points.x_mid(k, j);
+      } else {
+        v = p % 2 == 0 ? r.points.u_knot(k, j - 4) : r.points.u_mid(k, j - 4);
+      }
+      out(p, c) = v;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void define_planner(py::module_& m) {
+  py::enum_<PlanStatus>(m, "PlanStatus", "Outcome of a plan (Ipopt return codes mapped; negative = failure).")
+      .value("Solved", PlanStatus::Solved)
+      .value("SolvedAcceptable", PlanStatus::SolvedAcceptable)
+      .value("Infeasible", PlanStatus::Infeasible)
+      .value("MaxIterations", PlanStatus::MaxIterations)
+      .value("Timeout", PlanStatus::Timeout)
+      .value("NumericalFailure", PlanStatus::NumericalFailure)
+      .value("NanDetected", PlanStatus::NanDetected)
+      .value("InvalidOption", PlanStatus::InvalidOption)
+      .value("InternalError", PlanStatus::InternalError)
+      .def("__str__", [](PlanStatus s) { return std::string(to_string(s)); });
+
+  py::class_<PlanOptions>(m, "PlanOptions", "Options of the minimum-copper-loss planner (see docs/planner.md).")
+      .def(py::init<>())
+      .def_readwrite("segments", &PlanOptions::segments, "N uniform Hermite-Simpson segments (>= 2)")
+      .def_readwrite("coulomb_width", &PlanOptions::coulomb_width,
+                     "Coulomb smoothing Fc tanh(N θ̇ / width) [rad/s, motor side]")
+      .def_readwrite("state_box_factor", &PlanOptions::state_box_factor, "b of eq. (31) (2 in the paper)")
+      .def_readwrite("joint_limits", &PlanOptions::joint_limits, "Also apply the robot's joint limits")
+      .def_readwrite("tol", &PlanOptions::tol, "Ipopt tol")
+      .def_readwrite("constr_viol_tol", &PlanOptions::constr_viol_tol, "Ipopt constr_viol_tol")
+      .def_readwrite("max_iter", &PlanOptions::max_iter, "Ipopt max_iter")
+      .def_readwrite("max_cpu_time", &PlanOptions::max_cpu_time, "Ipopt max_cpu_time [s]")
+      .def_readwrite("linear_solver", &PlanOptions::linear_solver, "Ipopt linear_solver (mumps)")
+      .def_readwrite("print_level", &PlanOptions::print_level, "Ipopt print_level")
+      .def_readwrite("hessian_approximation", &PlanOptions::hessian_approximation, "exact or limited-memory")
+      .def_readwrite("derivative_test", &PlanOptions::derivative_test, "none, first-order, second-order")
+      .def_readwrite("infeasible_precheck_factor", &PlanOptions::infeasible_precheck_factor,
+                     "Infeasible without Ipopt when tm < factor * estimated minimum tm (0 disables)")
+      .def_readwrite("ipopt_string_options", &PlanOptions::ipopt_string_options)
+      .def_readwrite("ipopt_int_options", &PlanOptions::ipopt_int_options)
+      .def_readwrite("ipopt_num_options", &PlanOptions::ipopt_num_options)
+      .def("validate", &PlanOptions::validate);
+
+  py::class_<CollocationTrajectory>(m, "CollocationTrajectory",
+                                    "Interpolant of a plan: cubic Hermite states, quadratic torques.")
+      .def_property_readonly("duration", &CollocationTrajectory::duration, "tm [s]")
+      .def(
+          "sample",
+          [](const CollocationTrajectory& t, double time) {
+            const TrajectorySample s = t.sample(time);
+            return py::make_tuple(JointVec<>(s.q), JointVec<>(s.v), JointVec<>(s.a));
+          },
+          py::arg("t"), "(q [rad], v [rad/s], a [rad/s²]) at t [s]")
+      .def(
+          "torque", [](const CollocationTrajectory& t, double time) { return t.torque(time); }, py::arg("t"),
+          "Planned motor torques [N·m] at t [s] (quadratic per segment)")
+      .def("breakpoints", &CollocationTrajectory::breakpoints, "Interior knot times [s]");
+  auto traj = py::reinterpret_borrow<py::class_<AnyTrajectory>>(py::type::of<AnyTrajectory>());
+  traj.def(py::init<CollocationTrajectory>());
+  py::implicitly_convertible<CollocationTrajectory, AnyTrajectory>();
+
+  py::class_<PyPlan>(m, "Plan", "Result of plan_ptp (SI units).")
+      .def_property_readonly("status", [](const PyPlan& p) { return p.result.status; })
+      .def_property_readonly("ok", [](const PyPlan& p) { return p.result.ok(); })
+      .def_property_readonly("message", [](const PyPlan& p) { return p.result.message; })
+      .def_property_readonly("loss", [](const PyPlan& p) { return p.result.objective; }, "J of eq. (29) [J]")
+      .def_property_readonly("loss_per_axis", [](const PyPlan& p) { return JointVec<>(p.result.loss_per_axis); },
+                             "[J]")
+      .def_property_readonly("iterations", [](const PyPlan& p) { return p.result.iterations; })
+      .def_property_readonly("solve_time", [](const PyPlan& p) { return p.result.solve_time; },
+                             "Wall time of the solve incl. setup [s]")
+      .def_property_readonly("ipopt_time", [](const PyPlan& p) { return p.result.ipopt_time; }, "[s]")
+      .def_property_readonly("tm", [](const PyPlan& p) { return p.result.tm; }, "[s]")
+      .def_property_readonly("segments", [](const PyPlan& p) { return p.result.segments; })
+      .def_property_readonly("max_defect", [](const PyPlan& p) { return p.result.max_defect; })
+      .def_property_readonly("max_bound_violation", [](const PyPlan& p) { return p.result.max_bound_violation; })
+      .def_property_readonly("estimated_min_tm", [](const PyPlan& p) { return p.result.estimated_min_tm; },
+                             "Estimated shortest feasible tm [s] (NaN unless infeasible)")
+      .def_property_readonly("derivative_check_errors", [](const PyPlan& p) { return p.result.derivative_check_errors; })
+      .def_property_readonly(
+          "t",
+          [](const PyPlan& p) {
+            const auto t = p.result.times();
+            return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(t.data(), static_cast<Eigen::Index>(t.size())));
+          },
+          "Times of the 2N+1 collocation points (knot, midpoint, ...) [s]")
+      .def_property_readonly("q", [](const PyPlan& p) { return stack_states(p.result, 0, 2); }, "(2N+1, 2) [rad]")
+      .def_property_readonly("v", [](const PyPlan& p) { return stack_states(p.result, 2, 2); }, "(2N+1, 2) [rad/s]")
+      .def_property_readonly("tau", [](const PyPlan& p) { return stack_states(p.result, 4, 2); }, "(2N+1, 2) [N·m]")
+      .def_property_readonly("z", [](const PyPlan& p) { return stack_states(p.result, 0, 6); },
+                             "(2N+1, 6): θ1, θ2, θ̇1, θ̇2, τ1, τ2 per collocation point")
+      .def_property_readonly("trajectory", [](const PyPlan& p) { return p.trajectory; },
+                             "The interpolant (a Trajectory: duration, sample(t), torque(t))")
+      .def("__repr__", [](const PyPlan& p) {
+        return "Plan(status=" + std::string(to_string(p.result.status)) + ", loss=" + std::to_string(p.result.objective) +
+               " J, iterations=" + std::to_string(p.result.iterations) + ", segments=" + std::to_string(p.result.segments) +
+               ")";
+      });
+
+  m.def(
+      "plan_ptp",
+      [](const Robot& r, Pair q_start, Pair q_end, double tm, std::optional<int> segments,
+         std::optional<PlanOptions> options, const PyPlan* warm_start, std::optional<Eigen::MatrixXd> guess) {
+        const PlanOptions o = resolve_options(options, segments);
+        PlanResult res;
+        {
+          py::gil_scoped_release release;
+          Planner p(r.model(), o);
+          if (warm_start) {
+            res = p.solve_warm(jv(q_start), jv(q_end), tm, warm_start->result);
+          } else if (guess) {
+            const int n = o.segments;
+            if (guess->rows() != 2 * n + 1 || guess->cols() != 6)
+              throw ConfigError("plan_ptp: guess has shape (" + std::to_string(guess->rows()) + ", " +
+                                std::to_string(guess->cols()) + "): expected (2N+1, 6) = (" +
+                                std::to_string(2 * n + 1) + ", 6)");
+            CollocationPoints g;
+            g.x_knot.resize(n + 1, 4);
+            g.u_knot.resize(n + 1, 2);
+            g.x_mid.resize(n, 4);
+            g.u_mid.resize(n, 2);
+            for (int pt = 0; pt < 2 * n + 1; ++pt) {
+              const int k = pt / 2;
+              for (int j = 0; j < 4; ++j) (pt % 2 == 0 ? g.x_knot(k, j) : g.x_mid(k, j)) = (*guess)(pt, j);
+              for (int j = 0; j < 2; ++j) (pt % 2 == 0 ? g.u_knot(k, j) : g.u_mid(k, j)) = (*guess)(pt, 4 + j);
+            }
+            res = p.solve(jv(q_start), jv(q_end), tm, g);
+          } else {
+            res = p.solve(jv(q_start), jv(q_end), tm);
+          }
+        }
+        return make_plan(r, std::move(res));
+      },
+      py::arg("robot"), py::arg("q_start"), py::arg("q_end"), py::arg("tm"), py::arg("segments") = py::none(),
+      py::arg("options") = py::none(), py::arg("warm_start") = py::none(), py::arg("guess") = py::none(),
+      R"doc(Minimum-copper-loss rest-to-rest move q_start -> q_end [rad] in tm [s] (Section IV, eqs. 26-33).
+
+segments overrides options.segments (default 50). warm_start: a previous Plan with the same segment
+count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
+Raises ConfigError on bad input; an impossible move returns status Infeasible.)doc");
+
+  py::class_<SequencePlan>(m, "SequencePlan", "Result of plan_sequence.")
+      .def_property_readonly("status", [](const SequencePlan& s) { return s.status; })
+      .def_property_readonly("ok", &SequencePlan::ok)
+      .def_property_readonly("loss_per_axis", [](const SequencePlan& s) { return JointVec<>(s.loss_per_axis); }, "[J]")
+      .def_property_readonly("loss", [](const SequencePlan& s) { return s.loss_per_axis.sum(); }, "[J]")
+      .def_property_readonly("scurve_loss_per_axis",
+                             [](const SequencePlan& s) { return JointVec<>(s.scurve_loss_per_axis); }, "[J]")
+      .def_property_readonly("scurve_loss", [](const SequencePlan& s) { return s.scurve_loss_per_axis.sum(); }, "[J]")
+      .def_property_readonly("move_losses",
+                             [](const SequencePlan& s) {
+                               std::vector<double> v;
+                               for (const auto& r : s.moves) v.push_back(r.objective);
+                               return v;
+                             })
+      .def_property_readonly("move_statuses",
+                             [](const SequencePlan& s) {
+                               std::vector<PlanStatus> v;
+                               for (const auto& r : s.moves) v.push_back(r.status);
+                               return v;
+                             })
+      .def_property_readonly("solve_time", [](const SequencePlan& s) { return s.solve_time; }, "[s]")
+      .def_property_readonly("trajectory", [](const SequencePlan& s) { return s.trajectory; },
+                             "Planned moves and rests (a TrajectorySequence)")
+      .def_property_readonly("scurve", [](const SequencePlan& s) { return s.scurve; },
+                             "The same task with S-curve moves");
+
+  m.def(
+      "plan_sequence",
+      [](const Robot& r, const std::vector<Pair>& waypoints_q, double tm, double rest, std::optional<int> segments,
+         std::optional<PlanOptions> options, double alpha, double beta) {
+        const PlanOptions o = resolve_options(options, segments);
+        std::vector<JointVec<>> w;
+        for (const auto& p : waypoints_q) w.push_back(jv(p));
+        py::gil_scoped_release release;
+        return plan_sequence(r.model(), w, tm, rest, o, alpha, beta);
+      },
+      py::arg("robot"), py::arg("waypoints_q"), py::arg("tm"), py::arg("rest") = 0.1, py::arg("segments") = py::none(),
+      py::arg("options") = py::none(), py::arg("alpha") = 0.2, py::arg("beta") = 0.2,
+      "Plans moves between successive joint waypoints [rad], each in tm [s] followed by a rest [s], and the "
+      "S-curve comparison (alpha, beta of Table 5).");
+
+  m.def("estimate_min_motion_time",
+        [](const Robot& r, Pair q_start, Pair q_end) { return estimate_min_motion_time(r.model(), jv(q_start), jv(q_end)); },
+        py::arg("robot"), py::arg("q_start"), py::arg("q_end"),
+        "Bang-bang estimate of the shortest feasible motion time [s] for the torque limits.");
+}
+
+}  // namespace ddscara::python

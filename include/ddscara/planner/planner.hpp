@@ -1,0 +1,169 @@
+#pragma once
+//! Minimum-copper-loss point-to-point planner (Liu et al. 2024, Section IV): Hermite-Simpson
+//! direct collocation (hermite_simpson.hpp) solved by Ipopt with exact sparse derivatives.
+//!
+//! Problem for a move q_start -> q_end in a fixed motion time tm:
+//!   minimize   J = ∫_0^tm k_phase Σ_i R_i (τ_i / Kt_i)² dt                       eq. (29)
+//!   subject to ẋ = f(x, τ) (forward dynamics, eqs. 21-22 / 26-28)
+//!              x(0) = (q_start, 0), x(tm) = (q_end, 0)                              eq. (30)
+//!              q_start,i - b Δ_i <= θ_i <= q_start,i + b Δ_i, b = 2, Δ_i = |q_end,i - q_start,i|  eq. (31),
+//!                intersected with the robot's joint limits [position_min, position_max]
+//!              -τmax_i <= τ_i <= τmax_i                                             eq. (32)
+//! Eq. (31) as printed centres the box on the start point; we keep that (it contains the whole
+//! straight-line move because b = 2 >= 1). Initial guess eq. (33) (linear positions, zero rates
+//! and torques), a user guess, or a previous solution (warm start).
+//!
+//! Configuration code: constructors and solve() throw ConfigError on bad input (non-finite or
+//! out-of-limit end points, tm <= 0, segments < 2, bad options). A problem without a solution is not
+//! an exception: it comes back as PlanStatus::Infeasible with a reason.
+
+#include <ddscara/core/scara_model.hpp>
+#include <ddscara/core/trajectory.hpp>
+#include <ddscara/core/types.hpp>
+#include <ddscara/planner/collocation_trajectory.hpp>
+#include <ddscara/planner/plan_status.hpp>
+
+#include <Eigen/Core>
+
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ddscara::planner {
+
+//! Options of the planner. Ipopt options not listed here can be passed through the three maps.
+struct PlanOptions {
+  int segments{50};                 ///< N, uniform Hermite-Simpson segments (>= 2).
+  double coulomb_width{0.1};        ///< Coulomb smoothing: Fc tanh(N θ̇ / width) [rad/s, motor side] (> 0).
+  double state_box_factor{2.0};     ///< b of eq. (31): θ_i in q_start,i ± b Δ_i [-] (>= 1).
+  bool joint_limits{true};          ///< Also bound θ by the robot's position_min/position_max.
+  double tol{1e-9};                 ///< Ipopt `tol` (scaled NLP error) [-].
+  double constr_viol_tol{1e-9};     ///< Ipopt `constr_viol_tol`: max absolute defect accepted [rad, rad/s].
+  int max_iter{300};                ///< Ipopt `max_iter`.
+  double max_cpu_time{60.0};        ///< Ipopt `max_cpu_time` [s].
+  std::string linear_solver{"mumps"};  ///< Ipopt `linear_solver`; only mumps exists here ("ma97" is rejected).
+  int print_level{0};               ///< Ipopt `print_level` (0 = silent, 5 = Ipopt's default log).
+  std::string hessian_approximation{"exact"};  ///< "exact" (default) or "limited-memory".
+  //! "none" (default), "first-order" or "second-order": run Ipopt's derivative checker at the
+  //! starting point; the result's derivative_check_errors reports what it found.
+  std::string derivative_test{"none"};
+  //! Pre-check: return Infeasible without calling Ipopt when tm < factor * estimated_min_tm
+  //! (see estimate_min_motion_time). 0 disables the pre-check.
+  double infeasible_precheck_factor{0.5};
+  std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
+  std::map<std::string, int> ipopt_int_options;
+  std::map<std::string, double> ipopt_num_options;
+
+  //! Checks every field (ConfigError naming the field, the value and the limit).
+  void validate() const;
+};
+
+//! Knot and midpoint states and controls of a Hermite-Simpson solution (or of a user guess).
+struct CollocationPoints {
+  CollocationTrajectory::StateMatrix x_knot;    ///< (N+1) x 4: θ1, θ2 [rad], θ̇1, θ̇2 [rad/s].
+  CollocationTrajectory::ControlMatrix u_knot;  ///< (N+1) x 2: τ1, τ2 [N·m].
+  CollocationTrajectory::StateMatrix x_mid;     ///< N x 4, at t_k + h/2.
+  CollocationTrajectory::ControlMatrix u_mid;   ///< N x 2.
+  int segments() const noexcept { return static_cast<int>(x_mid.rows()); }
+};
+
+//! Result of a plan. Always complete: on failure the status says why and the points hold the
+//! last iterate (or the initial guess when Ipopt was not run).
+struct PlanResult {
+  PlanStatus status{PlanStatus::InternalError};
+  std::string message;          ///< Human-readable detail (Ipopt's return code, infeasibility reason).
+  int iterations{0};            ///< Ipopt iterations.
+  double solve_time{0.0};       ///< Wall time of the whole solve() call, setup included [s].
+  double ipopt_time{0.0};       ///< Wall time inside Ipopt's OptimizeTNLP/ReOptimizeTNLP [s].
+  double objective{0.0};        ///< J of eq. (29) by the transcription's Simpson rule [J].
+  JointVec<> loss_per_axis{JointVec<>::Zero()};  ///< [J].
+  double tm{0.0};               ///< Motion time [s].
+  int segments{0};              ///< N.
+  JointVec<> q_start{JointVec<>::Zero()}, q_end{JointVec<>::Zero()};  ///< [rad].
+  CollocationPoints points;     ///< Knot and midpoint states and controls.
+  double max_defect{0.0};       ///< Largest |constraint| of the transcription [rad, rad/s].
+  double max_bound_violation{0.0};  ///< Largest violation of a variable bound [rad, rad/s, N·m].
+  double estimated_min_tm{std::numeric_limits<double>::quiet_NaN()};  ///< Estimate of the shortest
+                                                    ///< feasible tm [s] (set when status is Infeasible).
+  int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
+  // Multipliers for a warm start (Ipopt's z_L, z_U, λ at the last iterate).
+  std::vector<double> z, z_lower, z_upper, lambda;
+  double coulomb_width{0.1};    ///< The smoothing width the plan was computed with [rad/s, motor side].
+
+  bool ok() const noexcept { return succeeded(status); }
+  //! Times [s] of the 2N+1 collocation points (knot, midpoint, knot, ...).
+  std::vector<double> times() const;
+  //! The interpolant (cubic Hermite states, quadratic controls); needs the model for the knot
+  //! accelerations f(x_k, τ_k).
+  CollocationTrajectory trajectory(const ScaraModel& model) const;
+};
+
+//! Cheap estimate of the shortest feasible motion time [s] for q_start -> q_end: each joint does a
+//! bang-bang rest-to-rest move, 2 sqrt(Δ_i / a_max,i), with a_max,i the largest |θ̈_i| that the torque
+//! limits can produce at rest, |(M + diag(J N²))^-1 N τ|_i maximized over the torque box and over θ2
+//! between the end points. Ignores friction (which slows) and the velocity terms (which can help),
+//! so it is an estimate, not a bound.
+double estimate_min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end);
+
+//! A reusable planner for one arm and one set of options. Keeps its Ipopt application (options
+//! parsed once) and re-uses Ipopt's symbolic structures between solves of the same size.
+class Planner {
+ public:
+  //! Throws ConfigError on bad options.
+  Planner(const ScaraModel& model, PlanOptions options = {});
+  ~Planner();
+  Planner(Planner&&) noexcept;
+  Planner& operator=(Planner&&) noexcept;
+  Planner(const Planner&) = delete;
+  Planner& operator=(const Planner&) = delete;
+
+  const ScaraModel& model() const noexcept;
+  const PlanOptions& options() const noexcept;
+
+  //! Plans q_start -> q_end [rad] in tm [s] from eq. (33)'s guess.
+  PlanResult solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm);
+  //! Same, from a user guess (sizes must match options().segments).
+  PlanResult solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm, const CollocationPoints& guess);
+  //! Warm start from a previous plan with the same segment count: its points, shifted to the new end
+  //! points (θ += (1 - t/tm) δq_start + (t/tm) δq_end), and its multipliers.
+  PlanResult solve_warm(const JointVec<>& q_start, const JointVec<>& q_end, double tm, const PlanResult& previous);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+//! One-shot convenience: Planner(model, options).solve(...) (or solve_warm when warm_start != nullptr).
+PlanResult plan_ptp(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end, double tm,
+                    const PlanOptions& options = {}, const PlanResult* warm_start = nullptr);
+
+//! Cartesian end points [m]: inverse kinematics with the given elbow branch (+1: θ2 >= 0). Throws
+//! ConfigError when a point is unreachable (naming the point, its radius and the workspace annulus).
+PlanResult plan_ptp_xy(const ScaraModel& model, const PlanarVec<>& p_start, const PlanarVec<>& p_end, double tm,
+                       int elbow = +1, const PlanOptions& options = {});
+
+//! A multi-move task: moves between successive waypoints, each followed by a rest (the square of Fig. 15).
+struct SequencePlan {
+  std::vector<PlanResult> moves;      ///< One plan per move.
+  TrajectorySequence trajectory;      ///< move, rest, move, rest, ... (planned interpolants).
+  TrajectorySequence scurve;          ///< The same task with S-curve moves (α, β given).
+  std::vector<JointVec<>> scurve_loss_per_move;  ///< Per move, per axis [J] (copper_loss, same Coulomb width).
+  JointVec<> loss_per_axis{JointVec<>::Zero()};         ///< Σ over planned moves [J] (transcription).
+  JointVec<> scurve_loss_per_axis{JointVec<>::Zero()};  ///< Σ over S-curve moves [J].
+  PlanStatus status{PlanStatus::Solved};  ///< Solved only if every move succeeded; else the first failure.
+  double solve_time{0.0};             ///< Σ of the moves' solve times [s].
+  bool ok() const noexcept { return succeeded(status); }
+};
+
+//! Plans waypoints[0] -> waypoints[1] -> ... [rad], each move in tm [s], each followed by a rest [s]
+//! (rests hold position, zero loss in eq. 29 because no torque is needed at rest on a horizontal
+//! arm). Each move is planned from eq. (33)'s guess (moves differ too much for a warm start). The S-curve
+//! comparison uses ScurveTrajectory(α, β) (Table 5: α = β = 0.2). Throws ConfigError for fewer than
+//! two waypoints or a negative rest.
+SequencePlan plan_sequence(const ScaraModel& model, const std::vector<JointVec<>>& waypoints, double tm,
+                           double rest = 0.1, const PlanOptions& options = {}, double scurve_alpha = 0.2,
+                           double scurve_beta = 0.2);
+
+}  // namespace ddscara::planner

@@ -1,0 +1,581 @@
+// Ipopt TNLP for the Hermite-Simpson minimum-copper-loss problem, and the Planner around it.
+#include <ddscara/planner/planner.hpp>
+
+#include <ddscara/core/copper_loss.hpp>
+#include <ddscara/core/dynamics.hpp>
+#include <ddscara/core/kinematics.hpp>
+#include <ddscara/core/scurve.hpp>
+#include <ddscara/planner/hermite_simpson.hpp>
+
+#include <Eigen/LU>
+
+#include <IpIpoptApplication.hpp>
+#include <IpJournalist.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <sstream>
+
+namespace ddscara::planner {
+namespace {
+
+constexpr int kV = HermiteSimpson::kVarsPerPoint;
+
+[[noreturn]] void fail(const std::string& field, double value, const std::string& limit) {
+  std::ostringstream m;
+  m.precision(12);
+  m << "planner: " << field << " = " << value << " is invalid: must be " << limit;
+  throw ConfigError(m.str());
+}
+
+std::string fmt(double v) {
+  std::ostringstream o;
+  o.precision(6);
+  o << v;
+  return o.str();
+}
+
+// ---- the TNLP --------------------------------------------------------------------------------
+class PtpNlp final : public Ipopt::TNLP {
+ public:
+  using Index = Ipopt::Index;
+  using Number = Ipopt::Number;
+
+  std::optional<HermiteSimpson> tr;
+  std::vector<double> x_l, x_u, z0, zl0, zu0, lam0;
+  bool warm{false};
+  // Final iterate.
+  std::vector<double> z, zl, zu, lam;
+  double obj{0.0};
+  bool finalized{false};
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& index_style) override {
+    n = tr->num_vars();
+    m = tr->num_constraints();
+    nnz_jac_g = tr->jacobian_nnz();
+    nnz_h_lag = tr->hessian_nnz();
+    index_style = TNLP::C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
+    std::copy(x_l.begin(), x_l.begin() + n, xl);
+    std::copy(x_u.begin(), x_u.begin() + n, xu);
+    std::fill(gl, gl + m, 0.0);
+    std::fill(gu, gu + m, 0.0);
+    return true;
+  }
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U, Index m,
+                          bool init_lambda, Number* lambda) override {
+    if (init_x) std::copy(z0.begin(), z0.begin() + n, x);
+    if (init_z) {
+      if (!warm || zl0.size() != static_cast<std::size_t>(n)) return false;
+      std::copy(zl0.begin(), zl0.end(), z_L);
+      std::copy(zu0.begin(), zu0.end(), z_U);
+    }
+    if (init_lambda) {
+      if (!warm || lam0.size() != static_cast<std::size_t>(m)) return false;
+      std::copy(lam0.begin(), lam0.end(), lambda);
+    }
+    return true;
+  }
+  bool eval_f(Index, const Number* x, bool, Number& f) override {
+    f = tr->objective(x);
+    return std::isfinite(f);
+  }
+  bool eval_grad_f(Index, const Number* x, bool, Number* g) override {
+    tr->objective_gradient(x, g);
+    return true;
+  }
+  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
+    tr->constraints(x, g);
+    return true;
+  }
+  bool eval_jac_g(Index, const Number* x, bool, Index, Index, Index* iRow, Index* jCol, Number* values) override {
+    if (values == nullptr) {
+      tr->jacobian_structure(iRow, jCol);
+    } else {
+      tr->jacobian_values(x, values);
+    }
+    return true;
+  }
+  bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool, Index,
+              Index* iRow, Index* jCol, Number* values) override {
+    if (values == nullptr) {
+      tr->hessian_structure(iRow, jCol);
+    } else {
+      tr->hessian_values(x, obj_factor, lambda, values);
+    }
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L, const Number* z_U,
+                         Index m, const Number*, const Number* lambda, Number obj_value, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {
+    z.assign(x, x + n);
+    zl.assign(z_L, z_L + n);
+    zu.assign(z_U, z_U + n);
+    lam.assign(lambda, lambda + m);
+    obj = obj_value;
+    finalized = true;
+  }
+};
+
+PlanStatus map_status(Ipopt::ApplicationReturnStatus s) {
+  using A = Ipopt::ApplicationReturnStatus;
+  switch (s) {
+    case A::Solve_Succeeded: return PlanStatus::Solved;
+    case A::Solved_To_Acceptable_Level: return PlanStatus::SolvedAcceptable;
+    case A::Infeasible_Problem_Detected: return PlanStatus::Infeasible;
+    case A::Maximum_Iterations_Exceeded: return PlanStatus::MaxIterations;
+    case A::Maximum_CpuTime_Exceeded: return PlanStatus::Timeout;
+    case A::Search_Direction_Becomes_Too_Small:
+    case A::Diverging_Iterates:
+    case A::Restoration_Failed:
+    case A::Error_In_Step_Computation: return PlanStatus::NumericalFailure;
+    case A::Invalid_Number_Detected: return PlanStatus::NanDetected;
+    case A::Invalid_Option: return PlanStatus::InvalidOption;
+    default: return PlanStatus::InternalError;
+  }
+}
+
+const char* ipopt_name(Ipopt::ApplicationReturnStatus s) {
+  using A = Ipopt::ApplicationReturnStatus;
+  switch (s) {
+    case A::Solve_Succeeded: return "Solve_Succeeded";
+    case A::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case A::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case A::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case A::Diverging_Iterates: return "Diverging_Iterates";
+    case A::User_Requested_Stop: return "User_Requested_Stop";
+    case A::Feasible_Point_Found: return "Feasible_Point_Found";
+    case A::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case A::Restoration_Failed: return "Restoration_Failed";
+    case A::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case A::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case A::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case A::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case A::Invalid_Option: return "Invalid_Option";
+    case A::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    case A::Unrecoverable_Exception: return "Unrecoverable_Exception";
+    case A::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
+    case A::Insufficient_Memory: return "Insufficient_Memory";
+    case A::Internal_Error: return "Internal_Error";
+  }
+  return "unknown";
+}
+
+CollocationPoints points_from_z(const std::vector<double>& z, int n) {
+  CollocationPoints P;
+  P.x_knot.resize(n + 1, 4);
+  P.u_knot.resize(n + 1, 2);
+  P.x_mid.resize(n, 4);
+  P.u_mid.resize(n, 2);
+  for (int p = 0; p < 2 * n + 1; ++p) {
+    const double* x = z.data() + kV * p;
+    const int k = p / 2;
+    if (p % 2 == 0) {
+      for (int j = 0; j < 4; ++j) P.x_knot(k, j) = x[j];
+      for (int j = 0; j < 2; ++j) P.u_knot(k, j) = x[4 + j];
+    } else {
+      for (int j = 0; j < 4; ++j) P.x_mid(k, j) = x[j];
+      for (int j = 0; j < 2; ++j) P.u_mid(k, j) = x[4 + j];
+    }
+  }
+  return P;
+}
+
+std::vector<double> z_from_points(const CollocationPoints& P) {
+  const int n = P.segments();
+  std::vector<double> z(static_cast<std::size_t>(kV * (2 * n + 1)));
+  for (int p = 0; p < 2 * n + 1; ++p) {
+    double* x = z.data() + kV * p;
+    const int k = p / 2;
+    for (int j = 0; j < 4; ++j) x[j] = p % 2 == 0 ? P.x_knot(k, j) : P.x_mid(k, j);
+    for (int j = 0; j < 2; ++j) x[4 + j] = p % 2 == 0 ? P.u_knot(k, j) : P.u_mid(k, j);
+  }
+  return z;
+}
+
+}  // namespace
+
+// ---- options ---------------------------------------------------------------------------------
+void PlanOptions::validate() const {
+  if (segments < 2) fail("segments", segments, ">= 2");
+  if (segments > 100000) fail("segments", segments, "<= 100000");
+  if (!(std::isfinite(coulomb_width) && coulomb_width > 0.0))
+    fail("coulomb_width", coulomb_width, "> 0 rad/s (motor side)");
+  if (!(std::isfinite(state_box_factor) && state_box_factor >= 1.0))
+    fail("state_box_factor", state_box_factor, ">= 1 (eq. 31 uses 2)");
+  if (!(std::isfinite(tol) && tol > 0.0)) fail("tol", tol, "> 0");
+  if (!(std::isfinite(constr_viol_tol) && constr_viol_tol > 0.0)) fail("constr_viol_tol", constr_viol_tol, "> 0");
+  if (max_iter < 0) fail("max_iter", max_iter, ">= 0");
+  if (!(max_cpu_time > 0.0)) fail("max_cpu_time", max_cpu_time, "> 0 s");
+  if (print_level < 0 || print_level > 12) fail("print_level", print_level, "in [0, 12]");
+  const std::vector<std::string> solvers{"mumps", "ma27", "ma57", "ma77", "ma86", "pardiso", "wsmp", "custom"};
+  if (linear_solver == "ma97" || std::find(solvers.begin(), solvers.end(), linear_solver) == solvers.end())
+    throw ConfigError("planner: linear_solver = \"" + linear_solver +
+                      "\" is invalid: must be \"mumps\" (the only solver in this Ipopt build; ma97 aborts the process)");
+  if (hessian_approximation != "exact" && hessian_approximation != "limited-memory")
+    throw ConfigError("planner: hessian_approximation = \"" + hessian_approximation +
+                      "\" is invalid: must be \"exact\" or \"limited-memory\"");
+  if (derivative_test != "none" && derivative_test != "first-order" && derivative_test != "second-order" &&
+      derivative_test != "only-second-order")
+    throw ConfigError("planner: derivative_test = \"" + derivative_test +
+                      "\" is invalid: must be none, first-order, second-order or only-second-order");
+  if (!(std::isfinite(infeasible_precheck_factor) && infeasible_precheck_factor >= 0.0 &&
+        infeasible_precheck_factor <= 1.0))
+    fail("infeasible_precheck_factor", infeasible_precheck_factor, "in [0, 1] (0 disables the pre-check)");
+  auto it = ipopt_string_options.find("linear_solver");
+  if (it != ipopt_string_options.end() && it->second == "ma97")
+    throw ConfigError("planner: ipopt_string_options[linear_solver] = \"ma97\" is invalid: aborts the process");
+}
+
+// ---- results ---------------------------------------------------------------------------------
+std::vector<double> PlanResult::times() const {
+  std::vector<double> t(static_cast<std::size_t>(2 * segments + 1));
+  for (std::size_t p = 0; p < t.size(); ++p) t[p] = 0.5 * tm / segments * static_cast<double>(p);
+  return t;
+}
+
+CollocationTrajectory PlanResult::trajectory(const ScaraModel& model) const {
+  const int n = points.segments();
+  CollocationTrajectory::ControlMatrix a(n + 1, 2);
+  for (int k = 0; k <= n; ++k) {
+    const JointVec<> q = points.x_knot.row(k).head<2>().transpose();
+    const JointVec<> v = points.x_knot.row(k).tail<2>().transpose();
+    const JointVec<> u = points.u_knot.row(k).transpose();
+    a.row(k) = forward_dynamics<double>(model, q, v, u, coulomb_width).transpose();
+  }
+  return CollocationTrajectory(tm, points.x_knot, a, points.u_knot, points.u_mid);
+}
+
+double estimate_min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end) {
+  const JointVec<> d = (q_end - q_start).cwiseAbs();
+  JointVec<> amax = JointVec<>::Constant(std::numeric_limits<double>::infinity());
+  // a_max,i(θ2) = Σ_j |(A^-1)_ij N_j| τmax_j; take the largest over a grid of θ2 between the ends
+  // (optimistic: the estimate must not exceed the true minimum by much).
+  JointVec<> best = JointVec<>::Zero();
+  const int samples = 16;
+  for (int s = 0; s <= samples; ++s) {
+    const double th2 = q_start(1) + (q_end(1) - q_start(1)) * s / samples;
+    const JointMat<> A = reflected_mass_matrix<double>(model, JointVec<>(0.0, th2));
+    const JointMat<> Ai = A.inverse();
+    for (int i = 0; i < 2; ++i) {
+      double a = 0.0;
+      for (int j = 0; j < 2; ++j) a += std::abs(Ai(i, j) * model.ratio()(j)) * model.torque_limit()(j);
+      best(i) = std::max(best(i), a);
+    }
+  }
+  amax = best;
+  double t = 0.0;
+  for (int i = 0; i < 2; ++i) t = std::max(t, 2.0 * std::sqrt(d(i) / amax(i)));
+  return t;
+}
+
+// ---- planner ---------------------------------------------------------------------------------
+struct Planner::Impl {
+  ScaraModel model;
+  PlanOptions opt;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<PtpNlp> nlp;
+  std::ostringstream journal_text;
+  bool optimized_once{false};
+  std::vector<char> fixed_signature;  // which variables were fixed in the last solve
+  bool last_warm{false};
+
+  Impl(const ScaraModel& m, PlanOptions o) : model(m), opt(std::move(o)) {
+    opt.validate();
+    app = IpoptApplicationFactory();
+    auto& O = *app->Options();
+    O.SetStringValue("sb", "yes");
+    O.SetIntegerValue("print_level", opt.print_level);
+    O.SetNumericValue("tol", opt.tol);
+    O.SetNumericValue("constr_viol_tol", opt.constr_viol_tol);
+    O.SetIntegerValue("max_iter", opt.max_iter);
+    O.SetNumericValue("max_cpu_time", opt.max_cpu_time);
+    O.SetStringValue("linear_solver", opt.linear_solver);
+    O.SetStringValue("hessian_approximation", opt.hessian_approximation);
+    if (opt.derivative_test != "none") {
+      O.SetStringValue("derivative_test", opt.derivative_test);
+      O.SetNumericValue("derivative_test_perturbation", 1e-7);
+      O.SetNumericValue("derivative_test_tol", 1e-5);
+      Ipopt::SmartPtr<Ipopt::StreamJournal> j = new Ipopt::StreamJournal("ddscara_capture", Ipopt::J_WARNING);
+      j->SetOutputStream(&journal_text);
+      j->SetPrintLevel(Ipopt::J_DBG, Ipopt::J_NONE);
+      app->Jnlst()->AddJournal(Ipopt::GetRawPtr(j));
+    }
+    for (const auto& [k, v] : opt.ipopt_string_options) O.SetStringValue(k, v);
+    for (const auto& [k, v] : opt.ipopt_int_options) O.SetIntegerValue(k, v);
+    for (const auto& [k, v] : opt.ipopt_num_options) O.SetNumericValue(k, v);
+    const Ipopt::ApplicationReturnStatus s = app->Initialize();
+    if (s != Ipopt::Solve_Succeeded)
+      throw ConfigError(std::string("planner: Ipopt rejected the options (") + ipopt_name(s) + ")");
+    nlp = new PtpNlp();
+  }
+
+  void check_endpoints(const JointVec<>& q0, const JointVec<>& q1, double tm) const {
+    if (!(std::isfinite(tm) && tm > 0.0)) fail("tm", tm, "> 0 s and finite");
+    for (int i = 0; i < 2; ++i) {
+      const JointParams& j = model.params().joints[static_cast<std::size_t>(i)];
+      const std::string lim = "in the joint limits [" + fmt(j.position_min) + ", " + fmt(j.position_max) + "] rad";
+      if (!std::isfinite(q0(i))) fail("q_start[" + std::to_string(i) + "]", q0(i), "finite");
+      if (!std::isfinite(q1(i))) fail("q_end[" + std::to_string(i) + "]", q1(i), "finite");
+      if (opt.joint_limits && (q0(i) < j.position_min || q0(i) > j.position_max))
+        fail("q_start[" + std::to_string(i) + "]", q0(i), lim);
+      if (opt.joint_limits && (q1(i) < j.position_min || q1(i) > j.position_max))
+        fail("q_end[" + std::to_string(i) + "]", q1(i), lim);
+    }
+  }
+
+  // Bounds: eq. (30) by fixing the end states, (31) box (∩ joint limits), (32) torque box.
+  void set_bounds(const JointVec<>& q0, const JointVec<>& q1) {
+    const int n = nlp->tr->num_vars();
+    const int np = nlp->tr->num_points();
+    nlp->x_l.assign(static_cast<std::size_t>(n), 0.0);
+    nlp->x_u.assign(static_cast<std::size_t>(n), 0.0);
+    const double inf = 1e20;  // Ipopt's nlp_upper_bound_inf default
+    for (int p = 0; p < np; ++p) {
+      double* lo = nlp->x_l.data() + kV * p;
+      double* hi = nlp->x_u.data() + kV * p;
+      for (int i = 0; i < 2; ++i) {
+        const double D = std::abs(q1(i) - q0(i));
+        double l = q0(i) - opt.state_box_factor * D, u = q0(i) + opt.state_box_factor * D;  // eq. (31)
+        if (opt.joint_limits) {
+          const JointParams& j = model.params().joints[static_cast<std::size_t>(i)];
+          l = std::max(l, j.position_min);
+          u = std::min(u, j.position_max);
+        }
+        // The box must contain both end points (eq. 31 centred on the start does, for b >= 1).
+        lo[i] = std::min({l, q0(i), q1(i)});
+        hi[i] = std::max({u, q0(i), q1(i)});
+        lo[2 + i] = -inf;
+        hi[2 + i] = inf;
+        lo[4 + i] = -model.torque_limit()(i);  // eq. (32)
+        hi[4 + i] = model.torque_limit()(i);
+      }
+    }
+    // eq. (30): rest to rest.
+    for (int i = 0; i < 2; ++i) {
+      nlp->x_l[static_cast<std::size_t>(i)] = nlp->x_u[static_cast<std::size_t>(i)] = q0(i);
+      nlp->x_l[static_cast<std::size_t>(2 + i)] = nlp->x_u[static_cast<std::size_t>(2 + i)] = 0.0;
+      const auto e = static_cast<std::size_t>(kV * (np - 1));
+      nlp->x_l[e + static_cast<std::size_t>(i)] = nlp->x_u[e + static_cast<std::size_t>(i)] = q1(i);
+      nlp->x_l[e + 2 + static_cast<std::size_t>(i)] = nlp->x_u[e + 2 + static_cast<std::size_t>(i)] = 0.0;
+    }
+  }
+
+  // eq. (33): linear positions, zero rates and torques.
+  std::vector<double> default_guess(const JointVec<>& q0, const JointVec<>& q1) const {
+    const HermiteSimpson& tr = *nlp->tr;
+    std::vector<double> z(static_cast<std::size_t>(tr.num_vars()), 0.0);
+    for (int p = 0; p < tr.num_points(); ++p) {
+      const double s = tr.time(p) / tr.tm();
+      for (int i = 0; i < 2; ++i) z[static_cast<std::size_t>(kV * p + i)] = q0(i) + s * (q1(i) - q0(i));
+    }
+    return z;
+  }
+
+  PlanResult run(const JointVec<>& q0, const JointVec<>& q1, double tm, std::vector<double> z0, bool warm,
+                 const PlanResult* prev, std::chrono::steady_clock::time_point t_start) {
+    PlanResult r;
+    r.tm = tm;
+    r.segments = opt.segments;
+    r.q_start = q0;
+    r.q_end = q1;
+    r.coulomb_width = opt.coulomb_width;
+    const HermiteSimpson& tr = *nlp->tr;
+
+    // Clip the guess into the bounds (Ipopt would push it anyway).
+    for (std::size_t i = 0; i < z0.size(); ++i) z0[i] = std::clamp(z0[i], nlp->x_l[i], nlp->x_u[i]);
+    nlp->z0 = z0;
+    nlp->warm = warm;
+    if (warm && prev) {
+      nlp->zl0 = prev->z_lower;
+      nlp->zu0 = prev->z_upper;
+      nlp->lam0 = prev->lambda;
+    }
+    nlp->finalized = false;
+
+    const double est = estimate_min_motion_time(model, q0, q1);
+    if (opt.infeasible_precheck_factor > 0.0 && tm < opt.infeasible_precheck_factor * est) {
+      r.status = PlanStatus::Infeasible;
+      r.estimated_min_tm = est;
+      r.message = "tm = " + fmt(tm) + " s is far below the estimated shortest motion time " + fmt(est) +
+                  " s for the torque limits (bang-bang estimate); Ipopt not run";
+      finish(r, z0, t_start);
+      return r;
+    }
+
+    auto& O = *app->Options();
+    O.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
+    if (warm) {
+      O.SetNumericValue("warm_start_bound_push", 1e-9);
+      O.SetNumericValue("warm_start_bound_frac", 1e-9);
+      O.SetNumericValue("warm_start_slack_bound_push", 1e-9);
+      O.SetNumericValue("warm_start_slack_bound_frac", 1e-9);
+      O.SetNumericValue("warm_start_mult_bound_push", 1e-9);
+      O.SetNumericValue("mu_init", 1e-6);
+    } else {
+      O.SetNumericValue("mu_init", 0.1);
+    }
+    std::vector<char> sig(nlp->x_l.size());
+    for (std::size_t i = 0; i < sig.size(); ++i) sig[i] = nlp->x_l[i] == nlp->x_u[i];
+    journal_text.str("");
+    const auto t_ip = std::chrono::steady_clock::now();
+    Ipopt::ApplicationReturnStatus s;
+    if (optimized_once && sig == fixed_signature) {
+      s = app->ReOptimizeTNLP(nlp);
+    } else {
+      s = app->OptimizeTNLP(nlp);
+    }
+    r.ipopt_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_ip).count();
+    optimized_once = true;
+    fixed_signature = sig;
+    r.status = map_status(s);
+    r.message = std::string("Ipopt: ") + ipopt_name(s);
+    if (Ipopt::IsValid(app->Statistics())) r.iterations = app->Statistics()->IterationCount();
+    if (opt.derivative_test != "none") {
+      const std::string text = journal_text.str();
+      if (text.find("No errors detected by derivative checker") != std::string::npos) {
+        r.derivative_check_errors = 0;
+      } else {
+        const auto pos = text.rfind("Derivative checker detected ");
+        if (pos != std::string::npos) r.derivative_check_errors = std::stoi(text.substr(pos + 28));
+      }
+    }
+    if (nlp->finalized) {
+      r.z = nlp->z;
+      r.z_lower = nlp->zl;
+      r.z_upper = nlp->zu;
+      r.lambda = nlp->lam;
+    }
+    if (r.status == PlanStatus::Infeasible) {
+      r.estimated_min_tm = est;
+      r.message += ": no trajectory meets the dynamics, boundary states and torque limits in tm = " + fmt(tm) +
+                   " s (estimated shortest tm " + fmt(est) + " s, bang-bang estimate)";
+    }
+    (void)tr;
+    finish(r, nlp->finalized ? nlp->z : z0, t_start);
+    return r;
+  }
+
+  void finish(PlanResult& r, const std::vector<double>& z, std::chrono::steady_clock::time_point t_start) {
+    HermiteSimpson& tr = *nlp->tr;
+    r.points = points_from_z(z, opt.segments);
+    if (r.z.empty()) r.z = z;
+    r.loss_per_axis = tr.loss_per_axis(z.data());
+    r.objective = r.loss_per_axis.sum();
+    std::vector<double> g(static_cast<std::size_t>(tr.num_constraints()));
+    tr.constraints(z.data(), g.data());
+    r.max_defect = 0.0;
+    for (double v : g) r.max_defect = std::max(r.max_defect, std::abs(v));
+    r.max_bound_violation = 0.0;
+    for (std::size_t i = 0; i < z.size(); ++i)
+      r.max_bound_violation = std::max({r.max_bound_violation, nlp->x_l[i] - z[i], z[i] - nlp->x_u[i]});
+    r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  }
+
+  void prepare(const JointVec<>& q0, const JointVec<>& q1, double tm) {
+    check_endpoints(q0, q1, tm);
+    if (!nlp->tr || nlp->tr->tm() != tm) nlp->tr.emplace(model, opt.segments, tm, opt.coulomb_width);
+    set_bounds(q0, q1);
+  }
+};
+
+Planner::Planner(const ScaraModel& model, PlanOptions options)
+    : impl_(std::make_unique<Impl>(model, std::move(options))) {}
+Planner::~Planner() = default;
+Planner::Planner(Planner&&) noexcept = default;
+Planner& Planner::operator=(Planner&&) noexcept = default;
+const ScaraModel& Planner::model() const noexcept { return impl_->model; }
+const PlanOptions& Planner::options() const noexcept { return impl_->opt; }
+
+PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm) {
+  const auto t0 = std::chrono::steady_clock::now();
+  impl_->prepare(q_start, q_end, tm);
+  return impl_->run(q_start, q_end, tm, impl_->default_guess(q_start, q_end), false, nullptr, t0);
+}
+
+PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm,
+                          const CollocationPoints& guess) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = impl_->opt.segments;
+  if (guess.segments() != n || guess.x_knot.rows() != n + 1 || guess.u_knot.rows() != n + 1 ||
+      guess.u_mid.rows() != n)
+    fail("guess.segments", guess.segments(), "= options.segments (" + std::to_string(n) + ") with N+1 knots");
+  impl_->prepare(q_start, q_end, tm);
+  std::vector<double> z = z_from_points(guess);
+  for (double v : z)
+    if (!std::isfinite(v)) fail("guess (an entry)", v, "finite");
+  return impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0);
+}
+
+PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_end, double tm,
+                               const PlanResult& previous) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = impl_->opt.segments;
+  if (previous.segments != n || previous.points.segments() != n)
+    fail("warm_start.segments", previous.segments, "= options.segments (" + std::to_string(n) + ")");
+  impl_->prepare(q_start, q_end, tm);
+  std::vector<double> z = z_from_points(previous.points);
+  const HermiteSimpson& tr = *impl_->nlp->tr;
+  const JointVec<> d0 = q_start - previous.q_start, d1 = q_end - previous.q_end;
+  for (int p = 0; p < tr.num_points(); ++p) {
+    const double s = tr.time(p) / tr.tm();
+    for (int i = 0; i < 2; ++i) z[static_cast<std::size_t>(kV * p + i)] += (1.0 - s) * d0(i) + s * d1(i);
+  }
+  const bool have_mult = previous.lambda.size() == static_cast<std::size_t>(tr.num_constraints()) &&
+                         previous.z_lower.size() == z.size() && previous.z_upper.size() == z.size();
+  return impl_->run(q_start, q_end, tm, std::move(z), have_mult, &previous, t0);
+}
+
+PlanResult plan_ptp(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end, double tm,
+                    const PlanOptions& options, const PlanResult* warm_start) {
+  Planner p(model, options);
+  return warm_start ? p.solve_warm(q_start, q_end, tm, *warm_start) : p.solve(q_start, q_end, tm);
+}
+
+PlanResult plan_ptp_xy(const ScaraModel& model, const PlanarVec<>& p_start, const PlanarVec<>& p_end, double tm,
+                       int elbow, const PlanOptions& options) {
+  auto ik = [&](const PlanarVec<>& p, const char* name) {
+    const IkSolution s = inverse_kinematics(model, p, elbow);
+    if (!s.ok)
+      throw ConfigError(std::string("planner: ") + name + " = (" + fmt(p(0)) + ", " + fmt(p(1)) +
+                        ") m is unreachable: radius " + fmt(s.reach.radius) + " m must be in [" +
+                        fmt(s.reach.radius_min) + ", " + fmt(s.reach.radius_max) + "] m");
+    return s.q;
+  };
+  return plan_ptp(model, ik(p_start, "p_start"), ik(p_end, "p_end"), tm, options);
+}
+
+SequencePlan plan_sequence(const ScaraModel& model, const std::vector<JointVec<>>& waypoints, double tm, double rest,
+                           const PlanOptions& options, double scurve_alpha, double scurve_beta) {
+  if (waypoints.size() < 2) fail("waypoints.size()", static_cast<double>(waypoints.size()), ">= 2");
+  if (!(std::isfinite(rest) && rest >= 0.0)) fail("rest", rest, ">= 0 s");
+  SequencePlan out;
+  Planner planner(model, options);
+  CopperLossOptions co;
+  co.coulomb_width = options.coulomb_width;
+  co.rtol = 1e-9;
+  for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
+    PlanResult r = planner.solve(waypoints[k], waypoints[k + 1], tm);
+    out.solve_time += r.solve_time;
+    if (!r.ok() && out.ok()) out.status = r.status;
+    out.loss_per_axis += r.loss_per_axis;
+    out.trajectory.add_move(r.trajectory(model));
+    if (rest > 0.0) out.trajectory.add_rest(rest);
+    const ScurveTrajectory s(waypoints[k], waypoints[k + 1], tm, scurve_alpha, scurve_beta);
+    const JointVec<> sl = copper_loss(model, s, co).per_axis;
+    out.scurve_loss_per_move.push_back(sl);
+    out.scurve_loss_per_axis += sl;
+    out.scurve.add_move(s);
+    if (rest > 0.0) out.scurve.add_rest(rest);
+    out.moves.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace ddscara::planner

@@ -1,0 +1,230 @@
+// The planner end to end: Ipopt's derivative checker, optimality sanity (below the S-curve,
+// constraints met, convergence in N), warm start, infeasibility, bad input, sequences.
+#include <ddscara/core/copper_loss.hpp>
+#include <ddscara/core/kinematics.hpp>
+#include <ddscara/core/presets.hpp>
+#include <ddscara/core/scurve.hpp>
+#include <ddscara/planner/planner.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+using namespace ddscara;           // NOLINT: test file
+using namespace ddscara::planner;  // NOLINT
+
+namespace {
+JointVec<> ik(const ScaraModel& m, double x, double y) { return inverse_kinematics(m, PlanarVec<>(x, y), 1).q; }
+PlanOptions with_segments(int n) {
+  PlanOptions o;
+  o.segments = n;
+  return o;
+}
+}  // namespace
+
+TEST(PlannerStatus, NamesAreStable) {
+  EXPECT_EQ(to_string(PlanStatus::Solved), "solved");
+  EXPECT_EQ(to_string(PlanStatus::Infeasible), "infeasible");
+  EXPECT_EQ(to_string(PlanStatus::MaxIterations), "max_iterations");
+  EXPECT_EQ(to_string(PlanStatus::NumericalFailure), "numerical_failure");
+  EXPECT_TRUE(succeeded(PlanStatus::SolvedAcceptable));
+  EXPECT_FALSE(succeeded(PlanStatus::Infeasible));
+}
+
+TEST(Planner, IpoptDerivativeCheckerFindsNoErrors) {
+  // Second-order check at a random (non-trivial) starting point: all rates away from zero, so the
+  // Coulomb tanh, Coriolis and friction terms are all exercised. max_iter = 0: check only.
+  for (int robot = 0; robot < 2; ++robot) {
+    const ScaraModel m(robot == 0 ? paper_ddscara() : paper_reducer(100.0));
+    PlanOptions o = with_segments(6);
+    o.derivative_test = "second-order";
+    o.max_iter = 0;
+    // Same smoothing in link terms for both arms (N / width = 2 s/rad): Ipopt's checker uses forward
+    // differences, whose truncation error ~ δ/2 · Fc (N/width)³ at θ̇ = 0 (the fixed boundary rates)
+    // would otherwise swamp the comparison for N = 100, not the derivatives.
+    o.coulomb_width = 0.5 * m.ratio()(0);
+    Planner p(m, o);
+    CollocationPoints g;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+    g.x_knot.resize(7, 4);
+    g.u_knot.resize(7, 2);
+    g.x_mid.resize(6, 4);
+    g.u_mid.resize(6, 2);
+    for (int k = 0; k < 7; ++k) {
+      const double s = k / 6.0;
+      g.x_knot.row(k) << a(0) + s * (b(0) - a(0)), a(1) + s * (b(1) - a(1)), 2 + U(rng), -1 + U(rng);
+      g.u_knot.row(k) << 3 * U(rng), U(rng);
+      if (k < 6) {
+        g.x_mid.row(k) << a(0) + (s + 1 / 12.0) * (b(0) - a(0)), a(1) + (s + 1 / 12.0) * (b(1) - a(1)), 2 + U(rng),
+            -1 + U(rng);
+        g.u_mid.row(k) << 3 * U(rng), U(rng);
+      }
+    }
+    const PlanResult r = p.solve(a, b, 0.4, g);
+    EXPECT_EQ(r.derivative_check_errors, 0) << "robot " << robot << ": " << r.message;
+    EXPECT_EQ(r.status, PlanStatus::MaxIterations);
+  }
+}
+
+TEST(Planner, Table2TaskBeatsTheScurveAndMeetsTheConstraints) {
+  for (int robot = 0; robot < 2; ++robot) {
+    const ScaraModel m(robot == 0 ? paper_ddscara() : paper_reducer(100.0));
+    const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+    const PlanOptions o = with_segments(40);
+    const PlanResult r = plan_ptp(m, a, b, 0.4, o);
+    ASSERT_EQ(r.status, PlanStatus::Solved) << r.message;
+    EXPECT_GT(r.iterations, 0);
+    EXPECT_GT(r.solve_time, 0.0);
+    EXPECT_LT(r.max_defect, 1e-8);
+    EXPECT_LE(r.max_bound_violation, 1e-9);
+    EXPECT_NEAR(r.objective, r.loss_per_axis.sum(), 1e-15);
+    // Rest to rest (eq. 30), torque limits (eq. 32).
+    EXPECT_NEAR(r.points.x_knot(0, 0), a(0), 1e-12);
+    EXPECT_NEAR(r.points.x_knot(40, 1), b(1), 1e-12);
+    EXPECT_NEAR(r.points.x_knot(40, 2), 0.0, 1e-12);
+    EXPECT_LE(r.points.u_knot.cwiseAbs().col(0).maxCoeff(), m.torque_limit()(0) + 1e-9);
+    // Below the S-curve of the same move (α = β = 0.2, Table 5), same loss model.
+    CopperLossOptions co;
+    co.coulomb_width = o.coulomb_width;
+    const double scurve = copper_loss(m, ScurveTrajectory(a, b, 0.4, 0.2, 0.2), co).total;
+    EXPECT_LT(r.objective, 0.95 * scurve) << "robot " << robot;
+  }
+}
+
+TEST(Planner, ObjectiveConvergesAsSegmentsGrow) {
+  // With a Coulomb width that the grid resolves (1 rad/s) the objective converges fast and
+  // monotonically (measured differences 1.4e-5, 2.9e-6). With the default 0.1 rad/s the tanh
+  // transitions at the rest-to-rest ends are sharper than h until N ~ 100 (see docs/planner.md).
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  double J[3];
+  int idx = 0;
+  for (int N : {20, 40, 80}) {
+    PlanOptions o = with_segments(N);
+    o.coulomb_width = 1.0;
+    const PlanResult r = plan_ptp(m, a, b, 0.4, o);
+    ASSERT_TRUE(r.ok()) << r.message;
+    J[idx++] = r.objective;
+  }
+  const double d1 = std::abs(J[1] - J[0]), d2 = std::abs(J[2] - J[1]);
+  EXPECT_LT(d2, 0.5 * d1) << J[0] << " " << J[1] << " " << J[2];
+  EXPECT_LT(d2 / J[2], 1e-5);
+}
+
+TEST(Planner, WarmStartReachesTheColdOptimumInFewerIterations) {
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27), b2 = ik(m, 0.278, 0.266);
+  Planner p(m, with_segments(30));
+  const PlanResult first = p.solve(a, b, 0.4);
+  ASSERT_TRUE(first.ok());
+  const PlanResult warm = p.solve_warm(a, b2, 0.4, first);
+  const PlanResult cold = p.solve(a, b2, 0.4);
+  ASSERT_TRUE(warm.ok()) << warm.message;
+  ASSERT_TRUE(cold.ok()) << cold.message;
+  EXPECT_NEAR(warm.objective, cold.objective, 1e-9 * cold.objective);
+  EXPECT_LT(warm.iterations, cold.iterations);
+  // plan_ptp with warm_start gives the same.
+  const PlanResult warm2 = plan_ptp(m, a, b2, 0.4, with_segments(30), &first);
+  EXPECT_NEAR(warm2.objective, cold.objective, 1e-9 * cold.objective);
+  // A warm start of the wrong size is a configuration error.
+  EXPECT_THROW(plan_ptp(m, a, b2, 0.4, with_segments(20), &first), ConfigError);
+}
+
+TEST(Planner, TooShortMotionTimeIsInfeasibleFastWithAnEstimate) {
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  const double est = estimate_min_motion_time(m, a, b);
+  ASSERT_GT(est, 0.0);
+  ASSERT_LT(est, 0.4);  // the Table-2 task is feasible
+  const PlanResult r = plan_ptp(m, a, b, 0.3 * est, with_segments(30));
+  EXPECT_EQ(r.status, PlanStatus::Infeasible);
+  EXPECT_EQ(r.iterations, 0);  // pre-check: Ipopt not run
+  EXPECT_NEAR(r.estimated_min_tm, est, 1e-12);
+  EXPECT_NE(r.message.find("estimated shortest"), std::string::npos);
+  // Without the pre-check Ipopt itself must say infeasible (never a silent half-answer).
+  PlanOptions o = with_segments(20);
+  o.infeasible_precheck_factor = 0.0;
+  o.max_iter = 500;
+  const PlanResult r2 = plan_ptp(m, a, b, 0.3 * est, o);
+  EXPECT_FALSE(r2.ok()) << to_string(r2.status);
+  EXPECT_GT(r2.max_defect, 1e-6);
+}
+
+TEST(Planner, EstimateIsBelowAFeasibleTimeAndAboveAnInfeasibleOne) {
+  // The estimate brackets the true minimum on the Table-2 task: at 1.5x the estimate the move is
+  // feasible; at 0.7x the estimate Ipopt finds no feasible trajectory.
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  const double est = estimate_min_motion_time(m, a, b);
+  PlanOptions o = with_segments(20);
+  o.infeasible_precheck_factor = 0.0;
+  EXPECT_TRUE(plan_ptp(m, a, b, 1.5 * est, o).ok());
+  EXPECT_FALSE(plan_ptp(m, a, b, 0.7 * est, o).ok());
+}
+
+TEST(Planner, BadInputIsAConfigError) {
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  EXPECT_THROW(plan_ptp(m, a, b, 0.0, with_segments(20)), ConfigError);
+  EXPECT_THROW(plan_ptp(m, a, b, -0.1, with_segments(20)), ConfigError);
+  EXPECT_THROW(plan_ptp(m, a, b, std::nan(""), with_segments(20)), ConfigError);
+  EXPECT_THROW(plan_ptp(m, JointVec<>(std::nan(""), 0.0), b, 0.4, with_segments(20)), ConfigError);
+  EXPECT_THROW(plan_ptp(m, a, b, 0.4, with_segments(1)), ConfigError);
+  EXPECT_THROW(plan_ptp(m, a, JointVec<>(0.0, 3.0), 0.4, with_segments(20)), ConfigError);  // > 150° elbow limit
+  PlanOptions o = with_segments(20);
+  o.linear_solver = "ma97";
+  EXPECT_THROW(plan_ptp(m, a, b, 0.4, o), ConfigError);
+  o = with_segments(20);
+  o.coulomb_width = 0.0;
+  EXPECT_THROW(plan_ptp(m, a, b, 0.4, o), ConfigError);
+  try {
+    plan_ptp_xy(m, PlanarVec<>(0.18, 0.10), PlanarVec<>(0.5, 0.0), 0.4);
+    ADD_FAILURE() << "unreachable point accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("p_end"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("unreachable"), std::string::npos) << e.what();
+  }
+  // An unavailable linear solver is reported as a status, not a crash.
+  o = with_segments(20);
+  o.linear_solver = "ma27";
+  EXPECT_THROW(
+      {
+        const PlanResult r = plan_ptp(m, a, b, 0.4, o);
+        if (r.status == PlanStatus::InvalidOption) throw ConfigError("reported");
+      },
+      ConfigError);
+}
+
+TEST(Planner, CartesianEntryPointMatchesJointSpace) {
+  const ScaraModel m(paper_ddscara());
+  const PlanResult r1 = plan_ptp_xy(m, PlanarVec<>(0.18, 0.10), PlanarVec<>(0.275, 0.27), 0.4, 1, with_segments(20));
+  const PlanResult r2 = plan_ptp(m, ik(m, 0.18, 0.10), ik(m, 0.275, 0.27), 0.4, with_segments(20));
+  EXPECT_NEAR(r1.objective, r2.objective, 1e-12);
+}
+
+TEST(Planner, SquareTaskSequenceBeatsTheScurve) {
+  // Square task of Fig. 15 (corners documented in docs/planner.md): A (0.10, 0.05) -> B (0.30, 0.05)
+  // -> C (0.30, 0.25) -> D (0.10, 0.25) -> A, 100 ms rests.
+  const ScaraModel m(paper_ddscara());
+  const std::vector<JointVec<>> w{ik(m, 0.10, 0.05), ik(m, 0.30, 0.05), ik(m, 0.30, 0.25), ik(m, 0.10, 0.25),
+                                  ik(m, 0.10, 0.05)};
+  const SequencePlan s = plan_sequence(m, w, 0.4, 0.1, with_segments(20));
+  ASSERT_TRUE(s.ok()) << to_string(s.status);
+  ASSERT_EQ(s.moves.size(), 4u);
+  EXPECT_NEAR(s.trajectory.duration(), 4 * 0.5, 1e-12);
+  EXPECT_NEAR(s.scurve.duration(), 4 * 0.5, 1e-12);
+  EXPECT_LT(s.loss_per_axis.sum(), s.scurve_loss_per_axis.sum());
+  for (std::size_t k = 0; k < 4; ++k) EXPECT_LT(s.moves[k].objective, s.scurve_loss_per_move[k].sum());
+  // The sequence holds each corner during its rest.
+  const TrajectorySample hold = s.trajectory.sample(0.45);
+  EXPECT_NEAR(hold.q(0), w[1](0), 1e-9);
+  EXPECT_EQ(hold.v.norm(), 0.0);
+  // And the independent evaluator sees the planned loss on the whole sequence (rests cost nothing).
+  CopperLossOptions co;
+  co.coulomb_width = 0.1;
+  EXPECT_NEAR(copper_loss(m, s.trajectory, co).total, s.loss_per_axis.sum(), 5e-3 * s.loss_per_axis.sum());
+  EXPECT_THROW(plan_sequence(m, {w[0]}, 0.4), ConfigError);
+}
