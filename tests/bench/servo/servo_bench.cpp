@@ -4,7 +4,8 @@
 // median, p99 and max ns per tick and their share of the 50 µs budget. The clock's own overhead is
 // measured by BM_ClockOverhead (same loop, nothing timed) and is included in the other figures.
 // Inputs are replayed from a recorded closed-loop run (rigid arm) so the servo sees realistic,
-// changing data.
+// changing data. The maximum on a shared, non-real-time Linux host is set by preemption (a
+// scheduler time slice, milliseconds), not by the code; p99 / p99.9 are the meaningful tails there.
 #include <ddscara/core/dynamics.hpp>
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
@@ -75,6 +76,7 @@ void timed_ticks(benchmark::State& state, F&& tick) {
   const auto at = [&](double q) { return ns[std::min(ns.size() - 1, static_cast<std::size_t>(q * ns.size()))]; };
   state.counters["median_ns"] = at(0.5);
   state.counters["p99_ns"] = at(0.99);
+  state.counters["p999_ns"] = at(0.999);
   state.counters["max_ns"] = ns.back();
   state.counters["median_budget_pct"] = 100.0 * at(0.5) / kBudgetNs;
   state.counters["p99_budget_pct"] = 100.0 * at(0.99) / kBudgetNs;
