@@ -73,7 +73,49 @@ def to_dict(obj: Any) -> dict[str, Any]:
     return out
 
 
+def _is_schedule(v: Any) -> bool:
+    return type(v).__name__ == "PostureSchedule"
+
+
+def schedule_to_dict(sch: Any) -> dict[str, Any]:
+    """A posture schedule as {mode, knots = [[θ2 [rad], ωz [rad/s], ξz, ωp [rad/s], ξp], ...]}."""
+    mode = str(getattr(sch.mode, "name", sch.mode))
+    return {"mode": mode, "knots": [[float(x) for x in row] for row in np.asarray(sch.knots, dtype=float)]}
+
+
+def schedule_from_dict(value: Any, source: str, path: str) -> Any:
+    """Builds a PostureSchedule from {mode = "Constant" | "Pchip", knots = [[θ2, ωz, ξz, ωp, ξp], ...]}."""
+    dd = _dd()
+    if not isinstance(value, dict):
+        raise ConfigFileError(f"{source}: {path}: expected a table with mode and knots")
+    unknown = set(value) - {"mode", "knots"}
+    if unknown:
+        raise ConfigFileError(f"{source}: {path}.{sorted(unknown)[0]}: unknown key (expected mode, knots)")
+    mode = value.get("mode", "Pchip")
+    try:
+        knots = np.asarray(value.get("knots", []), dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigFileError(f"{source}: {path}.knots: expected rows of 5 numbers") from None
+    if knots.ndim != 2 or knots.shape[1] != 5 or len(knots) < 1:
+        raise ConfigFileError(f"{source}: {path}.knots: expected rows [theta2, wz, xz, wp, xp] (rad, rad/s, -, rad/s, -)")
+    if not np.all(np.isfinite(knots)):
+        raise ConfigFileError(f"{source}: {path}.knots: values must be finite")
+    if mode == "Constant":
+        _, wz, xz, wp, xp = knots[0]
+        bp = dd.BiquadParams()
+        bp.wz, bp.xz, bp.wp, bp.xp = wz, xz, wp, xp
+        return dd.PostureSchedule.constant(bp)
+    if mode == "Pchip":
+        try:
+            return dd.PostureSchedule.pchip(knots)
+        except ValueError as e:
+            raise ConfigFileError(f"{source}: {path}: {e}") from None
+    raise ConfigFileError(f"{source}: {path}.mode = {mode!r} is invalid: expected \"Constant\" or \"Pchip\"")
+
+
 def _plain(v: Any) -> Any:
+    if _is_schedule(v):
+        return schedule_to_dict(v)
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
     if isinstance(v, (int, np.integer)):
@@ -106,12 +148,19 @@ def apply_dict(obj: Any, data: Mapping[str, Any], source: str, prefix: str = "")
         new = _convert(cur, value, source, path)
         try:
             setattr(obj, key, new)
-        except (TypeError, AttributeError) as e:
+        except AttributeError:
+            # Read-only tuples of live references (ServoConfig.axes, FilterBankConfig.slots) were
+            # updated in place by _convert.
+            if not (isinstance(cur, tuple) and cur and _is_struct(cur[0])):
+                raise ConfigFileError(f"{source}: {path}: this field cannot be set from a file") from None
+        except TypeError as e:
             raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: {e}") from None
     return obj
 
 
 def _convert(cur: Any, value: Any, source: str, path: str) -> Any:
+    if _is_schedule(cur):
+        return schedule_from_dict(value, source, path)
     if isinstance(cur, (bool, np.bool_)):
         if not isinstance(value, bool):
             raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected true or false")
@@ -148,15 +197,15 @@ def _convert(cur: Any, value: Any, source: str, path: str) -> Any:
         if items and _is_struct(items[0]):
             # Arrays of tables: entries update the existing elements; more entries extend the list
             # with copies of the last element's type (e.g. more schedule knots).
+            if isinstance(cur, tuple) and len(value) > len(items):
+                raise ConfigFileError(f"{source}: {path}: at most {len(items)} entries, got {len(value)}")
             out = []
             for k, v in enumerate(value):
                 if not isinstance(v, dict):
                     raise ConfigFileError(f"{source}: {path}[{k}]: expected a table")
                 base = items[k] if k < len(items) else type(items[-1])()
                 out.append(apply_dict(base, v, source, f"{path}[{k}]."))
-            if len(items) and len(out) != len(items) and isinstance(cur, tuple):
-                raise ConfigFileError(f"{source}: {path}: expected exactly {len(items)} entries")
-            return out
+            return out if not isinstance(cur, tuple) else tuple(out) + tuple(items[len(out):])
         if items and len(value) != len(items) and isinstance(cur, tuple):
             raise ConfigFileError(f"{source}: {path}: expected exactly {len(items)} values")
         return [(_convert(items[min(k, len(items) - 1)], v, source, f"{path}[{k}]") if items else v)
@@ -201,6 +250,8 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, list):
+        if v and all(isinstance(x, list) for x in v):  # rows of a table: one per line
+            return "[\n" + "".join(f"  {_toml_value(x)},\n" for x in v) + "]"
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
