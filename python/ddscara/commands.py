@@ -100,7 +100,7 @@ def plan(args: argparse.Namespace) -> int:
             print(f"ddscara plan: error: the planner found no trajectory: {name}"
                   f"{(' (' + msg + ')') if msg else ''}{hint}", file=sys.stderr)
             return EXIT_FAILED
-        traj = res.trajectory
+        traj = dd.Trajectory(res.trajectory)
         info["planner_objective_J"] = float(np.sum(res.loss_per_axis))
         info["planner_iterations"] = int(getattr(res, "iterations", -1))
         info["planner_solve_time_s"] = float(getattr(res, "solve_time", float("nan")))

@@ -133,6 +133,13 @@ def test_plan_dcm_beats_scurve(capsys: pytest.CaptureFixture[str], tmp_path: Pat
     np.testing.assert_allclose([d["x_m"][-1], d["y_m"][-1]], [0.275, 0.27], atol=1e-6)
 
 
+@pytest.mark.skipif(not HAVE_PLANNER, reason="extension built without the planner (ddscara.plan_ptp)")
+def test_plan_dcm_infeasible_motion_time(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(capsys, "plan", "--from", A, "--to", B, "--tm", "0.01")
+    assert code == 1
+    assert_one_line_error(code, err, "infeasible", "shortest feasible tm")
+
+
 @pytest.mark.skipif(HAVE_PLANNER, reason="the planner is built; the missing-component path cannot be exercised")
 def test_plan_dcm_without_planner_fails_loudly(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run_cli(capsys, "plan", "--from", A, "--to", B, "--tm", "0.4")
