@@ -463,7 +463,11 @@ def section_bode(ctx: Context, rep: Report) -> None:
     servo_on, _ = servo_plant(ctx, filters=True)
     off = st.frequency_response(dd, ctx.robot, servo_off, plant, th2, 0, f)
     on = st.frequency_response(dd, ctx.robot, servo_on, plant, th2, 0, f)
-    peaks = st.resonance_peaks(off.f, off.mag_db)
+    peaks = st.peaks_of(off)
+    peak_src = "the simulator's peak search on the plant response"
+    if peaks is None:
+        peaks = st.resonance_peaks(off.f, off.mag_db)
+        peak_src = "local maxima of the unfiltered loop magnitude (≥ 3 dB prominence)"
     write_csv(ctx.path("fig13_bode.csv"),
               ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_filters_dB", "phase_filters_deg"],
               [off.f, off.mag_db, off.phase_deg, np.interp(off.f, on.f, on.mag_db), np.interp(off.f, on.f, on.phase_deg)])
@@ -489,8 +493,8 @@ def section_bode(ctx: Context, rep: Report) -> None:
         "Open-loop frequency response of the axis-0 velocity loop (servo PI, filter bank, current loop, compliant-"
         "joint plant linearized at θ1 = 0, θ2 = 47°) from `frequency_response`, once with the filter banks switched "
         "off (`filters_enabled = False`) and once with the posture-scheduled notch/Bi-Quad filters of the paper-"
-        f"default servo. {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. Margins are read "
-        "at the last 0 dB crossing."))
+        f"default servo. {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. The phase margin "
+        f"is the smallest 180° + arg L over the 0 dB crossings; resonance peaks from {peak_src}."))
     rows = [["without filters", fmt(off.crossover_hz), fmt(off.phase_margin_deg), fmt(off.gain_margin_db), "–"],
             ["with filters", fmt(on.crossover_hz), fmt(on.phase_margin_deg), fmt(on.gain_margin_db),
              fmt(SEED["bode_phase_margin_deg"])]]

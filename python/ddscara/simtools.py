@@ -85,11 +85,14 @@ class SimLog:
         return self.q_ref - self.q
 
 
-def _arr(log: Any, *names: str, shape2: bool = True) -> Optional[np.ndarray]:
-    for n in names:
-        if hasattr(log, n):
-            a = np.asarray(getattr(log, n), dtype=float)
-            return a
+def _arr(log: Any, *names: str) -> Optional[np.ndarray]:
+    """The first of ``names`` on the log or on its ``metrics``, as a float array (None if absent)."""
+    for holder in (log, getattr(log, "metrics", None)):
+        if holder is None:
+            continue
+        for n in names:
+            if hasattr(holder, n):
+                return np.asarray(getattr(holder, n), dtype=float)
     return None
 
 
@@ -101,7 +104,7 @@ def to_simlog(log: Any) -> SimLog:
     cur = _arr(log, "current", "current_q", "i_q", "currents")
     if t is None or q_ref is None or q is None or cur is None:
         raise MissingApiError("the simulation log lacks t, q_ref, q or current")
-    v = _arr(log, "v", "velocity", "qd", "v_link")
+    v = _arr(log, "velocity", "v", "qd", "v_link")
     if v is None:
         v = np.gradient(q, t, axis=0)
     iff = _arr(log, "current_ff", "i_ff", "dff_current")
@@ -119,7 +122,18 @@ def to_simlog(log: Any) -> SimLog:
         raise MissingApiError("the simulation log lacks copper_loss")
     return SimLog(t=t, q_ref=q_ref, q=q, v=v, current=cur, current_ff=iff, mae_deg=np.asarray(mae),
                   max_error_deg=np.asarray(mx), copper_loss=np.asarray(loss), peak_current=np.asarray(peak),
-                  rms_current=np.asarray(rms), faults=getattr(log, "faults", None), raw=log)
+                  rms_current=np.asarray(rms), faults=_faults(log), raw=log)
+
+
+def _faults(log: Any) -> Any:
+    for n in ("final_faults", "faults"):
+        if hasattr(log, n):
+            f = getattr(log, n)
+            if isinstance(f, (list, tuple, np.ndarray)) and len(f) and all(
+                    isinstance(x, (int, np.integer)) for x in np.asarray(f).ravel()[:1]):
+                return int(np.bitwise_or.reduce(np.asarray(f, dtype=np.uint64)))
+            return f
+    return None
 
 
 def faults_text(faults: Any) -> str:
@@ -127,7 +141,14 @@ def faults_text(faults: Any) -> str:
     if faults is None:
         return ""
     if isinstance(faults, (int, np.integer)):
-        return "" if int(faults) == 0 else f"fault bits 0x{int(faults):x}"
+        if int(faults) == 0:
+            return ""
+        try:
+            import ddscara as dd  # noqa: PLC0415
+
+            return ", ".join(dd.fault_names(int(faults))) or f"fault bits 0x{int(faults):x}"
+        except (AttributeError, TypeError):
+            return f"fault bits 0x{int(faults):x}"
     if isinstance(faults, (list, tuple)):
         return "; ".join(str(f) for f in faults)
     s = str(faults)
@@ -180,23 +201,25 @@ class Bode:
 def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
     """(gain crossover [Hz], phase margin [deg], gain margin [dB]) of a loop response L(f).
 
-    Uses the LAST 0 dB crossing (the one that sets stability for a loop with resonances) and
-    linear interpolation in log f; the phase margin is 180° + arg L there (wrapped to (-180, 180]).
-    The gain margin is -|L| in dB at the first -180° phase crossing above... any; inf if none.
+    The crossover is the highest 0 dB crossing; the phase margin is the smallest 180° + arg L over
+    all 0 dB crossings (wrapped to [-180, 180)), each located by linear interpolation in log f. The
+    gain margin is the smallest -|L| [dB] where the phase crosses -180° (mod 360); inf if none.
     """
     mag = 20 * np.log10(np.abs(L))
     ph = np.unwrap(np.angle(L))
     above = mag > 0
-    idx = np.nonzero(above[:-1] & ~above[1:])[0]
+    idx = np.nonzero(above[:-1] != above[1:])[0]
     if len(idx) == 0:
         fc, pm = float("nan"), float("nan")
     else:
-        k = idx[-1]
-        w = mag[k] / (mag[k] - mag[k + 1])
-        lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
-        fc = 10**lf
-        phc = ph[k] + w * (ph[k + 1] - ph[k])
-        pm = (math.degrees(phc) + 180.0 + 180.0) % 360.0 - 180.0
+        pms, fcs = [], []
+        for k in idx:
+            w = mag[k] / (mag[k] - mag[k + 1])
+            lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
+            fcs.append(10**lf)
+            phc = ph[k] + w * (ph[k + 1] - ph[k])
+            pms.append((math.degrees(phc) + 180.0 + 180.0) % 360.0 - 180.0)
+        fc, pm = fcs[-1], min(pms)
     # Gain margin: smallest -|L| [dB] where the phase crosses -180° (mod 360).
     gm = float("inf")
     wrapped = (np.degrees(ph) + 180.0) % 360.0 - 180.0  # ∈ [-180, 180)
@@ -230,10 +253,16 @@ def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: floa
     if not np.iscomplexobj(L):
         raise MissingApiError("frequency_response: open-loop response is not complex")
     fc, pm, gm = margins(fo, L)
-    for n in ("phase_margin_deg", "phase_margin"):
-        if hasattr(res, n) and np.isfinite(float(getattr(res, n))):
-            pm = float(getattr(res, n))
-            break
+    # Prefer the simulator's own figures where it reports them (same definitions, finer search).
+    for n, slot in (("phase_margin_deg", "pm"), ("crossover_frequency", "fc"), ("gain_margin_db", "gm")):
+        if hasattr(res, n):
+            v = float(getattr(res, n))
+            if slot == "pm" and np.isfinite(v):
+                pm = v
+            elif slot == "fc" and np.isfinite(v):
+                fc = v
+            elif slot == "gm":
+                gm = v
     ph = np.degrees(np.unwrap(np.angle(L)))
     ph -= 360.0 * np.round(ph[0] / 360.0)  # start in (-180, 180]
     return Bode(fo, 20 * np.log10(np.abs(L)), ph, fc, pm, gm, res)
@@ -263,7 +292,12 @@ def square_waypoints(dd: Any, robot: Any) -> tuple[np.ndarray, np.ndarray]:
     for name in ("square_task_corners", "square_corners", "SQUARE_CORNERS"):
         obj = getattr(dd, name, None)
         if obj is not None:
-            xy = np.asarray(obj(robot) if callable(obj) else obj, dtype=float).reshape(-1, 2)[:4]
+            if callable(obj):
+                try:
+                    obj = obj()
+                except TypeError:
+                    obj = obj(robot)
+            xy = np.asarray(obj, dtype=float).reshape(-1, 2)[:4]
             break
     else:
         task = None
@@ -276,8 +310,26 @@ def square_waypoints(dd: Any, robot: Any) -> tuple[np.ndarray, np.ndarray]:
                                   "(`ddscara.square_task` / `ddscara.square_task_corners`)")
         t = task(robot, tm=0.4)
         xy = np.asarray(field(t, "corners", "corners_xy", "points"), dtype=float).reshape(-1, 2)[:4]
-    q = np.asarray(robot.inverse_kinematics(xy, 1), dtype=float)
+    if hasattr(dd, "square_task_joint_targets"):
+        q = np.asarray(dd.square_task_joint_targets(robot), dtype=float).reshape(-1, 2)[:4]
+    else:
+        q = np.asarray(robot.inverse_kinematics(xy, 1), dtype=float)
     return xy, np.vstack([q, q[:1]])
+
+
+def peaks_of(bode: "Bode") -> Optional[list[tuple[float, float]]]:
+    """The simulator's resonance peaks [(f [Hz], |L| [dB])] when it reports them, else None."""
+    pk = getattr(bode.raw, "peaks", None)
+    if pk is None:
+        return None
+    out = []
+    for p in pk:
+        f = getattr(p, "frequency", None)
+        m = getattr(p, "magnitude_db", float("nan"))
+        if f is None and isinstance(p, (tuple, list)):
+            f, m = p[0], p[1]
+        out.append((float(f), float(m)))
+    return out
 
 
 def square_trajectories(dd: Any, robot: Any, tm: float, segments: int, rest: float = 0.1,

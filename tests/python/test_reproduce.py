@@ -129,13 +129,15 @@ def test_dff_lowers_mae(run: tuple[int, Path, float]) -> None:
 
 
 def _phase_margin(f: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray) -> float:
-    """Phase margin at the last downward 0 dB crossing, by linear interpolation (written here)."""
-    k = np.nonzero((mag_db[:-1] > 0) & (mag_db[1:] <= 0))[0]
-    assert len(k), "no gain crossover"
-    k = k[-1]
-    w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
-    ph = phase_deg[k] + w * (phase_deg[k + 1] - phase_deg[k])
-    return (ph + 180.0 + 180.0) % 360.0 - 180.0
+    """Smallest 180° + phase over the 0 dB crossings, by linear interpolation (written here)."""
+    ks = np.nonzero((mag_db[:-1] > 0) != (mag_db[1:] > 0))[0]
+    assert len(ks), "no gain crossover"
+    pms = []
+    for k in ks:
+        w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
+        ph = phase_deg[k] + w * (phase_deg[k + 1] - phase_deg[k])
+        pms.append((ph + 180.0 + 180.0) % 360.0 - 180.0)
+    return min(pms)
 
 
 def test_filters_raise_phase_margin(run: tuple[int, Path, float]) -> None:
