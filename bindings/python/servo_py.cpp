@@ -15,6 +15,7 @@
 
 #include <array>
 #include <complex>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -145,6 +146,10 @@ void define_servo(py::module_& m) {
       .value("Constant", ScheduleMode::Constant)
       .value("Pchip", ScheduleMode::Pchip)
       .value("Polynomial", ScheduleMode::Polynomial);
+
+  py::enum_<CurrentInput>(m, "CurrentInput", "Current measurement used by the servo's current loop.")
+      .value("QAxis", CurrentInput::QAxis)
+      .value("PhaseCurrents", CurrentInput::PhaseCurrents);
 
   py::enum_<ServoFault>(m, "ServoFault", py::arithmetic(), "Fault bits of ServoOutput.faults (latched).")
       .value("None_", ServoFault::None)
@@ -328,6 +333,8 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("current_gain", &AxisServoConfig::current_gain, "Kcp [V/A]")
       .def_readwrite("current_integral_gain", &AxisServoConfig::current_integral_gain, "Kci [V/(A·s)]")
       .def_readwrite("back_emf_constant", &AxisServoConfig::back_emf_constant, "Ke, motor side [V·s/rad]")
+      .def_readwrite("pole_pairs", &AxisServoConfig::pole_pairs, "p, for the Park transform")
+      .def_readwrite("electrical_offset", &AxisServoConfig::electrical_offset, "θe at motor angle 0 [rad]")
       .def_readwrite("encoder_counts_per_rev", &AxisServoConfig::encoder_counts_per_rev, "motor side")
       .def_readwrite("encoder_max_jump", &AxisServoConfig::encoder_max_jump, "[counts/tick], 0 = derived")
       .def_readwrite("following_error_limit", &AxisServoConfig::following_error_limit, "[rad]")
@@ -365,6 +372,7 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readwrite("back_emf_decoupling", &ServoConfig::back_emf_decoupling)
       .def_readwrite("filters_enabled", &ServoConfig::filters_enabled)
       .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
+      .def_readwrite("current_input", &ServoConfig::current_input, "CurrentInput.QAxis or PhaseCurrents")
       .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
       .def("copy", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__copy__", [](const ServoConfig& c) { return ServoConfig(c); })
@@ -379,6 +387,10 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readonly("following_error", &ServoOutput::following_error, "[rad]")
       .def_readonly("velocity_command", &ServoOutput::velocity_command, "[rad/s]")
       .def_readonly("i2t_level", &ServoOutput::i2t_level, "trips at 1")
+      .def_readonly("voltage_d", &ServoOutput::voltage_d, "[V] (PhaseCurrents only)")
+      .def_readonly("current_q_measured", &ServoOutput::current_q_measured, "[A]")
+      .def_readonly("current_d_measured", &ServoOutput::current_d_measured, "[A]")
+      .def_readonly("electrical_angle", &ServoOutput::electrical_angle, "[rad]")
       .def_readonly("faults", &ServoOutput::faults, "OR of ServoFault bits")
       .def_property_readonly("fault_names", [](const ServoOutput& o) { return fault_names(o.faults); })
       .def_readonly("axis_faults", &ServoOutput::axis_faults)
@@ -391,7 +403,8 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def(
           "step",
           [](Servo& s, const Array& q_ref, const Array& v_ref, const Array& a_ref, const std::vector<std::int64_t>& counts,
-             const Array& current_q, double bus_voltage, const std::vector<bool>& encoder_ok) {
+             const Array& current_q, double bus_voltage, const std::vector<bool>& encoder_ok,
+             const std::optional<Array>& phase_currents) {
             if (counts.size() != 2 || encoder_ok.size() != 2)
               throw py::value_error("encoder_counts and encoder_ok must have 2 entries");
             ServoInput in;
@@ -402,10 +415,18 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
             in.current_q = pair(current_q, "current_q");
             in.bus_voltage = bus_voltage;
             in.encoder_ok = {encoder_ok[0], encoder_ok[1]};
+            if (phase_currents) {
+              const Array& pc = *phase_currents;
+              if (pc.ndim() != 2 || pc.shape(0) != 2 || pc.shape(1) != 2)
+                throw py::value_error("phase_currents must have shape (2, 2): (ia, ib) per axis");
+              for (std::size_t a = 0; a < 2; ++a)
+                in.phase_currents[a] = {pc.at(static_cast<py::ssize_t>(a), 0), pc.at(static_cast<py::ssize_t>(a), 1)};
+            }
             return s.step(in);
           },
           py::arg("q_ref"), py::arg("v_ref"), py::arg("a_ref"), py::arg("encoder_counts"), py::arg("current_q"),
           py::arg("bus_voltage") = 310.0, py::arg("encoder_ok") = std::vector<bool>{true, true},
+          py::arg("phase_currents") = py::none(),
           "One tick: setpoint (rad, rad/s, rad/s²), motor encoder counts, q-axis currents [A], bus [V].")
       .def("reset", [](Servo& s, const Array& q) { s.reset(pair(q, "q_link")); }, py::arg("q_link"),
            "Clears integrators, filters, i²t and latched faults; q_link [rad].")

@@ -158,3 +158,24 @@ def test_servo_steps_trips_and_never_nans():
     # Encoder scale: counts * 2π / (cpr N).
     cpr = cfg.axes[0].encoder_counts_per_rev
     assert servo.counts_to_link(0, cpr) == pytest.approx(TWO_PI)
+
+
+def test_servo_phase_current_input():
+    robot = dd.Robot.paper_ddscara()
+    cfg = dd.ServoConfig.paper_default(robot)
+    cfg.current_input = dd.CurrentInput.PhaseCurrents
+    cfg.axes[0].pole_pairs = 8
+    servo = dd.Servo(robot, cfg)
+    counts = [123456, 0]
+    th_e = 8 * TWO_PI * counts[0] / cfg.axes[0].encoder_counts_per_rev
+    iq, idd = 3.0, -1.0
+    ialpha = idd * math.cos(th_e) - iq * math.sin(th_e)
+    ibeta = idd * math.sin(th_e) + iq * math.cos(th_e)
+    pc = np.array([[ialpha, -0.5 * ialpha + math.sqrt(3) / 2 * ibeta], [0.0, 0.0]])
+    q = [servo.counts_to_link(0, counts[0]), 0.0]
+    servo.reset(q)
+    out = servo.step(q, [0, 0], [0, 0], counts, [0, 0], phase_currents=pc)
+    assert out.faults == 0
+    assert out.current_q_measured[0] == pytest.approx(iq, abs=1e-9)
+    assert out.current_d_measured[0] == pytest.approx(idd, abs=1e-9)
+    assert out.voltage_d[0] > 0  # drives i_d = -1 A back to 0

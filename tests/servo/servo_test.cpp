@@ -274,6 +274,96 @@ TEST(Servo, VoltageStaysWithinSvpwmLimit) {
   EXPECT_TRUE(saw_sat);
 }
 
+void expect_safe(const ServoOutput& o);
+
+// Phase currents (ia, ib) of a (id, iq) pair at electrical angle th (inverse Park + Clarke, written
+// out independently of the servo).
+std::array<double, 2> phase_currents(double id, double iq, double th) {
+  const double ia = id * std::cos(th) - iq * std::sin(th);           // iα
+  const double ibeta = id * std::sin(th) + iq * std::cos(th);        // iβ
+  return {ia, 0.5 * (-ia + std::sqrt(3.0) * ibeta)};                  // ib = −iα/2 + √3/2 iβ
+}
+
+TEST(Servo, PhaseCurrentInputThroughParkTransform) {
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.current_input = CurrentInput::PhaseCurrents;
+  c.axes[0].pole_pairs = 16;
+  c.axes[1].pole_pairs = 12;
+  c.axes[0].electrical_offset = 0.3;
+  c.axes[1].electrical_offset = -1.1;
+  Servo s(m, c);
+  test::Randomizer rnd;
+  for (int k = 0; k < 200; ++k) {
+    ServoInput in;
+    in.encoder_counts = {static_cast<std::int64_t>(rnd.uniform(-2e7, 2e7)), static_cast<std::int64_t>(rnd.uniform(-2e7, 2e7))};
+    in.setpoint.q = JointVec<>(s.counts_to_link(0, in.encoder_counts[0]), s.counts_to_link(1, in.encoder_counts[1]));
+    s.reset(in.setpoint.q);
+    JointVec<> id, iq;
+    for (int a = 0; a < 2; ++a) {
+      const auto& ax = c.axes[static_cast<std::size_t>(a)];
+      const double th_m = 2 * kPi * static_cast<double>(in.encoder_counts[static_cast<std::size_t>(a)]) /
+                          static_cast<double>(ax.encoder_counts_per_rev);
+      const double th_e = ax.pole_pairs * th_m + ax.electrical_offset;
+      id(a) = rnd.uniform(-5, 5);
+      iq(a) = rnd.uniform(-20, 20);
+      in.phase_currents[static_cast<std::size_t>(a)] = phase_currents(id(a), iq(a), th_e);
+    }
+    const ServoOutput out = s.step(in);
+    ASSERT_EQ(out.faults, 0u);
+    EXPECT_NEAR(out.current_q_measured(0), iq(0), 1e-6);
+    EXPECT_NEAR(out.current_q_measured(1), iq(1), 1e-6);
+    EXPECT_NEAR(out.current_d_measured(0), id(0), 1e-6);
+    EXPECT_NEAR(out.current_d_measured(1), id(1), 1e-6);
+    // Voltage vector within the SVPWM circle.
+    for (int a = 0; a < 2; ++a)
+      EXPECT_LE(std::hypot(out.voltage_d(a), out.voltage_q(a)), 310.0 / std::sqrt(3.0) + 1e-9);
+  }
+  // Non-finite phase current: latched fault, safe output.
+  ServoInput bad;
+  bad.phase_currents[1][0] = std::nan("");
+  s.reset(JointVec<>::Zero());
+  const ServoOutput out = s.step(bad);
+  EXPECT_TRUE(has_fault(out.faults, ServoFault::NonFiniteInput));
+  expect_safe(out);
+  EXPECT_EQ(out.voltage_d, JointVec<>::Zero());
+}
+
+TEST(Servo, PhaseCurrentModeEqualsQAxisModeWhenIdIsZero) {
+  // Same closed loop run twice: once fed i_q, once fed the phase currents of (0, i_q) at the
+  // encoder's electrical angle. The q voltages must agree and the d voltage stay ~0.
+  const ScaraModel m = paper_model();
+  ServoConfig cq = ServoConfig::paper_default(m);
+  ServoConfig cp = cq;
+  cp.current_input = CurrentInput::PhaseCurrents;
+  cp.axes[0].pole_pairs = cp.axes[1].pole_pairs = 20;
+  Servo sq(m, cq), sp(m, cp);
+  RigidPlant plant{m};
+  const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(0.5, 1.0), 0.4);
+  plant.q = tr.sample(0.0).q;
+  sq.reset(plant.q);
+  sp.reset(plant.q);
+  double max_dq = 0.0, max_d = 0.0;
+  for (int k = 0; k < 10000; ++k) {
+    ServoInput in;
+    in.setpoint = tr.sample(k * sq.dt());
+    for (int a = 0; a < 2; ++a) in.encoder_counts[static_cast<std::size_t>(a)] = counts(m, cq, a, plant.q(a));
+    in.current_q = plant.i;
+    for (int a = 0; a < 2; ++a) {
+      const double th_m = 2 * kPi * static_cast<double>(in.encoder_counts[static_cast<std::size_t>(a)]) /
+                          static_cast<double>(cq.axes[static_cast<std::size_t>(a)].encoder_counts_per_rev);
+      in.phase_currents[static_cast<std::size_t>(a)] = phase_currents(0.0, plant.i(a), 20 * th_m);
+    }
+    const ServoOutput oq = sq.step(in), op = sp.step(in);
+    ASSERT_EQ(oq.faults | op.faults, 0u);
+    max_dq = std::max(max_dq, (oq.voltage_q - op.voltage_q).cwiseAbs().maxCoeff());
+    max_d = std::max(max_d, op.voltage_d.cwiseAbs().maxCoeff());
+    plant.advance(oq.voltage_q, sq.dt());
+  }
+  EXPECT_LT(max_dq, 1e-6);
+  EXPECT_LT(max_d, 1e-6);
+}
+
 // ---- protections
 
 void expect_safe(const ServoOutput& o) {

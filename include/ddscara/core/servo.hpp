@@ -14,6 +14,12 @@
 //! the link-side angle and rate measured by the motor encoder: q = counts · 2π / (cpr · N), v the
 //! count difference over one outer period. θ2 for the schedules is the measured elbow angle.
 //!
+//! Current measurement: the q-axis current directly (default), or the phase currents (ia, ib) through the
+//! amplitude-invariant Clarke transform iα = ia, iβ = (ia + 2 ib)/√3 and the Park transform with
+//! θe = p θ_motor + offset: i_d = iα cos θe + iβ sin θe, i_q = −iα sin θe + iβ cos θe; a d-axis PI (same
+//! gains, surface PM: L_d = L_q) then drives i_d to 0 and has priority on the voltage vector,
+//! |u_q| <= sqrt((Vdc/√3)² − u_d²).
+//!
 //! Anti-windup (both PIs): the integrator is clamped to the output limit and does not integrate
 //! while the output is saturated in the direction of the error (conditional integration).
 //!
@@ -59,6 +65,8 @@ struct AxisServoConfig {
   double current_gain{30.0};              ///< Kcp [V/A]
   double current_integral_gain{4000.0};   ///< Kci [V/(A·s)]
   double back_emf_constant{1.0};          ///< Ke, motor side [V·s/rad] (= Kt in SI)
+  int pole_pairs{1};                      ///< p: electrical angle θe = p · θ_motor + offset (phase-current input)
+  double electrical_offset{0.0};          ///< θe at motor angle 0 [rad] (phase-current input)
   // --- encoder
   std::int64_t encoder_counts_per_rev{8388608};  ///< motor-side counts per revolution (23 bit)
   std::int64_t encoder_max_jump{0};       ///< max |Δcounts| per tick, 0 = 4 × velocity_limit [counts]
@@ -68,6 +76,12 @@ struct AxisServoConfig {
   double overcurrent_limit{37.5};         ///< measured-current trip [A]
   double continuous_current{15.0};        ///< i²t continuous rating Ic [A]
   double i2t_time{1.0};                   ///< time allowed at current_limit from cold [s]
+};
+
+//! Which current measurement step() uses.
+enum class CurrentInput : int {
+  QAxis = 0,          ///< ServoInput::current_q (the drive's own FOC gives i_q); no d-axis loop
+  PhaseCurrents = 1,  ///< ServoInput::phase_currents (ia, ib): Clarke/Park with the encoder's θe, d-axis PI to i_d = 0
 };
 
 //! Servo configuration (both axes), validated at Servo construction.
@@ -84,6 +98,7 @@ struct ServoConfig {
   bool back_emf_decoupling{true};         ///< Ke ω added to the voltage
   bool filters_enabled{true};             ///< master switch of the filter banks
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
+  CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
 
   //! Checks every field. Throw = true: throws ConfigError naming field, value and limit.
   template <bool Throw>
@@ -105,6 +120,8 @@ struct ServoInput {
   JointVec<> current_q{JointVec<>::Zero()};                   ///< measured q-axis currents [A]
   double bus_voltage{310.0};                                  ///< DC bus [V]
   std::array<bool, kNumJoints> encoder_ok{{true, true}};      ///< false = encoder reports an error
+  //! Phase currents (ia, ib) per axis [A], ic = −ia − ib; used when current_input = PhaseCurrents.
+  std::array<std::array<double, 2>, kNumJoints> phase_currents{};
 };
 
 //! Fault bits (OR-ed into ServoOutput::faults).
@@ -149,6 +166,10 @@ struct ServoOutput {
   JointVec<> following_error{JointVec<>::Zero()};    ///< q_ref − q [rad]
   JointVec<> velocity_command{JointVec<>::Zero()};   ///< position-loop output [rad/s]
   JointVec<> i2t_level{JointVec<>::Zero()};          ///< i²t energy / trip level [-], trips at 1
+  JointVec<> voltage_d{JointVec<>::Zero()};          ///< d-axis voltage [V] (0 unless PhaseCurrents)
+  JointVec<> current_q_measured{JointVec<>::Zero()}; ///< i_q used by the current loop [A]
+  JointVec<> current_d_measured{JointVec<>::Zero()}; ///< i_d from the Park transform [A] (0 for QAxis)
+  JointVec<> electrical_angle{JointVec<>::Zero()};   ///< θe used by the Park transform [rad] (PhaseCurrents)
   std::uint32_t faults{0};                           ///< OR of ServoFault bits; latched
   std::array<std::uint32_t, kNumJoints> axis_faults{};  ///< per-axis fault bits
   bool saturated{false};                             ///< voltage or current clamp active this tick
@@ -188,6 +209,7 @@ class Servo {
     FilterBank<double> bank;
     double vel_integral{0.0};       // [A]
     double cur_integral{0.0};       // [V]
+    double cur_integral_d{0.0};     // [V]
     double velocity{0.0};           // [rad/s]
     double velocity_cmd{0.0};       // [rad/s]
     double current_ref{0.0};        // [A]
@@ -267,6 +289,8 @@ bool ServoConfig::validate(std::string* why) const {
               p + "continuous_current", a.continuous_current,
               "> 0 A and < current_limit (" + std::to_string(a.current_limit) + " A)");
     pos(a.i2t_time, "i2t_time", "s");
+    c.require(a.pole_pairs >= 1 && a.pole_pairs <= 1000, p + "pole_pairs", a.pole_pairs, "in [1, 1000]");
+    c.require(fin(a.electrical_offset), p + "electrical_offset", a.electrical_offset, "finite [rad]");
     if (!c.ok()) return false;
     if (!a.filters.validate<Throw>(f_outer, p + "filters", why)) return false;
   }
@@ -381,7 +405,7 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
     AxisState& s = axes_[static_cast<std::size_t>(i)];
     s.bank.reset(0.0);
     s.bank.update(q_link(1));
-    s.vel_integral = s.cur_integral = s.velocity = s.velocity_cmd = 0.0;
+    s.vel_integral = s.cur_integral = s.cur_integral_d = s.velocity = s.velocity_cmd = 0.0;
     s.current_ref = s.current_ff = s.i2t = 0.0;
     s.prev_counts = s.outer_counts = std::isfinite(q_link(i)) ? link_to_counts(i, q_link(i)) : 0;
     s.ref_saturated = false;
@@ -394,11 +418,12 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
 
 inline void Servo::safe_state(ServoOutput* out) noexcept {
   for (auto& s : axes_) {
-    s.vel_integral = s.cur_integral = 0.0;
+    s.vel_integral = s.cur_integral = s.cur_integral_d = 0.0;
     s.current_ref = s.current_ff = 0.0;
     s.bank.reset(0.0);
   }
   out->voltage_q.setZero();
+  out->voltage_d.setZero();
   out->current_ref.setZero();
   out->current_ff.setZero();
   out->velocity_command.setZero();
@@ -418,7 +443,11 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   const TrajectorySample& sp = in.setpoint;
   const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite();
   for (int i = 0; i < kNumJoints; ++i) {
-    if (!std::isfinite(in.current_q(i)) || !sp_finite) trip(i, ServoFault::NonFiniteInput);
+    const bool cur_ok = c.current_input == CurrentInput::PhaseCurrents
+                            ? std::isfinite(in.phase_currents[static_cast<std::size_t>(i)][0]) &&
+                                  std::isfinite(in.phase_currents[static_cast<std::size_t>(i)][1])
+                            : std::isfinite(in.current_q(i));
+    if (!cur_ok || !sp_finite) trip(i, ServoFault::NonFiniteInput);
   }
   if (!std::isfinite(in.bus_voltage)) trip(-1, ServoFault::NonFiniteInput);
   else if (in.bus_voltage < c.bus_voltage_min || in.bus_voltage > c.bus_voltage_max) trip(-1, ServoFault::BusVoltage);
@@ -504,32 +533,69 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   for (int i = 0; i < kNumJoints; ++i) {
     AxisState& s = axes_[static_cast<std::size_t>(i)];
     const AxisServoConfig& a = c.axes[static_cast<std::size_t>(i)];
-    const double i_meas = std::isfinite(in.current_q(i)) ? in.current_q(i) : 0.0;
-    if (std::abs(i_meas) > a.overcurrent_limit) trip(i, ServoFault::OverCurrent);
+    // Measured currents: q axis directly, or phase currents through Clarke (amplitude-invariant)
+    // and Park with θe = p · θ_motor + offset from the encoder.
+    double i_q = 0.0, i_d = 0.0;
+    const bool phase = c.current_input == CurrentInput::PhaseCurrents;
+    if (phase) {
+      const auto& ph = in.phase_currents[static_cast<std::size_t>(i)];
+      const double ia = std::isfinite(ph[0]) ? ph[0] : 0.0, ib = std::isfinite(ph[1]) ? ph[1] : 0.0;
+      const std::int64_t cpr = a.encoder_counts_per_rev;
+      std::int64_t rem = in.encoder_counts[static_cast<std::size_t>(i)] % cpr;
+      if (rem < 0) rem += cpr;
+      const double th_m = detail::kTwoPi * static_cast<double>(rem) / static_cast<double>(cpr);
+      const double th_e = std::fmod(a.pole_pairs * th_m + a.electrical_offset, detail::kTwoPi);
+      const double i_alpha = ia, i_beta = (ia + 2.0 * ib) * 0.57735026918962576451;
+      const double ce = std::cos(th_e), se = std::sin(th_e);
+      i_d = i_alpha * ce + i_beta * se;
+      i_q = -i_alpha * se + i_beta * ce;
+      out.electrical_angle(i) = th_e;
+    } else {
+      i_q = std::isfinite(in.current_q(i)) ? in.current_q(i) : 0.0;
+    }
+    out.current_q_measured(i) = i_q;
+    out.current_d_measured(i) = i_d;
+    const double i_mag2 = i_q * i_q + i_d * i_d;
+    if (i_mag2 > a.overcurrent_limit * a.overcurrent_limit) trip(i, ServoFault::OverCurrent);
     // i²t against the continuous rating.
     const double Ic2 = a.continuous_current * a.continuous_current;
     const double E_max = (a.current_limit * a.current_limit - Ic2) * a.i2t_time;
-    s.i2t = std::max(0.0, s.i2t + (i_meas * i_meas - Ic2) * dt_);
+    s.i2t = std::max(0.0, s.i2t + (i_mag2 - Ic2) * dt_);
     out.i2t_level(i) = s.i2t / E_max;
     if (s.i2t > E_max) trip(i, ServoFault::I2t);
-    const double e_i = s.current_ref - i_meas;
+    // d-axis PI to i_d = 0 (phase-current input only); it has priority on the voltage vector.
+    double u_d = 0.0;
+    if (phase) {
+      const double e_d = -i_d;
+      const double pd = a.current_gain * e_d;
+      const double ud_un = pd + s.cur_integral_d;
+      if (!((ud_un >= v_max && e_d > 0.0) || (ud_un <= -v_max && e_d < 0.0))) {
+        s.cur_integral_d = std::clamp(s.cur_integral_d + a.current_integral_gain * e_d * dt_, -v_max, v_max);
+      }
+      u_d = std::clamp(pd + s.cur_integral_d, -v_max, v_max);
+      if (u_d != pd + s.cur_integral_d) out.saturated = true;
+    }
+    const double vq_max = std::sqrt(std::max(0.0, v_max * v_max - u_d * u_d));
+    const double e_i = s.current_ref - i_q;
     const double omega_motor = s.velocity * model_.ratio()(i);
     const double u_dec = c.back_emf_decoupling ? a.back_emf_constant * omega_motor : 0.0;
     const double p_term = a.current_gain * e_i;
     const double u_unclamped = p_term + s.cur_integral + u_dec;
-    const bool sat_hi = u_unclamped >= v_max, sat_lo = u_unclamped <= -v_max;
+    const bool sat_hi = u_unclamped >= vq_max, sat_lo = u_unclamped <= -vq_max;
     if (!((sat_hi && e_i > 0.0) || (sat_lo && e_i < 0.0))) {
       s.cur_integral += a.current_integral_gain * e_i * dt_;
       s.cur_integral = std::clamp(s.cur_integral, -v_max, v_max);
     }
     const double u = p_term + s.cur_integral + u_dec;
-    const double u_c = std::clamp(u, -v_max, v_max);
+    const double u_c = std::clamp(u, -vq_max, vq_max);
     if (u_c != u) out.saturated = true;
     out.voltage_q(i) = u_c;
+    out.voltage_d(i) = u_d;
   }
 
   // --- faults latch; safe state; never NaN out
-  if (!out.voltage_q.allFinite() || !out.current_ref.allFinite()) trip(-1, ServoFault::NonFiniteInput);
+  if (!out.voltage_q.allFinite() || !out.voltage_d.allFinite() || !out.current_ref.allFinite())
+    trip(-1, ServoFault::NonFiniteInput);
   faults_ |= f;
   for (int i = 0; i < kNumJoints; ++i) axis_faults_[static_cast<std::size_t>(i)] |= af[static_cast<std::size_t>(i)];
   out.faults = faults_;
