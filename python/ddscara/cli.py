@@ -44,9 +44,10 @@ def _dd() -> Any:
 
 
 def default_robot_path() -> Optional[Path]:
-    """The example robot file shipped with the sources (``data/paper_ddscara.toml``), if present."""
-    here = Path(__file__).resolve()
-    for cand in (here.parent / "data" / "paper_ddscara.toml", here.parents[2] / "data" / "paper_ddscara.toml"):
+    """The example robot file ``data/paper_ddscara.toml``: in a source tree, or the copy installed
+    with the package (``ddscara/robots/paper_ddscara.toml``, a link to it in the sources)."""
+    here = Path(__file__).parent
+    for cand in (here.parent.parent / "data" / "paper_ddscara.toml", here / "robots" / "paper_ddscara.toml"):
         if cand.is_file():
             return cand
     return None
@@ -58,7 +59,7 @@ def load_robot(path: Optional[str]) -> tuple[Any, str, str]:
     if path is None:
         p = default_robot_path()
         if p is not None:
-            return dd.Robot.load(str(p)), "the seed's DDSCARA (data/paper_ddscara.toml)", str(p)
+            return dd.Robot.load(str(p)), "the seed's DDSCARA (`data/paper_ddscara.toml`)", ""
         return dd.Robot.paper_ddscara(), "the seed's DDSCARA (embedded preset)", "Robot.paper_ddscara()"
     if not Path(path).is_file():
         raise UserError(f"--robot: no such file: {path}")
