@@ -1,0 +1,17 @@
+# Planner benchmarks (label bench): the Table-2 task at N = 25, 50, 100, 200, cold and warm, and the
+# side-by-side CasADi timing of the same transcription (Python, needs the extension module + casadi).
+ddscara_add_benchmark(planner_bench planner_bench.cpp LIBS ddscara_planner)
+set_tests_properties(planner_bench PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
+if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
+  add_test(NAME planner_casadi_bench
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/casadi_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_casadi_bench.json)
+  set_tests_properties(planner_casadi_bench PROPERTIES LABELS bench TIMEOUT 300
+    ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python:${PROJECT_SOURCE_DIR}/tests/python")
+endif()
+if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
+  add_test(NAME planner_figures
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/planner_figures.py --out ${CMAKE_BINARY_DIR}/bench/planner_figures.json
+                   --plot ${CMAKE_BINARY_DIR}/bench)
+  set_tests_properties(planner_figures PROPERTIES LABELS bench TIMEOUT 300
+    ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+endif()
