@@ -60,7 +60,7 @@ class Progress:
         line = f"\r[{bar}] {self.done}/{self.total} {elapsed:5.1f} s  {self._label}"
         cols = 100
         try:
-            cols = os.get_terminal_size(self.stream.fileno()).columns
+            cols = os.get_terminal_size(self.stream.fileno()).columns or 100
         except (OSError, ValueError, AttributeError):
             pass
         self.stream.write(line[: max(cols - 1, 20)].ljust(max(cols - 1, 20)))

@@ -115,6 +115,12 @@ class Context:
     summary: dict[str, Any] = field(default_factory=dict)
     cache: dict[str, Any] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
+    prog: Optional[Progress] = None
+
+    def status(self, text: str) -> None:
+        """Shows what is being computed now on the progress bar (if any)."""
+        if self.prog is not None:
+            self.prog.label(text)
 
     def path(self, name: str) -> Path:
         """Absolute path of an output file; remembers it for the file list."""
@@ -547,6 +553,7 @@ def section_dff(ctx: Context, rep: Report) -> None:
     traj = dd.Trajectory(seq)
     logs: dict[str, st.SimLog] = {}
     for key, on in (("off", False), ("on", True)):
+        ctx.status(f"DFF {key}: closed-loop simulation")
         servo, plant = servo_plant(ctx, dff=on)
         logs[key] = st.run_simulation(dd, ctx.robot, traj, servo, plant)
         _check_faults(logs[key], f"the DFF-{key} run")
@@ -608,12 +615,14 @@ def section_square(ctx: Context, rep: Report) -> None:
     planned: dict[tuple[str, float], np.ndarray] = {}
     corners = None
     for tm in s.tm_list:
+        ctx.status(f"square task: planning 4 moves, tm = {tm:g} s")
         task = st.square_trajectories(dd, ctx.robot, tm, s.segments, rest=SEED["square_rest"],
                                       alpha=SEED["alpha"], beta=SEED["beta"])
         corners = task["corners"]
         planned[("S-curve", tm)] = np.asarray(task["plan"].scurve_loss_per_axis, float)
         planned[("DCM", tm)] = np.asarray(task["plan"].loss_per_axis, float)
         for meth, key in (("S-curve", "scurve"), ("DCM", "dcm")):
+            ctx.status(f"square task: closed loop, {meth}, tm = {tm:g} s")
             lg = st.run_simulation(dd, ctx.robot, task[key], servo, plant)
             _check_faults(lg, f"the square task ({meth}, tm = {tm} s)")
             runs[(meth, tm)] = lg
@@ -814,6 +823,7 @@ def run(
     selected = [s for s in SECTIONS if settings.sections is None or s[0] in settings.sections]
     errors: list[tuple[str, str]] = []
     with Progress(len(selected), quiet=quiet) as prog:
+        ctx.prog = prog
         for key, title, fn in selected:
             prog.label(title)
             n_before = len(rep.blocks)
