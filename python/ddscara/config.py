@@ -256,29 +256,56 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def dumps_toml(data: Mapping[str, Any], header: str = "") -> str:
-    """TOML text of nested dicts / lists of dicts (arrays of tables), deterministic key order."""
+def field_docs(obj: Any) -> dict[str, Any]:
+    """Docstrings of the fields of a bound configuration (nested like :func:`to_dict`)."""
+    out: dict[str, Any] = {}
+    for n in public_fields(obj):
+        v = getattr(obj, n)
+        desc = getattr(type(obj), n, None)
+        doc = (getattr(desc, "__doc__", None) or "").strip().splitlines()
+        doc_s = doc[0] if doc and not doc[0].startswith(("(self", n + "(")) else ""
+        if _is_schedule(v):
+            out[n] = {"__doc__": doc_s or "posture schedule of the filter parameters over θ2",
+                      "mode": "\"Constant\" (first knot's parameters everywhere) or \"Pchip\" (monotone cubic in θ2)",
+                      "knots": "rows: theta2 [rad], wz [rad/s], xz [-], wp [rad/s], xp [-] (eq. 24)"}
+        elif _is_struct(v):
+            out[n] = {"__doc__": doc_s, **field_docs(v)}
+        elif isinstance(v, (list, tuple)) and v and _is_struct(v[0]):
+            out[n] = {"__doc__": doc_s, **field_docs(v[0])}
+        else:
+            out[n] = doc_s
+    return out
+
+
+def dumps_toml(data: Mapping[str, Any], header: str = "", docs: Optional[Mapping[str, Any]] = None) -> str:
+    """TOML text of nested dicts / lists of dicts (arrays of tables), deterministic key order.
+    ``docs`` (as from :func:`field_docs`) adds each field's docstring as a trailing comment."""
     lines: list[str] = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
 
-    def emit(d: Mapping[str, Any], prefix: str) -> None:
+    def emit(d: Mapping[str, Any], prefix: str, dd_: Optional[Mapping[str, Any]] = None) -> None:
+        dd_ = dd_ or {}
         scalars = {k: v for k, v in d.items() if not isinstance(v, dict)
                    and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
         for k in sorted(scalars):
-            lines.append(f"{_toml_key(k)} = {_toml_value(scalars[k])}")
+            doc = dd_.get(k)
+            comment = f"  # {doc}" if isinstance(doc, str) and doc else ""
+            lines.append(f"{_toml_key(k)} = {_toml_value(scalars[k])}{comment}")
         for k in sorted(d):
             v = d[k]
             name = f"{prefix}{_toml_key(k)}"
+            sub = dd_.get(k) if isinstance(dd_.get(k), dict) else {}
+            head_doc = f"  # {sub['__doc__']}" if sub.get("__doc__") else ""
             if isinstance(v, dict):
                 lines.append("")
-                lines.append(f"[{name}]")
-                emit(v, name + ".")
+                lines.append(f"[{name}]{head_doc}")
+                emit(v, name + ".", sub)
             elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-                for item in v:
+                for idx, item in enumerate(v):
                     lines.append("")
-                    lines.append(f"[[{name}]]")
-                    emit(item, name + ".")
+                    lines.append(f"[[{name}]]  # {k}[{idx}]" + (f": {sub['__doc__']}" if sub.get("__doc__") else ""))
+                    emit(item, name + ".", sub)
 
-    emit(data, "")
+    emit(data, "", docs)
     return "\n".join(lines).strip("\n") + "\n"
 
 
@@ -307,6 +334,11 @@ def load_plant(robot: Any, path: Optional[PathLike] = None) -> Any:
     return cfg
 
 
+def config_toml(cfg: Any, header: str = "") -> str:
+    """Every field of a bound configuration as commented TOML text."""
+    return dumps_toml(to_dict(cfg), header, field_docs(cfg))
+
+
 def dump_config(cfg: Any, path: PathLike, header: str = "") -> Path:
     """Writes every field of a bound configuration as TOML, atomically."""
-    return atomic_write_text(path, dumps_toml(to_dict(cfg), header))
+    return atomic_write_text(path, config_toml(cfg, header))

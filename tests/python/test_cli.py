@@ -41,7 +41,7 @@ def assert_one_line_error(code: int, err: str, *needles: str) -> None:
 
 
 # ----------------------------------------------------------------------------- help
-@pytest.mark.parametrize("cmd", ["reproduce", "plan", "simulate", "bode", "tune-filters"])
+@pytest.mark.parametrize("cmd", ["reproduce", "plan", "simulate", "bode", "tune-filters", "defaults"])
 def test_help_has_an_example(cmd: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([cmd, "--help"]) == 0
     out = capsys.readouterr().out
@@ -294,3 +294,68 @@ def test_tune_filters_writes_schedule(tmp_path: Path, capsys: pytest.CaptureFixt
     # The written file loads back and the Bode command accepts it.
     code, _, err = run_cli(capsys, "bode", "--servo", str(servo), "--points", "100", "--out", str(tmp_path / "b"))
     assert code == 0, err
+
+
+# ----------------------------------------------------------------------------- defaults / config files
+HAVE_SERVO = hasattr(dd, "ServoConfig")
+
+
+@pytest.mark.skipif(not HAVE_SERVO, reason="extension built without the servo (ddscara.ServoConfig)")
+def test_defaults_servo_file_round_trips(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from ddscara import config
+
+    f = tmp_path / "servo.toml"
+    code, out, err = run_cli(capsys, "defaults", "servo", "--out", str(f))
+    assert code == 0, err
+    text = f.read_text()
+    assert "position_gain" in text and "[[axes.filters.slots]]" in text and "# Kpp [1/s]" in text
+    r = dd.Robot.paper_ddscara()
+    loaded = config.load_servo(r, f)
+    assert config.to_dict(loaded) == config.to_dict(dd.ServoConfig.paper_default(r))
+    # A partial file changes only what it names (the second axis here).
+    part = tmp_path / "part.toml"
+    part.write_text("dff_enabled = false\n[[axes]]\n[[axes]]\nposition_gain = 12.5\n")
+    cfg = config.load_servo(r, part)
+    assert cfg.dff_enabled is False and cfg.axes[1].position_gain == 12.5
+    assert cfg.axes[0].position_gain == dd.ServoConfig.paper_default(r).axes[0].position_gain
+    # The schedule written is the schedule read: same filter response at a posture.
+    w = np.linspace(50.0, 3000.0, 64)
+    a = loaded.axes[0].filters.response(w, 0.8, 20000.0)
+    b = dd.ServoConfig.paper_default(r).axes[0].filters.response(w, 0.8, 20000.0)
+    np.testing.assert_allclose(a, b, rtol=1e-12)
+
+
+@pytest.mark.skipif(not HAVE_SERVO, reason="extension built without the servo (ddscara.ServoConfig)")
+@pytest.mark.parametrize(
+    "text,needles",
+    [
+        ("dff_enabeld = false\n", ["dff_enabeld", "unknown key"]),
+        ("dff_enabled = 1\n", ["dff_enabled", "true or false"]),
+        ("[[axes]]\nposition_gain = \"60 1/s\"\n", ["axes[0].position_gain", "expected a number"]),
+        ("[[axes]]\n[[axes]]\n[[axes]]\n", ["axes", "at most 2"]),
+        ("current_loop_rate = \n", ["servo.toml"]),
+    ],
+)
+def test_bad_servo_files(text: str, needles: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "servo.toml"
+    f.write_text(text)
+    code, _, err = run_cli(capsys, "bode", "--servo", str(f), "--out", str(tmp_path / "b"))
+    assert code in (2, 3)
+    if code == 2:
+        assert_one_line_error(code, err, *needles)
+    else:  # the simulator is not built; the servo file is then checked through the Python API
+        from ddscara import config
+
+        with pytest.raises(ValueError) as e:
+            config.load_servo(dd.Robot.paper_ddscara(), f)
+        for n in needles:
+            assert n.lower() in str(e.value).lower()
+
+
+def test_defaults_robot_is_the_robot_file(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, out, _ = run_cli(capsys, "defaults", "robot")
+    assert code == 0
+    f = tmp_path / "r.toml"
+    f.write_text(out)
+    np.testing.assert_allclose(dd.Robot.load(str(f)).inertia_coefficients, dd.Robot.paper_ddscara().inertia_coefficients,
+                               rtol=1e-15)
