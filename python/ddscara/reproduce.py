@@ -771,6 +771,41 @@ SECTIONS: list[tuple[str, str, Callable[[Context, Report], None]]] = [
 SECTION_KEYS: tuple[str, ...] = tuple(k for k, _, _ in SECTIONS)
 
 
+def headline_rows(summary: dict[str, Any]) -> list[list[str]]:
+    """The report's key figures beside the seed's, from whatever sections ran."""
+    rows: list[list[str]] = []
+    c = summary.get("coupling")
+    if c:
+        rows.append(["Coupling on axis 0, peak torque N = 1 vs N = 100 (Figs. 3–4)",
+                     f"{c['peak_Nm']['1']:.3g} vs {c['peak_Nm']['100']:.3g} N·m", "falls with N (no numbers)"])
+    t = summary.get("table2_scurve")
+    if t:
+        rows.append(["S-curve loss A → B, DDSCARA / reducer (Table 2)",
+                     f"{t['DDSCARA']['total_J']:.3g} / {t['Reducer']['total_J']:.3g} J", "7.4 / 10.9 J"])
+    d = summary.get("table2_dcm")
+    if d:
+        rows.append(["DCM saving A → B, DDSCARA / reducer (Table 2)",
+                     f"{d['DDSCARA']['saving_pct']:.1f} / {d['Reducer']['saving_pct']:.1f} %", "47.3 / 34.9 %"])
+    b = summary.get("bode")
+    if b:
+        rows.append(["Phase margin at θ2 = 47°, without / with filters (Fig. 13)",
+                     f"{b['without_filters']['phase_margin_deg']:.1f} / {b['with_filters']['phase_margin_deg']:.1f}°",
+                     "– / about 35°"])
+    f = summary.get("dff")
+    if f:
+        r = f["mae_ratio_off_over_on"]
+        rows.append(["Position error reduction by the DFF, axis 0 / axis 1 (Fig. 14)", f"×{r[0]:.1f} / ×{r[1]:.1f}",
+                     "about ×10"])
+    q = summary.get("square", {}).get("by_tm", {})
+    if "0.3" in q:
+        rows.append(["Square task at tm = 0.3 s: loss reduction by the DCM (Fig. 20)",
+                     f"{q['0.3']['loss_reduction_pct']:.1f} %", "50.3 %"])
+        m = q["0.3"]["mae_decrease_pct"]
+        rows.append(["Square task at tm = 0.3 s: MAE decrease axis 0 / axis 1 (Table 6)",
+                     f"{m[0]:.1f} / {m[1]:.1f} %", "52.4 / 67.8 %"])
+    return rows
+
+
 @dataclass
 class RunResult:
     """Outcome of :func:`run`."""
@@ -841,6 +876,9 @@ def run(
                 errors.append((key, msg))
             prog.step()
     seconds = time.monotonic() - t0
+    rows = headline_rows(ctx.summary)
+    if rows:
+        rep.blocks[1:1] = [Table(["key figure", "this run", "seed"], rows, "Key figures (details in each section)")]
     if errors:
         rep.blocks.insert(1, Error("this run", f"{len(errors)} of {len(selected)} sections failed: "
                                    + "; ".join(k for k, _ in errors) + " (details in each section)."))
