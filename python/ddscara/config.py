@@ -293,7 +293,8 @@ def dumps_toml(data: Mapping[str, Any], header: str = "", docs: Optional[Mapping
         for k in sorted(d):
             v = d[k]
             name = f"{prefix}{_toml_key(k)}"
-            sub = dd_.get(k) if isinstance(dd_.get(k), dict) else {}
+            sub_any = dd_.get(k)
+            sub: dict[str, Any] = sub_any if isinstance(sub_any, dict) else {}
             head_doc = f"  # {sub['__doc__']}" if sub.get("__doc__") else ""
             if isinstance(v, dict):
                 lines.append("")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import io as _io
 from pathlib import Path
-from typing import Mapping, Optional, Sequence
+from typing import Any, Mapping, Optional, Sequence
 
 import matplotlib
 
@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
+from cycler import cycler  # noqa: E402
 
 from .io import PathLike, atomic_write_bytes  # noqa: E402
 
@@ -33,7 +34,7 @@ COLORS: dict[str, str] = {
 }
 _CYCLE = ["#1f5fa8", "#d9541e", "#6a9a2f", "#8e44ad", "#b8860b", "#17a2b8"]
 
-_STYLE: dict[str, object] = {
+_STYLE: Any = {  # matplotlib rcParams
     "figure.dpi": 100,
     "savefig.dpi": 110,
     "font.size": 10,
@@ -47,7 +48,7 @@ _STYLE: dict[str, object] = {
     "legend.fontsize": 8.5,
     "legend.framealpha": 0.85,
     "lines.linewidth": 1.5,
-    "axes.prop_cycle": matplotlib.cycler(color=_CYCLE),
+    "axes.prop_cycle": cycler(color=_CYCLE),
 }
 
 
@@ -59,7 +60,7 @@ def save(fig: "plt.Figure", path: PathLike) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def _figure(nrows: int, ncols: int, width: float = 10.0, height_per_row: float = 3.0, **kw: object):
+def _figure(nrows: int, ncols: int, width: float = 10.0, height_per_row: float = 3.0, **kw: Any) -> tuple[Any, Any]:
     with plt.rc_context(_STYLE):
         fig, axes = plt.subplots(nrows, ncols, figsize=(width, height_per_row * nrows + 0.6), squeeze=False, **kw)
     return fig, axes

@@ -113,7 +113,7 @@ class Context:
     out: Path
     settings: Settings
     summary: dict[str, Any] = field(default_factory=dict)
-    cache: dict[str, Any] = field(default_factory=dict)
+    cache: dict[Any, Any] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     prog: Optional[Progress] = None
 
@@ -347,7 +347,7 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
     tm = SEED["table2_tm"]
     res: dict[str, Any] = {}
     rows = []
-    curves: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    curves: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     csv_cols: list[np.ndarray] = []
     csv_head: list[str] = []
     n = 401

@@ -146,7 +146,8 @@ def faults_text(faults: Any) -> str:
         try:
             import ddscara as dd  # noqa: PLC0415
 
-            return ", ".join(dd.fault_names(int(faults))) or f"fault bits 0x{int(faults):x}"
+            names = getattr(dd, "fault_names")(int(faults))
+            return ", ".join(names) or f"fault bits 0x{int(faults):x}"
         except (AttributeError, TypeError):
             return f"fault bits 0x{int(faults):x}"
     if isinstance(faults, (list, tuple)):
@@ -223,10 +224,10 @@ def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
     # Gain margin: smallest -|L| [dB] where the phase crosses -180° (mod 360).
     gm = float("inf")
     wrapped = (np.degrees(ph) + 180.0) % 360.0 - 180.0  # ∈ [-180, 180)
-    for k in range(len(f) - 1):
-        a, b = wrapped[k], wrapped[k + 1]
+    for j in range(len(f) - 1):
+        a, b = wrapped[j], wrapped[j + 1]
         if abs(a - b) > 180.0:  # a jump through ±180° means the phase crossed -180°
-            m = 0.5 * (mag[k] + mag[k + 1])
+            m = 0.5 * (mag[j] + mag[j + 1])
             gm = min(gm, -m) if m > -200 else gm
     return float(fc), float(pm), float(gm)
 
@@ -328,6 +329,8 @@ def peaks_of(bode: "Bode") -> Optional[list[tuple[float, float]]]:
         m = getattr(p, "magnitude_db", float("nan"))
         if f is None and isinstance(p, (tuple, list)):
             f, m = p[0], p[1]
+        if f is None:
+            continue
         out.append((float(f), float(m)))
     return out
 
