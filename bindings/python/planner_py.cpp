@@ -191,6 +191,22 @@ segments overrides options.segments (default 50). warm_start: a previous Plan wi
 count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
 Raises ConfigError on bad input; an impossible move returns status Infeasible.)doc");
 
+  m.def(
+      "plan_ptp_xy",
+      [](const Robot& r, Pair p_start, Pair p_end, double tm, int elbow, std::optional<int> segments,
+         std::optional<PlanOptions> options) {
+        const PlanOptions o = resolve_options(options, segments);
+        PlanResult res;
+        {
+          py::gil_scoped_release release;
+          res = plan_ptp_xy(r.model(), PlanarVec<>(p_start[0], p_start[1]), PlanarVec<>(p_end[0], p_end[1]), tm, elbow, o);
+        }
+        return make_plan(r, std::move(res));
+      },
+      py::arg("robot"), py::arg("p_start"), py::arg("p_end"), py::arg("tm"), py::arg("elbow") = 1,
+      py::arg("segments") = py::none(), py::arg("options") = py::none(),
+      "plan_ptp between Cartesian points [m] (inverse kinematics, elbow +1: θ2 >= 0). ConfigError when unreachable.");
+
   py::class_<SequencePlan>(m, "SequencePlan", "Result of plan_sequence.")
       .def_property_readonly("status", [](const SequencePlan& s) { return s.status; })
       .def_property_readonly("ok", &SequencePlan::ok)

@@ -110,6 +110,10 @@ def test_bad_input_and_infeasible():
     o.linear_solver = "ma97"
     with pytest.raises(dd.ConfigError, match="ma97"):
         dd.plan_ptp(robot, qa, qb, 0.4, options=o)
+    with pytest.raises(dd.ConfigError, match="unreachable"):
+        dd.plan_ptp_xy(robot, A_XY, (0.5, 0.0), 0.4)
+    assert math.isclose(dd.plan_ptp_xy(robot, A_XY, B_XY, 0.4, segments=20).loss,
+                        dd.plan_ptp(robot, qa, qb, 0.4, segments=20).loss, rel_tol=1e-12)
     est = dd.estimate_min_motion_time(robot, qa, qb)
     plan = dd.plan_ptp(robot, qa, qb, 0.25 * est, segments=20)
     assert plan.status == dd.PlanStatus.Infeasible and not plan.ok
