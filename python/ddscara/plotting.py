@@ -99,7 +99,7 @@ def panels(
     """A grid of line plots. ``grid[row][col] = (panel title, y label, series)``; x is time [s]
     unless a series says otherwise through the panel's x label "xlabel|ylabel".
 
-    ``notes[row][col]`` is an optional text drawn in the panel's corner (e.g. an MAE figure).
+    ``notes[row][col]`` is an optional second title line of the panel (e.g. an MAE figure).
     """
     nrows = len(grid)
     ncols = max(len(r) for r in grid)
@@ -117,15 +117,13 @@ def panels(
                     xlabel, ylabel = ylabel.split("|", 1)
                 for s in series:
                     ax.plot(s.x, s.y, s.style, color=s.color, label=s.label, linewidth=s.width)
-                ax.set_title(ptitle)
+                note = notes[i][j] if notes is not None and i < len(notes) and j < len(notes[i]) else ""
+                ax.set_title(ptitle + (f"\n{note}" if note else ""), fontsize=10.5 if note else None)
                 ax.set_ylabel(ylabel)
                 if i == nrows - 1 or not sharex:
                     ax.set_xlabel(xlabel)
                 if any(s.label for s in series):
                     ax.legend(loc="best")
-                if notes is not None and i < len(notes) and j < len(notes[i]) and notes[i][j]:
-                    ax.text(0.01, 0.97, notes[i][j], transform=ax.transAxes, va="top", ha="left", fontsize=8.5,
-                            bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "#bbb", "alpha": 0.9})
         fig.suptitle(title, fontsize=12.5, fontweight="bold")
         fig.tight_layout()
         return save(fig, path)
@@ -141,9 +139,11 @@ def grouped_bars(
     seed: Optional[Mapping[str, Sequence[Optional[float]]]] = None,
     colors: Optional[Mapping[str, str]] = None,
     annotate: bool = True,
+    group_notes: Optional[Sequence[str]] = None,
 ) -> Path:
-    """Grouped bar chart in one panel; see :func:`bar_panels`."""
-    return bar_panels(path, title, [("", groups, bars, seed)], ylabel, colors=colors, annotate=annotate)
+    """Grouped bar chart in one panel; see :func:`bar_panels`. ``group_notes[k]`` is written above group k."""
+    return bar_panels(path, title, [("", groups, bars, seed)], ylabel, colors=colors, annotate=annotate,
+                      group_notes=[group_notes] if group_notes else None)
 
 
 def bar_panels(
@@ -155,6 +155,7 @@ def bar_panels(
     *,
     colors: Optional[Mapping[str, str]] = None,
     annotate: bool = True,
+    group_notes: Optional[Sequence[Sequence[str]]] = None,
 ) -> Path:
     """Side-by-side grouped bar charts, one per panel = (title, groups, bars, seed).
 
@@ -166,7 +167,7 @@ def bar_panels(
     with plt.rc_context(_STYLE):
         fig, axes = plt.subplots(1, n_panels, figsize=(sum(widths) + 0.5, 4.2), squeeze=False,
                                  gridspec_kw={"width_ratios": widths})
-        for ax, (ptitle, groups, bars, seed) in zip(axes[0], panels_):
+        for pi, (ax, (ptitle, groups, bars, seed)) in enumerate(zip(axes[0], panels_)):
             names = list(bars)
             n = len(names)
             x = np.arange(len(groups), dtype=float)
@@ -197,6 +198,11 @@ def bar_panels(
             ax.set_xticklabels(groups)
             ax.set_ylabel(ylabel + (" (log scale)" if log else ""))
             top = max(allv) if allv else 1.0
+            if group_notes is not None and pi < len(group_notes):
+                for gx, note in zip(x, group_notes[pi]):
+                    if note:
+                        ax.annotate(note, (gx, top * 1.12), ha="center", va="bottom", fontsize=8.5,
+                                    fontweight="bold", color="#333")
             if log:
                 ax.set_yscale("log")
                 ax.set_ylim(top=top * 6.0)
@@ -240,8 +246,14 @@ def paths_xy(
                 ax.plot([1e3 * px], [1e3 * py], "ko", markersize=5)
                 ax.annotate(name, (1e3 * px, 1e3 * py), xytext=(5, 5), textcoords="offset points", fontweight="bold")
         ax.plot([0], [0], "k+", markersize=10)
-        ax.margins(0.08)
-        ax.set_aspect("equal", adjustable="datalim")
+        xs = np.concatenate([1e3 * s.x for s in series] + [np.array([0.0])])
+        ys = np.concatenate([1e3 * s.y for s in series] + [np.array([0.0])])
+        span = max(np.ptp(xs), np.ptp(ys), 1.0)
+        cx, cy = 0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max())
+        half = 0.5 * span * 1.15
+        ax.set_xlim(cx - half, cx + half)
+        ax.set_ylim(cy - half, cy + half)
+        ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_title("tool-point path (base at +)")
@@ -292,6 +304,8 @@ def bode(
             for a in (am, ap):
                 a.axvline(fs, color="black", linestyle="--", linewidth=0.9, alpha=0.6,
                           label="seed resonance" if (k == 0 and a is am) else None)
+            am.annotate(f"{fs:g} Hz", (fs, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
+                        textcoords="offset points", fontsize=8, color="#333")
         for lvl, lab in mag_lines:
             am.axhline(lvl, color="#777", linestyle=":", linewidth=1)
             am.annotate(lab, (am.get_xlim()[0], lvl), xytext=(4, 2), textcoords="offset points", fontsize=7.5,
@@ -311,12 +325,12 @@ def sweep(
     path: PathLike,
     title: str,
     panels_: Sequence[tuple[str, str, Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike, str]],
-                            Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike]]]],
+                            Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike, str]]]],
     xlabel: str,
 ) -> Path:
     """Side-by-side line+marker plots of a quantity against a parameter.
 
-    Each panel: (title, y label, curves (label, x, y, colour), seed points (label, x, y)).
+    Each panel: (title, y label, curves (label, x, y, colour), seed points (label, x, y, colour)).
     """
     n = len(panels_)
     with plt.rc_context(_STYLE):
@@ -325,9 +339,9 @@ def sweep(
             ax = axes[0][k]
             for label, x, y, col in curves:
                 ax.plot(x, y, "o-", color=COLORS.get(col, col), label=label)
-            for label, x, y in seeds:
-                ax.plot(x, y, "D", color="black", markerfacecolor="white", markeredgewidth=1.5, markersize=7,
-                        label=label, linestyle="none")
+            for label, x, y, col in seeds:
+                ax.plot(x, y, "D", color=COLORS.get(col, col), markerfacecolor="white", markeredgewidth=1.8,
+                        markersize=7, label=label, linestyle="none")
             ax.set_title(ptitle)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)

@@ -153,7 +153,18 @@ def pct_change(new: float, old: float) -> float:
 
 
 def compare_value(name: str, value: float, seed: float, unit: str, rel_tol: float = 0.25) -> Note:
-    """A sentence placing a computed figure beside the seed's, with the relative difference."""
+    """A sentence placing a computed figure beside the seed's, with the relative difference.
+
+    For percentages (unit "%") the difference is in percentage points and ``rel_tol`` × 100 is
+    the tolerance in points.
+    """
+    if unit == "%":
+        dp = value - seed
+        ok = abs(dp) <= 100.0 * rel_tol * 0.4
+        return Note(f"{name}: computed **{value:.1f} %**, seed {seed:.1f} % ({dp:+.1f} percentage points); "
+                    + ("the computed figure agrees with the seed's within ±" if ok else "the computed figure differs "
+                       "from the seed's by more than ±") + f"{100 * rel_tol * 0.4:.0f} points.",
+                    "agree" if ok else "differ")
     d = pct_change(value, seed)
     agree = abs(d) <= 100.0 * rel_tol
     word = "agrees with" if agree else ("is above" if d > 0 else "is below")
@@ -704,13 +715,17 @@ def section_square(ctx: Context, rep: Report) -> None:
                     [f"tm = {tm:g} s" for tm in s.tm_list],
                     {"S-curve": [runs[("S-curve", tm)].copper_loss.sum() for tm in s.tm_list],
                      "DCM": [runs[("DCM", tm)].copper_loss.sum() for tm in s.tm_list]}, "copper loss [J]",
-                    seed=seed20, colors={"S-curve": "scurve", "DCM": "dcm"})
+                    seed=seed20, colors={"S-curve": "scurve", "DCM": "dcm"},
+                    group_notes=[f"−{summary[f'{tm:g}']['loss_reduction_pct']:.1f} %"
+                                 + (f" (seed −{SEED['fig20_loss_reduction_pct'][tm]:.1f} %)"
+                                    if tm in SEED["fig20_loss_reduction_pct"] else "") for tm in s.tm_list])
     pl.sweep(ctx.path("table6_mae.png"), "Table 6: mean absolute position error of the square task",
              [(f"axis {k}", f"MAE axis {k} [deg]",
                [(m, list(s.tm_list), [runs[(m, tm)].mae_deg[k] for tm in s.tm_list], "scurve" if m == "S-curve" else "dcm")
                 for m in ("S-curve", "DCM")],
                [(f"seed {m}", [tm for tm in (0.3, 0.4) if (m, tm) in SEED["table6"]],
-                 [SEED["table6"][(m, tm)][k] for tm in (0.3, 0.4) if (m, tm) in SEED["table6"]]) for m in ("S-curve", "DCM")])
+                 [SEED["table6"][(m, tm)][k] for tm in (0.3, 0.4) if (m, tm) in SEED["table6"]],
+                 "scurve" if m == "S-curve" else "dcm") for m in ("S-curve", "DCM")])
               for k in (0, 1)], "motion time tm [s]")
     # ---- text
     rep.add(Paragraph(
@@ -742,12 +757,16 @@ def section_square(ctx: Context, rep: Report) -> None:
     rep.add(compare_direction("the DCM lowers the MAE of both axes (Table 6).", all(mae_better),
                               "; ".join(f"tm = {tm:g} s: axis 0 {summary[f'{tm:g}']['mae_decrease_pct'][0]:.1f} %, "
                                         f"axis 1 {summary[f'{tm:g}']['mae_decrease_pct'][1]:.1f} %" for tm in s.tm_list)))
-    for tm in s.tm_list:
-        for m in ("S-curve", "DCM"):
-            if (m, tm) in SEED["table6"]:
-                for k in (0, 1):
-                    rep.add(compare_value(f"MAE axis {k}, {m}, tm = {tm:g} s", float(runs[(m, tm)].mae_deg[k]),
-                                          SEED["table6"][(m, tm)][k], "°", rel_tol=0.5))
+    pairs = [(m, tm, k, float(runs[(m, tm)].mae_deg[k]), SEED["table6"][(m, tm)][k])
+             for tm in s.tm_list for m in ("S-curve", "DCM") if (m, tm) in SEED["table6"] for k in (0, 1)]
+    if pairs:
+        ratios = [v / sv for *_, v, sv in pairs]
+        within = sum(0.5 <= r <= 1.5 for r in ratios)
+        rep.add(Note(
+            "MAE beside Table 6: computed / seed = " + ", ".join(
+                f"{m} axis {k} {tm * 1e3:.0f} ms {v:.3g}°/{sv:.3g}° (×{v / sv:.2f})" for m, tm, k, v, sv in pairs)
+            + f"; {within} of {len(pairs)} within ±50 % of the seed's (measured on the real arm, whose servo "
+            "tuning and mechanics the paper does not give).", "agree" if within == len(pairs) else "differ"))
     tms = sorted(s.tm_list)
     grows = all(runs[("S-curve", a)].mae_deg.sum() >= runs[("S-curve", b)].mae_deg.sum() for a, b in zip(tms, tms[1:]))
     rep.add(compare_direction("the position error grows as tm shortens.", grows,
