@@ -203,6 +203,24 @@ def with_ratio(dd: Any, robot: Any, N: float) -> Any:
     return dd.Robot(p)
 
 
+MOTOR_FIELDS = ("rotor_inertia", "ratio", "viscous", "coulomb", "torque_constant", "resistance", "inductance",
+                "continuous_current", "peak_current", "torque_limit")
+
+
+def reducer_variant(dd: Any, robot: Any, N: float) -> Any:
+    """The robot's arm (links, lumped bodies, limits) driven by the reducer preset's motors with
+    ratio N (`Robot.paper_reducer(N)`): the seed's "SCARA with reducers" for the same arm. For the
+    paper's platform this is exactly `Robot.paper_reducer(N)`."""
+    p = robot.params
+    ref = dd.Robot.paper_reducer(N).params.joints
+    joints = p.joints
+    for j, r in zip(joints, ref):
+        for f in MOTOR_FIELDS:
+            setattr(j, f, getattr(r, f))
+    p.joints = joints
+    return dd.Robot(p)
+
+
 def sample(traj: Any, n: int = 801) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(t, q, v, a) of a trajectory on n uniform samples over its duration."""
     import ddscara as dd  # noqa: PLC0415
@@ -296,7 +314,7 @@ def _table2_task(ctx: Context) -> tuple[np.ndarray, np.ndarray, Any]:
     qA = np.asarray(ctx.robot.inverse_kinematics(SEED["table2_A"], 1))
     qB = np.asarray(ctx.robot.inverse_kinematics(SEED["table2_B"], 1))
     if "reducer" not in ctx.cache:
-        ctx.cache["reducer"] = dd.Robot.paper_reducer(ctx.settings.reducer_ratio)
+        ctx.cache["reducer"] = reducer_variant(dd, ctx.robot, ctx.settings.reducer_ratio)
     return qA, qB, ctx.cache["reducer"]
 
 
@@ -325,8 +343,10 @@ def section_table2_scurve(ctx: Context, rep: Report) -> None:
         f"Task of Section IV: A = ({SEED['table2_A'][0]}, {SEED['table2_A'][1]}) m → B = ({SEED['table2_B'][0]}, "
         f"{SEED['table2_B'][1]}) m in {tm * 1e3:.0f} ms, elbow branch θ2 > 0, joint-space S-curve with "
         f"α = β = 0.2 (Table 5). Loss ∫ k(i1² R1 + i2² R2) dt, eq. (29), k = {ctx.robot.params.copper_loss_phase_factor:g}, "
-        f"currents from the motor-side inverse dynamics. DDSCARA = {ctx.robot_label}; reducer = "
-        f"`Robot.paper_reducer(N={ctx.settings.reducer_ratio:g})`."))
+        f"currents from the motor-side inverse dynamics. DDSCARA = {ctx.robot_label}; reducer = the same arm (links, "
+        f"bodies, limits) with the motors and N = {ctx.settings.reducer_ratio:g} reducers of "
+        f"`Robot.paper_reducer` (identical to `Robot.paper_reducer({ctx.settings.reducer_ratio:g})` for the paper's "
+        "platform)."))
     rep.add(Table(["method", "structure", "axis 0 [J]", "axis 1 [J]", "total [J]", "seed total [J]", "vs seed"],
                   rows, "S-curve copper loss, A → B in 400 ms"))
     rep.add(DataLinks(["table2_scurve.csv"]))
