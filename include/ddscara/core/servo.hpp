@@ -107,7 +107,7 @@ struct ServoConfig {
   //! Gains for paper_ddscara() (or any model) by the design rule of docs/servo.md:
   //! current loop ωc = 2π·1 kHz (Kcp = L ωc, Kci = R ωc, pole-zero cancellation);
   //! velocity loop ωv = 2π·40 Hz on the link-side inertia at θ2 = 47° (Kvp = J ωv / (N Kt),
-  //! Kvi = Kvp ωv / 4); position loop Kpp = ωv / 4 (10 Hz). Filters: low-pass 1 kHz, and notch /
+  //! Kvi = Kvp ωv / 8, PI zero at 5 Hz); position loop Kpp = ωv / 4 (10 Hz). Filters: low-pass 1 kHz, and notch /
   //! Bi-Quads at the seed's resonances (272, 74, 20 Hz at θ2 = 47°, Fig. 13) scheduled on θ2 by
   //! f(θ2) = f(47°) · sqrt(J(47°) / J(θ2)) (assumption: stiffness constant, load inertia varies).
   static ServoConfig paper_default(const ScaraModel& model);
@@ -324,7 +324,7 @@ inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
     a.current_integral_gain = jp.resistance * wc;
     a.back_emf_constant = Kt;
     a.velocity_gain = J * wv / (N * Kt);
-    a.velocity_integral_gain = a.velocity_gain * wv / 4.0;
+    a.velocity_integral_gain = a.velocity_gain * wv / 8.0;  // PI zero at ωv/8, an octave below Kpp
     a.position_gain = wv / 4.0;
     a.current_limit = jp.peak_current;
     a.overcurrent_limit = 1.25 * jp.peak_current;
@@ -343,13 +343,13 @@ inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
       FilterType type;
       double f47, xz, xp;
     };
-    // Depths ξz/ξp: full notch at 272 Hz, −12 dB at 74 Hz, −6 dB at 20 Hz. The 20 Hz mode lies
+    // Depths ξz/ξp: full notch at 272 Hz, −12 dB at 74 Hz, −4 dB at 20 Hz. The 20 Hz mode lies
     // below the 40 Hz velocity crossover, so its Bi-Quad is kept shallow and broad: deeper
-    // (−9.5 dB, ξp = 0.3) splits the crossover and leaves ~25° phase margin on a rigid arm,
-    // this choice keeps one crossover at ~35 Hz with ~70° (docs/servo.md).
+    // (−9.5 dB, ξp = 0.3) splits the crossover into three (36° phase margin at 18 Hz on a rigid
+    // arm); this choice keeps one crossover at ~35 Hz with ~73° (docs/servo.md).
     const std::array<Res, 3> res{{{FilterType::Notch, 272.0, 0.0, 0.25},
                                   {FilterType::Biquad, 74.0, 0.05, 0.2},
-                                  {FilterType::Biquad, 20.0, 0.2, 0.4}}};
+                                  {FilterType::Biquad, 20.0, 0.25, 0.4}}};
     const double lo = rp.joints[1].position_min, hi = rp.joints[1].position_max;
     // Knots: 9 evenly spaced over the elbow range, plus the measured posture 47° (replacing a
     // grid point closer than 1/4 of the spacing).
