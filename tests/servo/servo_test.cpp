@@ -364,6 +364,37 @@ TEST(Servo, PhaseCurrentModeEqualsQAxisModeWhenIdIsZero) {
   EXPECT_LT(max_d, 1e-6);
 }
 
+TEST(Servo, VelocityGainSchedulingScalesWithAxisInertia) {
+  const ScaraModel m = paper_model();
+  ServoConfig off = ServoConfig::paper_default(m);
+  off.dff_enabled = false;
+  off.velocity_ff_enabled = false;
+  ServoConfig on = off;
+  on.velocity_gain_scheduling = true;
+  for (double th2 : {0.82030474843733492, 2.5, -1.2, 0.0}) {
+    Servo a(m, off), b(m, on);
+    ServoInput in;
+    in.encoder_counts = {0, counts(m, off, 1, th2)};
+    const double q1 = a.counts_to_link(1, in.encoder_counts[1]);
+    in.setpoint.q = JointVec<>(1e-3, q1 + 1e-3);
+    a.reset(JointVec<>(0.0, q1));
+    b.reset(JointVec<>(0.0, q1));
+    const ServoOutput oa = a.step(in), ob = b.step(in);
+    // Independent inertias: axis 0 sees M11 + J0, axis 1 sees M22 - M12^2 / (M11 + J0) + J1 (N = 1).
+    const auto J = [&](int axis, double t) {
+      const JointMat<> M = mass_matrix(m, JointVec<>(0.0, t));
+      const double J0 = m.rotor_inertia()(0), J1 = m.rotor_inertia()(1);
+      return axis == 0 ? M(0, 0) + J0 : M(1, 1) - M(0, 1) * M(0, 1) / (M(0, 0) + J0) + J1;
+    };
+    for (int ax = 0; ax < 2; ++ax) {
+      const double ratio = J(ax, q1) / J(ax, 0.82030474843733492);
+      EXPECT_NEAR(ob.velocity_gain_scale(ax), ratio, 1e-12) << th2;
+      EXPECT_NEAR(ob.current_ref(ax), ratio * oa.current_ref(ax), 1e-9 * std::abs(oa.current_ref(ax))) << th2;
+      EXPECT_EQ(oa.velocity_gain_scale(ax), 1.0);
+    }
+  }
+}
+
 // ---- protections
 
 void expect_safe(const ServoOutput& o) {

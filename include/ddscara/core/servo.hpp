@@ -99,6 +99,11 @@ struct ServoConfig {
   bool filters_enabled{true};             ///< master switch of the filter banks
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
   CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
+  //! Scale Kvp and Kvi of each axis by J(θ2) / J(velocity_gain_reference_theta2), the link-side
+  //! inertia the axis sees (other axis free), so the velocity-loop bandwidth stays constant over
+  //! postures (the seed changes its loop gains with posture, Section III-B). Off by default.
+  bool velocity_gain_scheduling{false};
+  double velocity_gain_reference_theta2{0.82030474843733492};  ///< θ2 the gains were designed at [rad] (47°)
 
   //! Checks every field. Throw = true: throws ConfigError naming field, value and limit.
   template <bool Throw>
@@ -170,6 +175,7 @@ struct ServoOutput {
   JointVec<> current_q_measured{JointVec<>::Zero()}; ///< i_q used by the current loop [A]
   JointVec<> current_d_measured{JointVec<>::Zero()}; ///< i_d from the Park transform [A] (0 for QAxis)
   JointVec<> electrical_angle{JointVec<>::Zero()};   ///< θe used by the Park transform [rad] (PhaseCurrents)
+  JointVec<> velocity_gain_scale{JointVec<>::Ones()};  ///< J(θ2)/J_ref applied to Kvp, Kvi (1 when off)
   std::uint32_t faults{0};                           ///< OR of ServoFault bits; latched
   std::array<std::uint32_t, kNumJoints> axis_faults{};  ///< per-axis fault bits
   bool saturated{false};                             ///< voltage or current clamp active this tick
@@ -226,6 +232,8 @@ class Servo {
   ServoConfig config_;
   double dt_{5e-5};
   JointVec<> rad_per_count_{JointVec<>::Ones()};
+  JointVec<> reference_inertia_{JointVec<>::Ones()};  // J(θ2_ref) per axis [kg·m²]
+  JointVec<> gain_scale_{JointVec<>::Ones()};
   std::array<AxisState, kNumJoints> axes_;
   std::array<std::int64_t, kNumJoints> max_jump_{};
   std::uint32_t faults_{0};
@@ -254,6 +262,8 @@ bool ServoConfig::validate(std::string* why) const {
             "ServoConfig.voltage_limit_factor", voltage_limit_factor, "in (0, 1] (1/sqrt(3) for SVPWM)");
   c.require(fin(dff_coulomb_width) && dff_coulomb_width >= 0.0, "ServoConfig.dff_coulomb_width", dff_coulomb_width,
             ">= 0 rad/s");
+  c.require(fin(velocity_gain_reference_theta2), "ServoConfig.velocity_gain_reference_theta2",
+            velocity_gain_reference_theta2, "finite [rad]");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
   for (int i = 0; i < kNumJoints; ++i) {
@@ -300,7 +310,7 @@ bool ServoConfig::validate(std::string* why) const {
 namespace detail {
 //! Link-side inertia seen by axis i at elbow angle θ2 with the other axis free [kg·m²]
 //! (axis 0: M11 + J0 N0²; axis 1: M22 − M12²/M11 + J1 N1²).
-inline double axis_inertia(const ScaraModel& m, int axis, double theta2) {
+inline double axis_inertia(const ScaraModel& m, int axis, double theta2) noexcept {
   const JointMat<> M = mass_matrix(m, JointVec<>(0.0, theta2));
   const double N = m.ratio()(axis), J = m.rotor_inertia()(axis) * N * N;
   if (axis == 0) return M(0, 0) + J;
@@ -396,6 +406,7 @@ inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
       jump = static_cast<std::int64_t>(std::ceil(4.0 * a.velocity_limit * dt_ / rad_per_count_(i))) + 2;
     }
     max_jump_[static_cast<std::size_t>(i)] = jump;
+    reference_inertia_(i) = detail::axis_inertia(model_, i, config_.velocity_gain_reference_theta2);
   }
   reset(JointVec<>::Zero());
 }
@@ -412,6 +423,7 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   }
   faults_ = 0;
   axis_faults_ = {};
+  gain_scale_.setOnes();
   tick_ = 0;
   first_ = true;
 }
@@ -478,6 +490,13 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     i_ff = feedforward_current<double>(model_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
     if (!i_ff.allFinite()) i_ff.setZero();
   }
+  if (outer && c.velocity_gain_scheduling) {
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double r = detail::axis_inertia(model_, i, q(1)) / reference_inertia_(i);
+      gain_scale_(i) = std::isfinite(r) ? std::clamp(r, 0.05, 20.0) : 1.0;
+    }
+  }
+  out.velocity_gain_scale = gain_scale_;
   for (int i = 0; i < kNumJoints; ++i) {
     AxisState& s = axes_[static_cast<std::size_t>(i)];
     const AxisServoConfig& a = c.axes[static_cast<std::size_t>(i)];
@@ -501,12 +520,12 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
       s.velocity_cmd = v_cmd;
       // Velocity PI with clamp + conditional integration.
       const double e_v = v_cmd - s.velocity;
-      const double p_term = a.velocity_gain * e_v;
+      const double p_term = gain_scale_(i) * a.velocity_gain * e_v;
       double i_pi = p_term + s.vel_integral;
       const bool sat_hi = i_pi >= a.current_limit || s.ref_saturated;
       const bool sat_lo = i_pi <= -a.current_limit || s.ref_saturated;
       if (!((sat_hi && e_v > 0.0) || (sat_lo && e_v < 0.0))) {
-        s.vel_integral += a.velocity_integral_gain * e_v * Td;
+        s.vel_integral += gain_scale_(i) * a.velocity_integral_gain * e_v * Td;
         s.vel_integral = std::clamp(s.vel_integral, -a.current_limit, a.current_limit);
       }
       i_pi = std::clamp(p_term + s.vel_integral, -a.current_limit, a.current_limit);
