@@ -41,25 +41,31 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 }
 
 PlantConfig PlantConfig::paper_default(const ScaraModel& robot) {
-  // Assumptions (docs/sim.md): the direct-drive hubs are the transmission compliance of Fig. 6
-  // (no reducer, J_R = 0), plus a flexible mounting under the shoulder motor. The stiffnesses were
-  // fitted (scipy least squares on the undamped eigenproblem of this model) so that at θ2 = 47°
-  // the flexible modes are 20 Hz (base), 74 Hz (shoulder hub) and 272 Hz (elbow hub), the three
-  // dominant resonances of Fig. 13. They are then scaled with the robot's rotor inertias so the
-  // preset stays meaningful for other robots with the same structure.
+  // Assumptions (docs/sim.md, "Plant preset"): the dominant compliance of each direct-drive axis
+  // is the structure between the motor's hub and the rest of the arm (Fig. 6 with the "reducer"
+  // being hub + flange + proximal link structure): ΔJ = 0.05 kg·m² of axis 0's and 0.005 kg·m² of
+  // axis 1's diagonal inertia sit on the motor side. A flexible mounting (J_B = 1 kg·m²) sits
+  // under the shoulder motor. The three stiffnesses were fitted (scipy least squares on the
+  // undamped eigenproblem of this model, tools in docs/sim.md) so that at θ2 = 47° the flexible
+  // modes are 20 Hz (base), 74 Hz (shoulder) and 272 Hz (elbow), the dominant resonances of
+  // Fig. 13; the elbow mode then moves over 249...314 Hz and the shoulder mode over 71...80 Hz
+  // with θ2. Modal damping ratio 3 % (assumption). Values are for paper_ddscara(); other arms
+  // need their own fit (the preset is still valid, only the frequencies move).
   PlantConfig c;
-  const double zeta = 0.03;  // modal damping ratio, assumption
-  const double Jm0_paper = 0.004, Jm1_paper = 0.0008;
-  const JointVec<> N = robot.ratio();
-  const double Jm0 = std::max(robot.rotor_inertia()(0), 1e-6) * N(0) * N(0);
-  const double Jm1 = std::max(robot.rotor_inertia()(1), 1e-6) * N(1) * N(1);
-  c.joints[0].stiffness = 844.14 * Jm0 / Jm0_paper;   // [N·m/rad] -> 74 Hz at θ2 = 47°
-  c.joints[1].stiffness = 2277.44 * Jm1 / Jm1_paper;  // [N·m/rad] -> 272 Hz
-  c.joints[0].damping = 2.0 * zeta * std::sqrt(c.joints[0].stiffness * Jm0);
-  c.joints[1].damping = 2.0 * zeta * std::sqrt(c.joints[1].stiffness * Jm1);
+  const double zeta = 0.03;
+  c.joints[0].transferred_inertia = 0.05;   // [kg·m²]
+  c.joints[1].transferred_inertia = 0.005;  // [kg·m²]
+  c.joints[0].stiffness = 7956.32;          // [N·m/rad] -> 74 Hz at θ2 = 47°
+  c.joints[1].stiffness = 13003.87;         // [N·m/rad] -> 272 Hz
+  for (int j = 0; j < 2; ++j) {
+    auto& jc = c.joints[static_cast<std::size_t>(j)];
+    const double N = robot.ratio()(j);
+    const double Jm = robot.rotor_inertia()(j) * N * N + jc.transferred_inertia;
+    jc.damping = 2.0 * zeta * std::sqrt(jc.stiffness * Jm);
+  }
   c.base.enabled = true;
-  c.base.inertia = 1.0;                                   // [kg·m²], assumption
-  c.base.stiffness = std::pow(kTwoPi * 20.0, 2) * c.base.inertia;  // 20 Hz
+  c.base.inertia = 1.0;                                            // [kg·m²], assumption
+  c.base.stiffness = std::pow(kTwoPi * 20.0, 2) * c.base.inertia;  // 20 Hz (15791 N·m/rad)
   c.base.damping = 2.0 * zeta * std::sqrt(c.base.stiffness * c.base.inertia);
   return c;
 }
@@ -78,8 +84,8 @@ bool PlantConfig::validate(std::string* why) const {
   for (int i = 0; i < kNumJoints; ++i) {
     const JointCompliance& j = joints[static_cast<std::size_t>(i)];
     const std::string p = "PlantConfig.joints[" + std::to_string(i) + "].";
-    c.require(fin(j.reducer_inertia) && j.reducer_inertia >= 0.0, p + "reducer_inertia", j.reducer_inertia,
-              ">= 0 kg·m²");
+    c.require(fin(j.transferred_inertia) && j.transferred_inertia >= 0.0, p + "transferred_inertia",
+              j.transferred_inertia, ">= 0 kg·m²");
     if (j.compliant) {
       c.require(fin(j.stiffness) && j.stiffness > 0.0, p + "stiffness", j.stiffness, "> 0 N·m/rad");
       c.require(fin(j.damping) && j.damping >= 0.0, p + "damping", j.damping, ">= 0 N·m·s/rad");
@@ -137,7 +143,8 @@ struct RhsConstants {
   const ScaraModel* model{nullptr};
   bool compliant[2]{true, true};
   bool base{false};
-  double Jm[2]{1.0, 1.0};   // (J_M + J_R) N², link side [kg·m²]
+  double Jm[2]{1.0, 1.0};   // J_M N² + ΔJ, link side [kg·m²]
+  double dJ[2]{0.0, 0.0};   // ΔJ removed from M(θ)'s diagonal [kg·m²]
   double K[2]{0.0, 0.0}, D[2]{0.0, 0.0};
   double JB{1.0}, KB{0.0}, DB{0.0};
   double N[2]{1.0, 1.0}, Kt[2]{1.0, 1.0}, R[2]{1.0, 1.0}, L[2]{1.0, 1.0};
@@ -152,7 +159,8 @@ RhsConstants make_constants(const ScaraModel& m, const PlantConfig& c) {
     const auto& jp = m.params().joints[static_cast<std::size_t>(j)];
     k.compliant[j] = jc.compliant;
     k.N[j] = jp.ratio;
-    k.Jm[j] = (jp.rotor_inertia + jc.reducer_inertia) * jp.ratio * jp.ratio;
+    k.dJ[j] = jc.compliant ? jc.transferred_inertia : 0.0;
+    k.Jm[j] = jp.rotor_inertia * jp.ratio * jp.ratio + k.dJ[j];
     k.K[j] = jc.compliant ? jc.stiffness : 0.0;
     k.D[j] = jc.compliant ? jc.damping : 0.0;
     k.Kt[j] = jp.torque_constant;
@@ -201,6 +209,8 @@ Eigen::Matrix<T, kPlantStates, 1> rhs(const RhsConstants& k, const Eigen::Matrix
   Q(1) = (k.compliant[1] ? ts1 : u(1)) - c(1) + T(tau_ext(1));
   if (!k.compliant[0]) M(0, 0) += T(k.Jm[0]);
   if (!k.compliant[1]) M(1, 1) += T(k.Jm[1]);
+  M(0, 0) -= T(k.dJ[0]);
+  M(1, 1) -= T(k.dJ[1]);
   const T det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
   const T acc0 = (M(1, 1) * Q(0) - M(0, 1) * Q(1)) / det;
   const T acc1 = (M(0, 0) * Q(1) - M(1, 0) * Q(0)) / det;
@@ -372,12 +382,31 @@ Plant::Plant(const ScaraModel& robot, const PlantConfig& config)
   for (int j = 0; j < 2; ++j) {
     inductance_(j) = model_.params().joints[static_cast<std::size_t>(j)].inductance;
     const auto& jc = config_.joints[static_cast<std::size_t>(j)];
-    const double Jm = model_.rotor_inertia()(j) + jc.reducer_inertia;
+    const double Jm = model_.rotor_inertia()(j) + jc.transferred_inertia;
     if (jc.compliant && !(Jm > 0.0)) {
       std::ostringstream m;
-      m << "PlantConfig.joints[" << j << "]: rotor_inertia + reducer_inertia = " << Jm
+      m << "PlantConfig.joints[" << j << "]: rotor_inertia + transferred_inertia = " << Jm
         << " is invalid: must be > 0 kg·m² for a compliant joint (or set compliant = false)";
       throw ConfigError(m.str());
+    }
+  }
+  // The load side M(θ) - diag(ΔJ) must stay positive definite over the elbow range.
+  {
+    const double d0 = config_.joints[0].compliant ? config_.joints[0].transferred_inertia : 0.0;
+    const double d1 = config_.joints[1].compliant ? config_.joints[1].transferred_inertia : 0.0;
+    const auto& j1 = model_.params().joints[1];
+    for (int g = 0; g <= 32; ++g) {
+      const double th = j1.position_min + (j1.position_max - j1.position_min) * g / 32.0;
+      JointMat<> M = mass_matrix<double>(model_, JointVec<>(0.0, th));
+      M(0, 0) -= d0;
+      M(1, 1) -= d1;
+      if (!(M(0, 0) > 0.0 && M(1, 1) > 0.0 && M.determinant() > 0.0)) {
+        std::ostringstream m;
+        m << "PlantConfig.joints[].transferred_inertia = (" << d0 << ", " << d1
+          << ") kg·m² is invalid: the load side M(θ) - diag(ΔJ) is not positive definite at θ2 = " << th
+          << " rad (must be < the axis's own load inertia)";
+        throw ConfigError(m.str());
+      }
     }
   }
   rng_.seed(config_.noise_seed);
@@ -541,6 +570,8 @@ double Plant::energy(const PlantState& x) const {
   JointMat<> M = mass_matrix<double>(model_, qa);
   if (!k.compliant[0]) M(0, 0) += k.Jm[0];
   if (!k.compliant[1]) M(1, 1) += k.Jm[1];
+  M(0, 0) -= k.dJ[0];
+  M(1, 1) -= k.dJ[1];
   double E = 0.5 * va.dot(M * va);
   if (k.compliant[0]) {
     E += 0.5 * k.Jm[0] * std::pow(x(I::kVel + I::kRotor0), 2) + 0.5 * k.K[0] * std::pow(x(I::kRotor0) - x(I::kLink0), 2);
@@ -571,12 +602,17 @@ double Plant::dissipation(const PlantState& x) const {
   return P;
 }
 
-PlantLinearization Plant::linearize(const JointVec<>& q_link) const {
+PlantLinearization Plant::linearize(const JointVec<>& q_link, bool include_coulomb) const {
   PlantState x = PlantState::Zero();
   x(I::kRotor0) = x(I::kLink0) = q_link(0);
   x(I::kRotor1) = x(I::kLink1) = q_link(1);
   PlantLinearization lin;
-  lin.A = ad_jacobian(impl_->k, x, JointVec<>::Zero(), JointVec<>::Zero());
+  RobotParams no_coulomb = model_.params();
+  for (auto& j : no_coulomb.joints) j.coulomb = 0.0;
+  const ScaraModel lin_model(no_coulomb);
+  RhsConstants k = impl_->k;
+  if (!include_coulomb) k.model = &lin_model;
+  lin.A = ad_jacobian(k, x, JointVec<>::Zero(), JointVec<>::Zero());
   for (int j = 0; j < 2; ++j) lin.B(I::kCurrent + j, j) = 1.0 / inductance_(j);
   // Undamped modes: acceleration = -Kp p  ->  ω² = eigenvalues of Kp (mechanical block only).
   const Eigen::Matrix<double, 5, 5> Kp = -lin.A.block<5, 5>(I::kVel, 0);

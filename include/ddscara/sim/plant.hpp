@@ -8,9 +8,9 @@
 //! φ = base rotation about the shoulder axis (flexible base, optional), θm0 = absolute rotor angle
 //! of motor 0, α0 = absolute angle of link 0, θm1 = rotor angle of motor 1 relative to link 0,
 //! θ2 = elbow angle. The encoders read θm0 - φ and θm1; the load-side joint angles are
-//! θL = (α0 - φ, θ2). Equations of motion (link side, Jm = (J_M + J_R) N²):
+//! θL = (α0 - φ, θ2). Equations of motion (link side, Jm = J_M N² + ΔJ, ΔJ = transferred_inertia):
 //!   Jm0 θm0'' = N0 (Kt0 i0 - f0) - τs0                         (rotor 0)
-//!   M(θ2) [α0''; θ2''] + c(θ2, α0', θ2') = [τs0; τs1] + τ_ext   (coupled arm, eqs. 11-16)
+//!   (M(θ2) - diag(ΔJ)) [α0''; θ2''] + c(θ2, α0', θ2') = [τs0; τs1] + τ_ext   (arm, eqs. 11-16)
 //!   Jm1 θm1'' = N1 (Kt1 i1 - f1) - τs1                         (rotor 1)
 //!   J_B φ'' = -K_B φ - D_B φ' - N0 (Kt0 i0 - f0)                (base, reaction of motor 0)
 //!   τs_k = K_S,k (θm_k - θL_k) + K_CV,k (θm_k' - θL_k')          (Fig. 6: K_S, K_CV)
@@ -74,7 +74,10 @@ struct JointCompliance {
   bool compliant{true};          ///< false: rigid joint (rotor and link move together).
   double stiffness{1e4};         ///< K_S, link side [N·m/rad].
   double damping{0.1};           ///< K_CV, cross-coupled viscous damping, link side [N·m·s/rad].
-  double reducer_inertia{0.0};   ///< J_R, added to the rotor inertia J_M, motor side [kg·m²].
+  //! ΔJ: part of the axis's own diagonal inertia M_kk that sits on the motor side of the
+  //! compliance (hub, flange, proximal structure; J_R of Fig. 6), link side [kg·m²]. The load side
+  //! keeps M(θ) - diag(ΔJ), the motor side J N² + ΔJ, so the rigid limit is the core model exactly.
+  double transferred_inertia{0.0};
 };
 
 //! Optional flexible base / mounting: a rotational body under the shoulder motor's stator.
@@ -198,8 +201,10 @@ class Plant {
   double energy(const PlantState& x) const;
   //! Power dissipated at x (resistive, friction, K_CV, base damping) [W].
   double dissipation(const PlantState& x) const;
-  //! Linearization at rest at link angles q_link (friction linearized with its tanh slope).
-  PlantLinearization linearize(const JointVec<>& q_link) const;
+  //! Linearization at rest at link angles q_link. include_coulomb = false (default) leaves the
+  //! Coulomb term out (an axis in motion sees a constant sign; its tanh slope at rest would act as a
+  //! huge viscous damper); true linearizes the tanh at zero speed.
+  PlantLinearization linearize(const JointVec<>& q_link, bool include_coulomb = false) const;
 
   struct Impl;  // SUNDIALS objects (opaque)
 

@@ -1,0 +1,116 @@
+#pragma once
+//! Frequency response of one servo axis on the linearized compliant plant (Liu et al. 2024, Fig. 13
+//! and Section V-B), its resonance peaks and margins, and a tool that places notch / Bi-Quad filters
+//! (eq. 24) at those peaks over a grid of postures and builds the θ2 schedules.
+//!
+//! Linear model at a posture (θ1 irrelevant, θ2 given, at rest): the plant of plant.hpp linearized
+//! (Plant::linearize, Coulomb friction left out: a moving axis sees a constant sign), voltage in,
+//! currents and encoder angles out: H(s) = C (sI - A)^-1 B. The servo is evaluated as the discrete
+//! controller it is, at z = exp(jωT) (T = 1 / f_cur, outer loops at T_o = k T):
+//!   current PI  Ci(z) = Kcp + Kci T / (1 - z^-1)             (+ back-EMF decoupling Ke N D(z))
+//!   velocity    D(z)  = (1 - z^-k) / T_o, optional 1st-order low-pass
+//!   velocity PI Cv(z) = Kvp + Kvi T_o / (1 - z^-k)
+//!   filters     F(z)  = FilterBankConfig::response(ω, θ2, f_outer)  (the servo's own discretization)
+//!   position P  Kpp
+//! and the plant input is the voltage through a zero-order hold, ZOH(jω) = (1 - e^-jωT) / (jωT)
+//! (sampling aliases are neglected, valid well below f_cur / 2).
+//! Open loop of axis a: the velocity loop broken at the current reference of axis a (after the
+//! filters), position loop of axis a open, every other loop closed (current loops of both axes,
+//! position + velocity loop of the other axis): L(jω) = F Cv D θa / u. Closed loop: q_ref,a -> q_a
+//! with all loops closed (feedback only). Plant: u -> D θa (current loops closed), whose peaks are
+//! the resonances.
+
+#include <ddscara/core/scara_model.hpp>
+#include <ddscara/core/servo.hpp>
+#include <ddscara/sim/plant.hpp>
+
+#include <complex>
+#include <vector>
+
+namespace ddscara::sim {
+
+//! One resonance peak of the plant response.
+struct ResonancePeak {
+  double frequency{0.0};      ///< [Hz]
+  double magnitude_db{0.0};   ///< Open-loop |L| at the peak [dB].
+  double prominence_db{0.0};  ///< Height of |P| ω above the lower neighbouring minimum [dB].
+};
+
+//! Bode data and margins of one axis at one posture.
+struct FrequencyResponse {
+  std::vector<double> frequency;                    ///< [Hz]
+  std::vector<std::complex<double>> open_loop;      ///< L(jω) (velocity loop), [-]
+  std::vector<std::complex<double>> closed_loop;    ///< q_a / q_ref,a, [-]
+  std::vector<std::complex<double>> plant;          ///< D θa / u (current loops closed) [(rad/s)/A]
+  std::vector<std::complex<double>> filters;        ///< F(z) of axis a at this posture, [-]
+  double crossover_frequency{0.0};  ///< Highest 0 dB crossing of |L| [Hz] (NaN if none).
+  double phase_margin_deg{0.0};     ///< min over all 0 dB crossings of 180° + arg L [deg].
+  double gain_margin_db{0.0};       ///< min over -180° crossings of -|L| [dB] (+inf if none).
+  double peak_sensitivity_db{0.0};  ///< max |1 / (1 + L)| [dB] (robustness; > 6 dB is poor).
+  std::vector<ResonancePeak> peaks; ///< Resonance peaks of the plant, by frequency.
+  std::vector<double> mode_frequencies;  ///< Undamped flexible modes of the plant [Hz].
+  double theta2{0.0};               ///< [rad]
+  int axis{0};
+};
+
+//! Options of frequency_response().
+struct FrequencyResponseOptions {
+  double f_min{1.0};           ///< [Hz]
+  double f_max{0.0};           ///< [Hz]; 0 = 0.45 f_cur.
+  int points{1200};            ///< Log-spaced points.
+  std::vector<double> frequencies{};  ///< If not empty: use these [Hz] instead.
+  double min_prominence_db{3.0};      ///< Peak detection threshold.
+};
+
+//! Bode data of `axis` at posture θ2 [rad]. Throws ConfigError for invalid arguments.
+FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
+                                     double theta2, int axis, const FrequencyResponseOptions& options = {});
+
+//! Stability of the full sampled-data loop at a posture (all loops closed, both axes): the
+//! spectral radius of the closed-loop discrete-time system, plant discretized exactly under the
+//! zero-order hold (matrix exponential), servo as its linear difference equations (current PI,
+//! encoder differentiator, velocity PI, filter banks in direct form, position P, back-EMF
+//! decoupling); outer_loop_divider must be 1. Saturations, quantization and friction are left out.
+struct StabilityResult {
+  double spectral_radius{0.0};  ///< max |eigenvalue|; < 1 = stable [-].
+  bool stable{false};
+  double dominant_frequency{0.0};  ///< Frequency of the eigenvalue with the largest modulus [Hz].
+};
+StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
+                                      double theta2);
+
+//! Options of tune_filters().
+struct TuneFiltersOptions {
+  std::vector<double> theta2_grid{};  ///< Postures [rad]; empty = 9 points over the elbow range.
+  int max_filters{3};                 ///< Resonances treated per axis (slots after the low-pass).
+  double depth_db{20.0};              ///< Attenuation at the peak (ξz / ξp = 10^(-depth/20)) [dB].
+  double min_width{0.15};             ///< Lower bound of ξp [-].
+  double min_prominence_db{3.0};      ///< Peaks below this are ignored [dB].
+  double min_frequency{0.0};          ///< Ignore peaks below this [Hz] (0 = none).
+  bool keep_low_pass{true};           ///< Keep slot 0 of the base configuration (the low-pass).
+  //! true: a two-mass compensating Bi-Quad per peak — zeros at the resonance (ωz = ω_r,
+  //! ξz = max(2 ζ_r, 0.05)), poles at the anti-resonance below it (ωp = ω_a, ξp = antiresonance_damping),
+  //! so the filter's high-frequency gain (ωa/ωr)² cancels the gain the compliance adds above the
+  //! resonance (eq. 24 with ωz != ωp). Falls back to the notch shape when no dip is found.
+  //! false: notch-shaped Bi-Quads (ωz = ωp) of depth depth_db.
+  bool compensate_antiresonance{false};
+  double antiresonance_damping{0.5};  ///< ξp of the compensating Bi-Quad [-].
+};
+
+//! Result of tune_filters(): the servo configuration with the new schedules and what was found.
+struct TunedFilters {
+  ServoConfig servo{};
+  //! Per axis, per grid posture: the peaks used [Hz] (slot order), NaN where none was found.
+  std::vector<std::vector<std::vector<double>>> peak_frequencies{};
+  std::vector<double> theta2_grid{};  ///< [rad]
+};
+
+//! Places one notch-shaped Bi-Quad (eq. 24 with ωz = ωp) per resonance peak of each axis — the
+//! strongest peaks, at most max_filters — at every posture of the grid, with depth depth_db and
+//! width from the peak's half-power bandwidth, and interpolates the physical parameters over θ2
+//! (PCHIP). Peaks are found on the plant response with the base configuration's other axis closed
+//! and filters off; slot assignment is by frequency rank so each schedule follows one mode.
+TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, const PlantConfig& plant,
+                          const TuneFiltersOptions& options = {});
+
+}  // namespace ddscara::sim
