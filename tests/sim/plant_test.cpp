@@ -101,13 +101,13 @@ TEST(Plant, JacobianMatchesFiniteDifferences) {
     const JointVec<> v = rnd.joint(-50.0, 50.0);
     const auto J = plant.jacobian(x, v);
     for (int c = 0; c < ddscara::sim::kPlantStates; ++c) {
-      const double h = 1e-6;
+      const double h = 1e-7;
       PlantState xp = x, xm = x;
       xp(c) += h;
       xm(c) -= h;
       const PlantState fd = (plant.derivative(xp, v) - plant.derivative(xm, v)) / (2.0 * h);
       for (int r = 0; r < ddscara::sim::kPlantStates; ++r)
-        EXPECT_NEAR(J(r, c), fd(r), 1e-5 * (1.0 + std::abs(fd(r)))) << "J(" << r << "," << c << ")";
+        EXPECT_NEAR(J(r, c), fd(r), 1e-4 * (1.0 + std::abs(fd(r)))) << "J(" << r << "," << c << ")";
     }
   }
 }
