@@ -359,3 +359,25 @@ def test_defaults_robot_is_the_robot_file(capsys: pytest.CaptureFixture[str], tm
     f.write_text(out)
     np.testing.assert_allclose(dd.Robot.load(str(f)).inertia_coefficients, dd.Robot.paper_ddscara().inertia_coefficients,
                                rtol=1e-15)
+
+
+@pytest.mark.skipif(not HAVE_PLANNER, reason="extension built without the planner (ddscara.CollocationTrajectory)")
+def test_trajectory_file_replays_the_planned_move(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`simulate --trajectory` plays the file as the cubic Hermite interpolant of its samples: it
+    passes through the S-curve (closed form) between samples and carries the same copper loss."""
+    from ddscara.commands import read_trajectory_csv, trajectory_from_samples
+
+    f = tmp_path / "m.csv"
+    code, out, _ = run_cli(capsys, "plan", "--from", A, "--to", B, "--tm", "0.4", "--method", "scurve", "--out", str(f),
+                           "--json")
+    assert code == 0
+    r = dd.Robot.paper_ddscara()
+    tr = trajectory_from_samples(dd, r, read_trajectory_csv(str(f)))
+    ref = dd.scurve(r.inverse_kinematics([0.18, 0.10]), r.inverse_kinematics([0.275, 0.27]), 0.4)
+    t = np.linspace(0.0, 0.4, 977)  # off the 1 kHz sample grid
+    np.testing.assert_allclose(tr.sample(t)[0], ref.sample(t)[0], atol=1e-8)
+    assert float(np.sum(dd.copper_loss(r, tr))) == pytest.approx(json.loads(out)["copper_loss_total_J"], rel=1e-6)
+    bad = tmp_path / "gap.csv"
+    bad.write_text(f.read_text().replace("\n0.001,", "\n0.0015,", 1))
+    code, _, err = run_cli(capsys, "simulate", "--trajectory", str(bad), "--out", str(tmp_path / "s"))
+    assert_one_line_error(code, err, "uniformly spaced")
