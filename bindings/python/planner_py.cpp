@@ -86,6 +86,9 @@ void define_planner(py::module_& m) {
       .def_readwrite("print_level", &PlanOptions::print_level, "Ipopt print_level")
       .def_readwrite("hessian_approximation", &PlanOptions::hessian_approximation, "exact or limited-memory")
       .def_readwrite("derivative_test", &PlanOptions::derivative_test, "none, first-order, second-order")
+      .def_readwrite("warm_newton", &PlanOptions::warm_newton,
+                     "Warm re-solves try Newton on the KKT conditions first (no active inequality)")
+      .def_readwrite("warm_newton_max_iter", &PlanOptions::warm_newton_max_iter)
       .def_readwrite("infeasible_precheck_factor", &PlanOptions::infeasible_precheck_factor,
                      "Infeasible without Ipopt when tm < factor * estimated minimum tm (0 disables)")
       .def_readwrite("ipopt_string_options", &PlanOptions::ipopt_string_options)
@@ -133,6 +136,8 @@ void define_planner(py::module_& m) {
       .def_property_readonly("max_bound_violation", [](const PyPlan& p) { return p.result.max_bound_violation; })
       .def_property_readonly("estimated_min_tm", [](const PyPlan& p) { return p.result.estimated_min_tm; },
                              "Estimated shortest feasible tm [s] (NaN unless infeasible)")
+      .def_property_readonly("warm_newton", [](const PyPlan& p) { return p.result.warm_newton; },
+                             "True when the warm Newton-KKT path (no Ipopt call) produced the plan")
       .def_property_readonly("derivative_check_errors", [](const PyPlan& p) { return p.result.derivative_check_errors; })
       .def_property_readonly(
           "t",

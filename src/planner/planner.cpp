@@ -20,6 +20,13 @@
 #include <optional>
 #include <sstream>
 
+// LAPACK banded LU (liblapack comes with Ipopt's pkg-config link line).
+extern "C" {
+void dgbtrf_(const int* m, const int* n, const int* kl, const int* ku, double* ab, const int* ldab, int* ipiv, int* info);
+void dgbtrs_(const char* trans, const int* n, const int* kl, const int* ku, const int* nrhs, const double* ab,
+             const int* ldab, const int* ipiv, double* b, const int* ldb, int* info, std::size_t trans_len);
+}
+
 namespace ddscara::planner {
 namespace {
 
@@ -225,6 +232,8 @@ void PlanOptions::validate() const {
       derivative_test != "only-second-order")
     throw ConfigError("planner: derivative_test = \"" + derivative_test +
                       "\" is invalid: must be none, first-order, second-order or only-second-order");
+  if (warm_newton_max_iter < 1 || warm_newton_max_iter > 50)
+    fail("warm_newton_max_iter", warm_newton_max_iter, "in [1, 50]");
   if (!(std::isfinite(infeasible_precheck_factor) && infeasible_precheck_factor >= 0.0 &&
         infeasible_precheck_factor <= 1.0))
     fail("infeasible_precheck_factor", infeasible_precheck_factor, "in [0, 1] (0 disables the pre-check)");
@@ -468,14 +477,164 @@ struct Planner::Impl {
     if (r.z.empty()) r.z = z;
     r.loss_per_axis = tr.loss_per_axis(z.data());
     r.objective = r.loss_per_axis.sum();
-    std::vector<double> g(static_cast<std::size_t>(tr.num_constraints()));
-    tr.constraints(z.data(), g.data());
+    std::vector<double> defects(static_cast<std::size_t>(tr.num_constraints()));
+    tr.constraints(z.data(), defects.data());
     r.max_defect = 0.0;
-    for (double v : g) r.max_defect = std::max(r.max_defect, std::abs(v));
+    for (double v : defects) r.max_defect = std::max(r.max_defect, std::abs(v));
     r.max_bound_violation = 0.0;
     for (std::size_t i = 0; i < z.size(); ++i)
       r.max_bound_violation = std::max({r.max_bound_violation, nlp->x_l[i] - z[i], z[i] - nlp->x_u[i]});
     r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  }
+
+  // ---- warm Newton-KKT path ----
+  // The KKT matrix [H Jᵀ; J 0] over the free variables is banded when unknowns are ordered in time
+  // (point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...): LAPACK's banded LU
+  // (dgbtrf/dgbtrs, partial pivoting) solves it in O(N).
+  std::vector<int> jr, jc, hr, hc, ipiv;
+  std::vector<double> jv, hv, grad, g_val, res, ab;
+
+  // Returns true (and fills r) when Newton on the KKT system converged without touching a bound.
+  bool newton_warm(std::vector<double> z, const PlanResult& prev, PlanResult& r,
+                   std::chrono::steady_clock::time_point t_start) {
+    HermiteSimpson& tr = *nlp->tr;
+    const int n = tr.num_vars(), m = tr.num_constraints(), np = tr.num_points();
+    const auto un = static_cast<std::size_t>(n);
+    if (prev.lambda.size() != static_cast<std::size_t>(m) || prev.z_lower.size() != un || prev.z_upper.size() != un)
+      return false;
+    // No active inequality at the previous solution (free variables only; fixed ones are parameters).
+    for (std::size_t j = 0; j < un; ++j) {
+      if (nlp->x_l[j] == nlp->x_u[j]) continue;
+      if (std::abs(prev.z_lower[j]) > 1e-6 || std::abs(prev.z_upper[j]) > 1e-6) return false;
+    }
+    // Time-interleaved positions of the free variables (pos_var) and constraint rows (pos_con).
+    std::vector<int> pos_var(un, -1), pos_con(static_cast<std::size_t>(m), -1);
+    int dim = 0;
+    auto place_point = [&](int p) {
+      for (int j = kV * p; j < kV * (p + 1); ++j) {
+        const auto sj = static_cast<std::size_t>(j);
+        if (nlp->x_l[sj] == nlp->x_u[sj]) {
+          z[sj] = nlp->x_l[sj];  // fixed: the new boundary value
+        } else {
+          pos_var[sj] = dim++;
+        }
+      }
+    };
+    place_point(0);
+    for (int k = 0; k < tr.segments(); ++k) {
+      place_point(2 * k + 1);
+      for (int i = 0; i < HermiteSimpson::kConsPerSegment; ++i) pos_con[static_cast<std::size_t>(8 * k + i)] = dim++;
+      place_point(2 * k + 2);
+    }
+    (void)np;
+    for (std::size_t j = 0; j < un; ++j)
+      if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
+    std::vector<double> lam = prev.lambda;
+    const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
+    jr.resize(static_cast<std::size_t>(nnzj));
+    jc.resize(static_cast<std::size_t>(nnzj));
+    jv.resize(static_cast<std::size_t>(nnzj));
+    hr.resize(static_cast<std::size_t>(nnzh));
+    hc.resize(static_cast<std::size_t>(nnzh));
+    hv.resize(static_cast<std::size_t>(nnzh));
+    grad.resize(un);
+    g_val.resize(static_cast<std::size_t>(m));
+    res.resize(static_cast<std::size_t>(dim));
+    tr.jacobian_structure(jr.data(), jc.data());
+    tr.hessian_structure(hr.data(), hc.data());
+    // Bandwidth from the actual pattern.
+    int kl = 0;
+    for (int k = 0; k < nnzj; ++k) {
+      const int c = pos_var[static_cast<std::size_t>(jc[static_cast<std::size_t>(k)])];
+      if (c >= 0) kl = std::max(kl, std::abs(pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])] - c));
+    }
+    for (int k = 0; k < nnzh; ++k) {
+      const int a = pos_var[static_cast<std::size_t>(hr[static_cast<std::size_t>(k)])];
+      const int b = pos_var[static_cast<std::size_t>(hc[static_cast<std::size_t>(k)])];
+      if (a >= 0 && b >= 0) kl = std::max(kl, std::abs(a - b));
+    }
+    const int ku = kl, ldab = 2 * kl + ku + 1;
+    ab.resize(static_cast<std::size_t>(ldab) * static_cast<std::size_t>(dim));
+    ipiv.resize(static_cast<std::size_t>(dim));
+    auto add = [&](int i, int j, double v) {
+      ab[static_cast<std::size_t>(kl + ku + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)] += v;
+    };
+    int it = 0;
+    bool converged = false;
+    for (; it <= opt.warm_newton_max_iter; ++it) {
+      tr.constraints(z.data(), g_val.data());
+      tr.objective_gradient(z.data(), grad.data());
+      tr.jacobian_values(z.data(), jv.data());
+      // Residuals: stationarity ∇f + Jᵀλ over the free variables, feasibility g.
+      std::fill(res.begin(), res.end(), 0.0);
+      for (std::size_t j = 0; j < un; ++j)
+        if (pos_var[j] >= 0) res[static_cast<std::size_t>(pos_var[j])] = grad[j];
+      for (int k = 0; k < nnzj; ++k) {
+        const auto sk = static_cast<std::size_t>(k);
+        const int c = pos_var[static_cast<std::size_t>(jc[sk])];
+        if (c >= 0) res[static_cast<std::size_t>(c)] += jv[sk] * lam[static_cast<std::size_t>(jr[sk])];
+      }
+      double dual = 0.0, primal = 0.0, lam_sum = 0.0;
+      for (std::size_t j = 0; j < un; ++j)
+        if (pos_var[j] >= 0) dual = std::max(dual, std::abs(res[static_cast<std::size_t>(pos_var[j])]));
+      for (int i = 0; i < m; ++i) {
+        const auto si = static_cast<std::size_t>(i);
+        res[static_cast<std::size_t>(pos_con[si])] = g_val[si];
+        primal = std::max(primal, std::abs(g_val[si]));
+        lam_sum += std::abs(lam[si]);
+      }
+      // Ipopt's dual-infeasibility scaling s_d = max(100, mean |λ|) / 100; same tolerances.
+      const double s_d = std::max(100.0, lam_sum / std::max(1, m)) / 100.0;
+      if (primal <= opt.constr_viol_tol && dual / s_d <= opt.tol) {
+        converged = true;
+        break;
+      }
+      if (it == opt.warm_newton_max_iter) break;
+      tr.hessian_values(z.data(), 1.0, lam.data(), hv.data());
+      std::fill(ab.begin(), ab.end(), 0.0);
+      for (int k = 0; k < nnzh; ++k) {
+        const auto sk = static_cast<std::size_t>(k);
+        const int a = pos_var[static_cast<std::size_t>(hr[sk])];
+        const int b = pos_var[static_cast<std::size_t>(hc[sk])];
+        if (a < 0 || b < 0) continue;
+        add(a, b, hv[sk]);
+        if (a != b) add(b, a, hv[sk]);
+      }
+      for (int k = 0; k < nnzj; ++k) {
+        const auto sk = static_cast<std::size_t>(k);
+        const int c = pos_var[static_cast<std::size_t>(jc[sk])];
+        if (c < 0) continue;
+        const int row = pos_con[static_cast<std::size_t>(jr[sk])];
+        add(row, c, jv[sk]);
+        add(c, row, jv[sk]);
+      }
+      int info = 0;
+      dgbtrf_(&dim, &dim, &kl, &ku, ab.data(), &ldab, ipiv.data(), &info);
+      if (info != 0) return false;  // singular KKT matrix: let Ipopt handle it
+      for (double& v : res) v = -v;
+      const int one = 1;
+      dgbtrs_("N", &dim, &kl, &ku, &one, ab.data(), &ldab, ipiv.data(), res.data(), &dim, &info, 1);
+      if (info != 0) return false;
+      for (std::size_t j = 0; j < un; ++j) {
+        if (pos_var[j] < 0) continue;
+        const double d = res[static_cast<std::size_t>(pos_var[j])];
+        if (!std::isfinite(d)) return false;
+        z[j] += d;
+        if (!(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;  // a bound would become active
+      }
+      for (int i = 0; i < m; ++i) lam[static_cast<std::size_t>(i)] += res[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
+    }
+    if (!converged) return false;
+    r.status = PlanStatus::Solved;
+    r.iterations = it;
+    r.warm_newton = true;
+    r.message = "warm Newton-KKT re-solve (no active inequality), " + std::to_string(it) + " steps";
+    r.z = z;
+    r.z_lower = prev.z_lower;
+    r.z_upper = prev.z_upper;
+    r.lambda = lam;
+    finish(r, z, t_start);
+    return true;
   }
 
   void prepare(const JointVec<>& q0, const JointVec<>& q1, double tm) {
@@ -529,6 +688,15 @@ PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_en
   }
   const bool have_mult = previous.lambda.size() == static_cast<std::size_t>(tr.num_constraints()) &&
                          previous.z_lower.size() == z.size() && previous.z_upper.size() == z.size();
+  if (impl_->opt.warm_newton && have_mult && previous.ok() && previous.tm == tm) {
+    PlanResult r;
+    r.tm = tm;
+    r.segments = n;
+    r.q_start = q_start;
+    r.q_end = q_end;
+    r.coulomb_width = impl_->opt.coulomb_width;
+    if (impl_->newton_warm(z, previous, r, t0)) return r;
+  }
   return impl_->run(q_start, q_end, tm, std::move(z), have_mult, &previous, t0);
 }
 

@@ -126,11 +126,42 @@ TEST(Planner, WarmStartReachesTheColdOptimumInFewerIterations) {
   ASSERT_TRUE(cold.ok()) << cold.message;
   EXPECT_NEAR(warm.objective, cold.objective, 1e-9 * cold.objective);
   EXPECT_LT(warm.iterations, cold.iterations);
+  EXPECT_TRUE(warm.warm_newton);  // no active bound on this task: the Newton-KKT path is taken
+  EXPECT_FALSE(cold.warm_newton);
+  EXPECT_LT(warm.max_defect, 1e-8);
+  // The Ipopt warm start (Newton path off) reaches the same optimum.
+  PlanOptions no_newton = with_segments(30);
+  no_newton.warm_newton = false;
+  Planner p2(m, no_newton);
+  const PlanResult warm_ipopt = p2.solve_warm(a, b2, 0.4, first);
+  ASSERT_TRUE(warm_ipopt.ok()) << warm_ipopt.message;
+  EXPECT_FALSE(warm_ipopt.warm_newton);
+  EXPECT_NEAR(warm_ipopt.objective, cold.objective, 1e-9 * cold.objective);
   // plan_ptp with warm_start gives the same.
   const PlanResult warm2 = plan_ptp(m, a, b2, 0.4, with_segments(30), &first);
   EXPECT_NEAR(warm2.objective, cold.objective, 1e-9 * cold.objective);
   // A warm start of the wrong size is a configuration error.
   EXPECT_THROW(plan_ptp(m, a, b2, 0.4, with_segments(20), &first), ConfigError);
+}
+
+TEST(Planner, WarmStartWithAnActiveTorqueLimitFallsBackToIpopt) {
+  // At 1.5x the estimated minimum time the shoulder torque limit is active (measured |τ1| = 60 N·m):
+  // the Newton-KKT path must refuse (it has no inequality handling) and Ipopt must agree with cold.
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27), b2 = ik(m, 0.277, 0.268);
+  const double tm = 1.5 * estimate_min_motion_time(m, a, b);
+  PlanOptions o = with_segments(30);
+  o.infeasible_precheck_factor = 0.0;
+  Planner p(m, o);
+  const PlanResult first = p.solve(a, b, tm);
+  ASSERT_TRUE(first.ok()) << first.message;
+  ASSERT_NEAR(first.points.u_knot.col(0).cwiseAbs().maxCoeff(), m.torque_limit()(0), 1e-6);
+  const PlanResult warm = p.solve_warm(a, b2, tm, first);
+  const PlanResult cold = p.solve(a, b2, tm);
+  ASSERT_TRUE(warm.ok()) << warm.message;
+  ASSERT_TRUE(cold.ok()) << cold.message;
+  EXPECT_FALSE(warm.warm_newton);
+  EXPECT_NEAR(warm.objective, cold.objective, 1e-7 * cold.objective);
 }
 
 TEST(Planner, TooShortMotionTimeIsInfeasibleFastWithAnEstimate) {

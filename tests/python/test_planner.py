@@ -89,7 +89,7 @@ def test_warm_start_and_guess():
     cold = dd.plan_ptp(robot, qa, qb2, 0.4, segments=30)
     warm = dd.plan_ptp(robot, qa, qb2, 0.4, segments=30, warm_start=first)
     assert warm.ok and math.isclose(warm.loss, cold.loss, rel_tol=1e-8)
-    assert warm.iterations < cold.iterations
+    assert warm.iterations < cold.iterations and warm.warm_newton
     again = dd.plan_ptp(robot, qa, qb, 0.4, segments=30, guess=first.z)
     assert again.ok and math.isclose(again.loss, first.loss, rel_tol=1e-8) and again.iterations < first.iterations
     with pytest.raises(dd.ConfigError):

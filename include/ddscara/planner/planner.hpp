@@ -52,6 +52,13 @@ struct PlanOptions {
   //! Pre-check: return Infeasible without calling Ipopt when tm < factor * estimated_min_tm
   //! (see estimate_min_motion_time). 0 disables the pre-check.
   double infeasible_precheck_factor{0.5};
+  //! Warm re-solves first try Newton's method on the KKT conditions of the equality-constrained
+  //! problem (∇f + Jᵀλ = 0, g = 0, boundary states fixed) from the previous solution, accepted only
+  //! when the previous plan had no active inequality (bound multipliers ~ 0), every iterate stays
+  //! strictly inside the bounds and the KKT residuals reach tol / constr_viol_tol within
+  //! warm_newton_max_iter steps. Otherwise (or when false) Ipopt's warm start runs.
+  bool warm_newton{true};
+  int warm_newton_max_iter{6};  ///< Newton steps before falling back to Ipopt.
   std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
@@ -88,6 +95,7 @@ struct PlanResult {
   double estimated_min_tm{std::numeric_limits<double>::quiet_NaN()};  ///< Estimate of the shortest
                                                     ///< feasible tm [s] (set when status is Infeasible).
   int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
+  bool warm_newton{false};      ///< True when the warm Newton-KKT path produced this plan (no Ipopt call).
   // Multipliers for a warm start (Ipopt's z_L, z_U, λ at the last iterate).
   std::vector<double> z, z_lower, z_upper, lambda;
   double coulomb_width{0.1};    ///< The smoothing width the plan was computed with [rad/s, motor side].
