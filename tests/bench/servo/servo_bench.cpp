@@ -82,6 +82,9 @@ void timed_ticks(benchmark::State& state, F&& tick) {
   state.counters["p99_budget_pct"] = 100.0 * at(0.99) / kBudgetNs;
   state.counters["max_budget_pct"] = 100.0 * ns.back() / kBudgetNs;
   state.counters["ticks"] = static_cast<double>(ns.size());
+  // Ticks that missed the 50 µs deadline (preempted on this host), as a count.
+  state.counters["over_budget_ticks"] =
+      static_cast<double>(ns.end() - std::upper_bound(ns.begin(), ns.end(), kBudgetNs));
 }
 
 void BM_ClockOverhead(benchmark::State& state) {
