@@ -395,6 +395,42 @@ TEST(Servo, VelocityGainSchedulingScalesWithAxisInertia) {
   }
 }
 
+TEST(Servo, AntiWindupLeavesSaturationPromptly) {
+  // Blocked rotor, +0.05 rad error for 0.5 s: the velocity PI saturates at +30 A. A wound-up
+  // integrator would hold ~ Kvi · Kpp · 0.05 · 0.5 s ≈ 2300 A; with clamping and conditional
+  // integration, reversing the error to −0.05 rad brings i_ref below zero within ~1 ms (the
+  // remaining delay is the filter bank's).
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_enabled = false;
+  c.axes[0].i2t_time = 10.0;  // keep i²t out of the way
+  c.axes[1].i2t_time = 10.0;
+  Servo s(m, c);
+  ServoInput in;
+  in.setpoint.q = JointVec<>(0.05, 0.0);
+  ServoOutput out;
+  for (int k = 0; k < 10000; ++k) {
+    out = s.step(in);
+    in.current_q = out.current_ref;
+  }
+  ASSERT_EQ(out.faults, 0u);
+  EXPECT_NEAR(out.current_ref(0), 30.0, 1e-9);
+  EXPECT_TRUE(out.saturated);
+  in.setpoint.q = JointVec<>(-0.05, 0.0);
+  int ticks_to_negative = -1;
+  for (int k = 0; k < 2000; ++k) {
+    out = s.step(in);
+    in.current_q = out.current_ref;
+    if (out.current_ref(0) < 0.0) {
+      ticks_to_negative = k + 1;
+      break;
+    }
+  }
+  std::printf("anti-windup: i_ref leaves +30 A and crosses 0 %d ticks after the error reverses\n", ticks_to_negative);
+  EXPECT_GT(ticks_to_negative, 0);
+  EXPECT_LE(ticks_to_negative, 20);  // 1 ms
+}
+
 // ---- protections
 
 void expect_safe(const ServoOutput& o) {

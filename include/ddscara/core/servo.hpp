@@ -223,7 +223,7 @@ class Servo {
     double i2t{0.0};                // [A²·s]
     std::int64_t prev_counts{0};    // last tick
     std::int64_t outer_counts{0};   // last outer update
-    bool ref_saturated{false};
+    int ref_saturation{0};          // +1 / -1: i_ref clamped at +/- current_limit last outer cycle
   };
   static std::array<AxisState, kNumJoints> make_axes(const ServoConfig& c);
   void safe_state(ServoOutput* out) noexcept;
@@ -419,7 +419,7 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
     s.vel_integral = s.cur_integral = s.cur_integral_d = s.velocity = s.velocity_cmd = 0.0;
     s.current_ref = s.current_ff = s.i2t = 0.0;
     s.prev_counts = s.outer_counts = std::isfinite(q_link(i)) ? link_to_counts(i, q_link(i)) : 0;
-    s.ref_saturated = false;
+    s.ref_saturation = 0;
   }
   faults_ = 0;
   axis_faults_ = {};
@@ -522,8 +522,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
       const double e_v = v_cmd - s.velocity;
       const double p_term = gain_scale_(i) * a.velocity_gain * e_v;
       double i_pi = p_term + s.vel_integral;
-      const bool sat_hi = i_pi >= a.current_limit || s.ref_saturated;
-      const bool sat_lo = i_pi <= -a.current_limit || s.ref_saturated;
+      // Saturated upward / downward: the PI output itself, or the final i_ref on the last cycle.
+      const bool sat_hi = i_pi >= a.current_limit || s.ref_saturation > 0;
+      const bool sat_lo = i_pi <= -a.current_limit || s.ref_saturation < 0;
       if (!((sat_hi && e_v > 0.0) || (sat_lo && e_v < 0.0))) {
         s.vel_integral += gain_scale_(i) * a.velocity_integral_gain * e_v * Td;
         s.vel_integral = std::clamp(s.vel_integral, -a.current_limit, a.current_limit);
@@ -538,13 +539,13 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
       s.current_ff = i_ff(i);
       const double i_ref = i_fb + s.current_ff;
       s.current_ref = std::clamp(i_ref, -a.current_limit, a.current_limit);
-      s.ref_saturated = s.current_ref != i_ref;
+      s.ref_saturation = i_ref > a.current_limit ? 1 : (i_ref < -a.current_limit ? -1 : 0);
     }
     out.velocity_estimate(i) = s.velocity;
     out.velocity_command(i) = s.velocity_cmd;
     out.current_ff(i) = s.current_ff;
     out.current_ref(i) = s.current_ref;
-    if (s.ref_saturated) out.saturated = true;
+    if (s.ref_saturation != 0) out.saturated = true;
   }
 
   // --- current loop every tick
