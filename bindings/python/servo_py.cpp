@@ -265,6 +265,10 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_property_readonly("theta_min", &PostureSchedule::theta_min, "[rad]")
       .def_property_readonly("theta_max", &PostureSchedule::theta_max, "[rad]")
       .def("evaluate", &PostureSchedule::evaluate, py::arg("theta2"), "Parameters at θ2 [rad].")
+      .def("__repr__", [](const PostureSchedule& s) {
+        const char* mode = s.mode() == ScheduleMode::Constant ? "Constant" : s.mode() == ScheduleMode::Pchip ? "Pchip" : "Polynomial";
+        return std::string("PostureSchedule(mode=") + mode + ", knots=" + std::to_string(s.knot_count()) + ")";
+      })
       .def(
           "evaluate_array",
           [](const PostureSchedule& s, const Array& th) {
@@ -341,7 +345,16 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("velocity_limit", &AxisServoConfig::velocity_limit, "link side [rad/s]")
       .def_readwrite("overcurrent_limit", &AxisServoConfig::overcurrent_limit, "[A]")
       .def_readwrite("continuous_current", &AxisServoConfig::continuous_current, "i²t rating [A]")
-      .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]");
+      .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]")
+      .def("__repr__", [](const AxisServoConfig& a) {
+        std::ostringstream o;
+        o.precision(6);
+        o << "AxisServoConfig(position_gain=" << a.position_gain << ", velocity_gain=" << a.velocity_gain
+          << ", velocity_integral_gain=" << a.velocity_integral_gain << ", current_gain=" << a.current_gain
+          << ", current_integral_gain=" << a.current_integral_gain << ", current_limit=" << a.current_limit
+          << ", filters=" << a.filters.active_count() << " active)";
+        return o.str();
+      });
 
   py::class_<ServoConfig>(m, "ServoConfig", R"doc(Configuration of the two-axis servo (validated by Servo()).
 
@@ -379,7 +392,15 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
       .def("copy", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__copy__", [](const ServoConfig& c) { return ServoConfig(c); })
-      .def("__deepcopy__", [](const ServoConfig& c, py::dict) { return ServoConfig(c); }, py::arg("memo"));
+      .def("__deepcopy__", [](const ServoConfig& c, py::dict) { return ServoConfig(c); }, py::arg("memo"))
+      .def("__repr__", [](const ServoConfig& c) {
+        std::ostringstream o;
+        o << "ServoConfig(current_loop_rate=" << c.current_loop_rate << ", outer_loop_divider=" << c.outer_loop_divider
+          << ", dff_enabled=" << (c.dff_enabled ? "True" : "False")
+          << ", velocity_ff_enabled=" << (c.velocity_ff_enabled ? "True" : "False")
+          << ", filters_enabled=" << (c.filters_enabled ? "True" : "False") << ")";
+        return o.str();
+      });
 
   py::class_<ServoOutput>(m, "ServoOutput", "Outputs of one servo tick.")
       .def_readonly("voltage_q", &ServoOutput::voltage_q, "[V]")
@@ -399,7 +420,14 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_property_readonly("fault_names", [](const ServoOutput& o) { return fault_names(o.faults); })
       .def_readonly("axis_faults", &ServoOutput::axis_faults)
       .def_readonly("saturated", &ServoOutput::saturated)
-      .def_readonly("posture", &ServoOutput::posture, "θ2 [rad]");
+      .def_readonly("posture", &ServoOutput::posture, "θ2 [rad]")
+      .def("__repr__", [](const ServoOutput& o) {
+        std::ostringstream s2;
+        s2.precision(6);
+        s2 << "ServoOutput(voltage_q=[" << o.voltage_q(0) << ", " << o.voltage_q(1) << "], current_ref=["
+           << o.current_ref(0) << ", " << o.current_ref(1) << "], faults=0x" << std::hex << o.faults << ")";
+        return s2.str();
+      });
 
   py::class_<Servo>(m, "Servo", R"doc(The two-axis real-time servo (Fig. 5): one step() per current-loop tick.)doc")
       .def(py::init([](const Robot& r, const ServoConfig& c) { return Servo(r.model(), c); }), py::arg("robot"),
