@@ -560,7 +560,7 @@ struct Planner::Impl {
       ab[static_cast<std::size_t>(kl + ku + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)] += v;
     };
     int it = 0;
-    bool converged = false;
+    bool converged = false, have_factor = false;
     for (; it <= opt.warm_newton_max_iter; ++it) {
       tr.constraints(z.data(), g_val.data());
       tr.objective_gradient(z.data(), grad.data());
@@ -590,6 +590,10 @@ struct Planner::Impl {
         break;
       }
       if (it == opt.warm_newton_max_iter) break;
+      // Near convergence a chord step (the previous factorization) suffices: the error then
+      // contracts like the step size, and the Hessian and factorization are skipped.
+      const bool chord = have_factor && primal < 1e-7 && dual / s_d < 1e-6;
+      if (!chord) {
       tr.hessian_values(z.data(), 1.0, lam.data(), hv.data());
       std::fill(ab.begin(), ab.end(), 0.0);
       for (int k = 0; k < nnzh; ++k) {
@@ -611,6 +615,9 @@ struct Planner::Impl {
       int info = 0;
       dgbtrf_(&dim, &dim, &kl, &ku, ab.data(), &ldab, ipiv.data(), &info);
       if (info != 0) return false;  // singular KKT matrix: let Ipopt handle it
+      have_factor = true;
+      }
+      int info = 0;
       for (double& v : res) v = -v;
       const int one = 1;
       dgbtrs_("N", &dim, &kl, &ku, &one, ab.data(), &ldab, ipiv.data(), res.data(), &dim, &info, 1);

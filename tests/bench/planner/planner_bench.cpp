@@ -4,6 +4,8 @@
 // (B' = (0.278, 0.266) m, 5 mm) from the previous solution, alternating B <-> B'.
 // "Tuned" = the Ipopt options of PlanOptions below (accept_after_max_steps = 2, MUMPS scaling off),
 // which cut the line-search backtracking on this problem (see docs/planner.md).
+// Warm: the default warm path (Newton on the KKT conditions with a banded LU, no Ipopt call when no
+// inequality is active) and, for comparison, Ipopt's own warm start (warm_newton = false).
 #include <ddscara/core/kinematics.hpp>
 #include <ddscara/core/presets.hpp>
 #include <ddscara/planner/planner.hpp>
@@ -29,9 +31,10 @@ const Task& task() {
   return t;
 }
 
-PlanOptions options(int n, bool tuned) {
+PlanOptions options(int n, bool tuned, bool newton = true) {
   PlanOptions o;
   o.segments = n;
+  o.warm_newton = newton;
   if (tuned) {
     o.ipopt_int_options["accept_after_max_steps"] = 2;
     o.ipopt_int_options["mumps_scaling"] = 0;
@@ -76,10 +79,10 @@ void BM_ColdReusedPlanner(benchmark::State& st) {
   report(st, r);
 }
 
-template <bool Tuned>
+template <bool Newton>
 void BM_Warm(benchmark::State& st) {
   const Task& t = task();
-  Planner p(t.model, options(static_cast<int>(st.range(0)), Tuned));
+  Planner p(t.model, options(static_cast<int>(st.range(0)), false, Newton));
   PlanResult prev = p.solve(t.a, t.b, 0.4);
   bool to_b2 = true;
   PlanResult r;
@@ -95,6 +98,7 @@ void BM_Warm(benchmark::State& st) {
     st.ResumeTiming();
   }
   report(st, r);
+  st.counters["newton_path"] = r.warm_newton ? 1 : 0;
 }
 
 void BM_PlannerConstruction(benchmark::State& st) {
@@ -110,8 +114,8 @@ void BM_PlannerConstruction(benchmark::State& st) {
 BENCHMARK(BM_PlannerConstruction)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ColdWithConstruction<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ColdReusedPlanner<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Warm<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ColdWithConstruction<true>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Warm<true>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Warm<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();
