@@ -1,0 +1,377 @@
+// Bindings of the simulator (ddscara::sim): plant configuration, closed-loop runner, square task,
+// frequency response, sampled-data stability and filter placement.
+#include "py_common.hpp"
+
+#include <ddscara/core/scurve.hpp>
+#include <ddscara/core/servo.hpp>
+#include <ddscara/core/trajectory.hpp>
+#include <ddscara/sim/closed_loop.hpp>
+#include <ddscara/sim/frequency_response.hpp>
+#include <ddscara/sim/plant.hpp>
+
+#include <pybind11/complex.h>
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <optional>
+#include <sstream>
+#include <string>
+
+namespace ddscara::python {
+namespace {
+
+using namespace ddscara::sim;  // NOLINT: binding TU only
+
+//! (n, 2) array from a vector of JointVec.
+Array rows(const std::vector<JointVec<>>& v) {
+  Array a({static_cast<py::ssize_t>(v.size()), py::ssize_t{2}});
+  double* p = a.mutable_data();
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    p[2 * k] = v[k](0);
+    p[2 * k + 1] = v[k](1);
+  }
+  return a;
+}
+Array vec(const std::vector<double>& v) {
+  Array a({static_cast<py::ssize_t>(v.size())});
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+py::array_t<std::complex<double>> cvec(const std::vector<std::complex<double>>& v) {
+  py::array_t<std::complex<double>> a({static_cast<py::ssize_t>(v.size())});
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+Array db(const std::vector<std::complex<double>>& v) {
+  Array a({static_cast<py::ssize_t>(v.size())});
+  for (std::size_t k = 0; k < v.size(); ++k) a.mutable_data()[k] = 20.0 * std::log10(std::abs(v[k]));
+  return a;
+}
+//! Unwrapped phase [deg], shifted so that it starts in (-180, 180].
+Array phase_deg(const std::vector<std::complex<double>>& v) {
+  Array a({static_cast<py::ssize_t>(v.size())});
+  double prev = 0.0, offset = 0.0;
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    double p = std::arg(v[k]) * 180.0 / M_PI;
+    if (k > 0) {
+      while (p + offset - prev > 180.0) offset -= 360.0;
+      while (p + offset - prev < -180.0) offset += 360.0;
+    }
+    prev = p + offset;
+    a.mutable_data()[k] = prev;
+  }
+  return a;
+}
+
+std::vector<std::string> fault_names(std::uint32_t bits) {
+  std::vector<std::string> out;
+  for (int b = 0; b < 32; ++b)
+    if (bits & (1u << b)) out.emplace_back(to_string(static_cast<ServoFault>(1u << b)));
+  return out;
+}
+
+//! A Trajectory, or a list of moves (Trajectory) and rests (float seconds) -> AnyTrajectory.
+AnyTrajectory as_task(const py::object& obj) {
+  if (py::isinstance<py::list>(obj) || py::isinstance<py::tuple>(obj)) {
+    TrajectorySequence seq;
+    std::size_t i = 0;
+    for (const py::handle h : obj) {
+      if (py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h)) {
+        seq.add_rest(h.cast<double>());
+      } else {
+        try {
+          seq.add_move(h.cast<AnyTrajectory>());
+        } catch (const py::cast_error&) {
+          throw py::type_error("trajectory list item " + std::to_string(i) +
+                               " is neither a Trajectory (move) nor a number (rest duration [s])");
+        }
+      }
+      ++i;
+    }
+    return AnyTrajectory(std::move(seq));
+  }
+  return obj.cast<AnyTrajectory>();
+}
+
+std::string repr_log(const SimLog& l) {
+  std::ostringstream o;
+  o.precision(4);
+  o << "SimLog(ticks=" << l.ticks << ", status=" << to_string(l.status) << ", faults=0x" << std::hex << l.final_faults
+    << std::dec << ", mae_deg=(" << l.metrics.mae_deg(0) << ", " << l.metrics.mae_deg(1) << "), copper_loss=("
+    << l.metrics.copper_loss(0) << ", " << l.metrics.copper_loss(1) << ") J)";
+  return o.str();
+}
+
+}  // namespace
+
+void define_sim(py::module_& m) {
+  py::enum_<SimStatus>(m, "SimStatus", "Outcome of a simulation (SUNDIALS flags mapped to names).")
+      .value("Ok", SimStatus::Ok)
+      .value("TooMuchWork", SimStatus::TooMuchWork)
+      .value("TooMuchAccuracy", SimStatus::TooMuchAccuracy)
+      .value("ErrorTestFailure", SimStatus::ErrorTestFailure)
+      .value("ConvergenceFailure", SimStatus::ConvergenceFailure)
+      .value("RhsFailure", SimStatus::RhsFailure)
+      .value("NonFiniteInput", SimStatus::NonFiniteInput)
+      .value("SolverError", SimStatus::SolverError);
+  py::enum_<Integrator>(m, "Integrator", "ODE integrator of the plant (SUNDIALS 6.4).")
+      .value("ArkodeDirk", Integrator::ArkodeDirk)
+      .value("ArkodeErk", Integrator::ArkodeErk)
+      .value("CvodeBdf", Integrator::CvodeBdf);
+  py::enum_<EncoderDropout>(m, "EncoderDropout", "How an injected encoder dropout looks to the servo.")
+      .value("Flagged", EncoderDropout::Flagged)
+      .value("Zero", EncoderDropout::Zero)
+      .value("Stuck", EncoderDropout::Stuck);
+
+  py::class_<JointCompliance>(m, "JointCompliance", "Compliance of one joint (Fig. 6), link side.")
+      .def(py::init<>())
+      .def_readwrite("compliant", &JointCompliance::compliant, "False: rigid joint")
+      .def_readwrite("stiffness", &JointCompliance::stiffness, "K_S [N·m/rad]")
+      .def_readwrite("damping", &JointCompliance::damping, "K_CV [N·m·s/rad]")
+      .def_readwrite("transferred_inertia", &JointCompliance::transferred_inertia,
+                     "ΔJ: part of M_kk on the motor side of the compliance [kg·m²]");
+  py::class_<BaseFlexibility>(m, "BaseFlexibility", "Flexible mounting under the shoulder motor.")
+      .def(py::init<>())
+      .def_readwrite("enabled", &BaseFlexibility::enabled)
+      .def_readwrite("inertia", &BaseFlexibility::inertia, "J_B [kg·m²]")
+      .def_readwrite("stiffness", &BaseFlexibility::stiffness, "K_B [N·m/rad]")
+      .def_readwrite("damping", &BaseFlexibility::damping, "D_B [N·m·s/rad]");
+
+  py::class_<PlantConfig>(m, "PlantConfig", R"doc(Configuration of the simulated plant (docs/sim.md).
+
+PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20 / 74 / 272 Hz at
+θ2 = 47° (Fig. 13, documented assumptions). PlantConfig.rigid(): the core model plus electrics.
+`joints` returns live references: plant.joints[0].stiffness = 1e4 changes the configuration.)doc")
+      .def(py::init<>())
+      .def_static("paper_default", [](const Robot& r) { return PlantConfig::paper_default(r.model()); }, py::arg("robot"))
+      .def_static("rigid", &PlantConfig::rigid)
+      .def_property_readonly(
+          "joints",
+          [](py::object self) {
+            auto& c = self.cast<PlantConfig&>();
+            py::list l;
+            for (auto& j : c.joints) l.append(py::cast(&j, py::return_value_policy::reference_internal, self));
+            return l;
+          },
+          "[JointCompliance, JointCompliance] (live references)")
+      .def_readwrite("base", &PlantConfig::base)
+      .def_readwrite("coulomb_width", &PlantConfig::coulomb_width, "[rad/s], motor side")
+      .def_readwrite("friction_scale", &PlantConfig::friction_scale)
+      .def_readwrite("payload_mass_scale", &PlantConfig::payload_mass_scale, "plant payload / model payload")
+      .def_readwrite("encoder_counts_per_rev", &PlantConfig::encoder_counts_per_rev)
+      .def_readwrite("current_noise_std", &PlantConfig::current_noise_std, "[A]")
+      .def_readwrite("current_offset", &PlantConfig::current_offset, "[A], (2,)")
+      .def_readwrite("noise_seed", &PlantConfig::noise_seed)
+      .def_readwrite("rtol", &PlantConfig::rtol)
+      .def_readwrite("atol_position", &PlantConfig::atol_position, "[rad]")
+      .def_readwrite("atol_velocity", &PlantConfig::atol_velocity, "[rad/s]")
+      .def_readwrite("atol_current", &PlantConfig::atol_current, "[A]")
+      .def_readwrite("max_steps_per_tick", &PlantConfig::max_steps_per_tick)
+      .def_readwrite("integrator", &PlantConfig::integrator)
+      .def_readwrite("reinit_every_tick", &PlantConfig::reinit_every_tick)
+      .def_readwrite("analytic_jacobian", &PlantConfig::analytic_jacobian)
+      .def("validate", [](const PlantConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
+      .def("__repr__", [](const PlantConfig& c) {
+        std::ostringstream o;
+        o << "PlantConfig(K_S=(" << c.joints[0].stiffness << ", " << c.joints[1].stiffness << ") N·m/rad, base="
+          << (c.base.enabled ? "on" : "off") << ", payload_mass_scale=" << c.payload_mass_scale << ")";
+        return o.str();
+      });
+
+  m.def(
+      "plant_modes",
+      [](const Robot& r, const PlantConfig& p, double theta2) {
+        Plant plant(r.model(), p);
+        const auto lin = plant.linearize(JointVec<>(0.0, theta2));
+        return Eigen::VectorXd(lin.mode_frequencies);
+      },
+      py::arg("robot"), py::arg("plant"), py::arg("theta2"),
+      "Undamped flexible-mode frequencies [Hz] of the plant at elbow angle theta2 [rad].");
+
+  py::class_<FaultInjection>(m, "FaultInjection", "Faults injected into the loop (times [s], inf = never).")
+      .def(py::init<>())
+      .def_readwrite("encoder_dropout_time", &FaultInjection::encoder_dropout_time)
+      .def_readwrite("encoder_dropout_axis", &FaultInjection::encoder_dropout_axis)
+      .def_readwrite("encoder_dropout_mode", &FaultInjection::encoder_dropout_mode)
+      .def_readwrite("nonfinite_current_time", &FaultInjection::nonfinite_current_time)
+      .def_readwrite("nonfinite_current_axis", &FaultInjection::nonfinite_current_axis)
+      .def_readwrite("external_torque_time", &FaultInjection::external_torque_time)
+      .def_readwrite("external_torque", &FaultInjection::external_torque, "[N·m] on the links, (2,)");
+  py::class_<SimOptions>(m, "SimOptions", "Options of simulate().")
+      .def(py::init<>())
+      .def_readwrite("settle_time", &SimOptions::settle_time, "simulated after the trajectory [s]")
+      .def_readwrite("settle_band_deg", &SimOptions::settle_band_deg, "[deg]")
+      .def_readwrite("bus_voltage", &SimOptions::bus_voltage, "[V]")
+      .def_readwrite("log_every", &SimOptions::log_every)
+      .def_readwrite("faults", &SimOptions::faults);
+
+  py::class_<SimLog>(m, "SimLog", "Closed-loop log (arrays (n,) or (n, 2), SI units) and metrics.")
+      .def_property_readonly("t", [](const SimLog& l) { return vec(l.t); }, "[s]")
+      .def_property_readonly("q_ref", [](const SimLog& l) { return rows(l.q_ref); }, "[rad]")
+      .def_property_readonly("v_ref", [](const SimLog& l) { return rows(l.v_ref); }, "[rad/s]")
+      .def_property_readonly("q", [](const SimLog& l) { return rows(l.q); }, "true motor-side angle [rad]")
+      .def_property_readonly("q_link", [](const SimLog& l) { return rows(l.q_link); }, "load-side angle [rad]")
+      .def_property_readonly("following_error", [](const SimLog& l) { return rows(l.following_error); }, "[rad]")
+      .def_property_readonly("velocity", [](const SimLog& l) { return rows(l.velocity); }, "motor side [rad/s]")
+      .def_property_readonly("v", [](const SimLog& l) { return rows(l.velocity); }, "alias of velocity [rad/s]")
+      .def_property_readonly("velocity_estimate", [](const SimLog& l) { return rows(l.velocity_estimate); }, "[rad/s]")
+      .def_property_readonly("current", [](const SimLog& l) { return rows(l.current); }, "[A]")
+      .def_property_readonly("current_ref", [](const SimLog& l) { return rows(l.current_ref); }, "[A]")
+      .def_property_readonly("current_ff", [](const SimLog& l) { return rows(l.current_ff); }, "DFF, eq. (25) [A]")
+      .def_property_readonly("voltage", [](const SimLog& l) { return rows(l.voltage); }, "[V]")
+      .def_property_readonly("posture", [](const SimLog& l) { return vec(l.posture); }, "θ2 of the schedules [rad]")
+      .def_property_readonly(
+          "fault_history",
+          [](const SimLog& l) {
+            py::array_t<std::uint32_t> a({static_cast<py::ssize_t>(l.faults.size())});
+            std::copy(l.faults.begin(), l.faults.end(), a.mutable_data());
+            return a;
+          },
+          "servo fault bits per logged tick")
+      .def_property_readonly("faults", [](const SimLog& l) { return l.final_faults; }, "latched fault bits at the end")
+      .def_property_readonly("fault_names", [](const SimLog& l) { return fault_names(l.final_faults); })
+      .def_property_readonly("first_fault_time", [](const SimLog& l) { return l.first_fault_time; }, "[s], nan if none")
+      .def_property_readonly("status", [](const SimLog& l) { return l.status; })
+      .def_property_readonly("ticks", [](const SimLog& l) { return l.ticks; })
+      .def_property_readonly("mae_deg", [](const SimLog& l) { return l.metrics.mae_deg; }, "(2,) [deg]")
+      .def_property_readonly("max_error_deg", [](const SimLog& l) { return l.metrics.max_error_deg; }, "(2,) [deg]")
+      .def_property_readonly("mae_link_deg", [](const SimLog& l) { return l.metrics.mae_link_deg; }, "(2,) [deg]")
+      .def_property_readonly("copper_loss", [](const SimLog& l) { return l.metrics.copper_loss; }, "(2,) [J]")
+      .def_property_readonly("rms_current", [](const SimLog& l) { return l.metrics.rms_current; }, "(2,) [A]")
+      .def_property_readonly("peak_current", [](const SimLog& l) { return l.metrics.peak_current; }, "(2,) [A]")
+      .def_property_readonly("peak_voltage", [](const SimLog& l) { return l.metrics.peak_voltage; }, "(2,) [V]")
+      .def_property_readonly("settling_time", [](const SimLog& l) { return l.metrics.settling_time; }, "(2,) [s]")
+      .def_property_readonly("final_error_deg", [](const SimLog& l) { return l.metrics.final_error_deg; }, "(2,) [deg]")
+      .def_property_readonly("real_time_factor", [](const SimLog& l) { return l.metrics.real_time_factor; })
+      .def_property_readonly("wall_time", [](const SimLog& l) { return l.metrics.wall_time; }, "[s]")
+      .def_property_readonly("plant_steps", [](const SimLog& l) { return l.plant_stats.steps; })
+      .def("__repr__", &repr_log);
+
+  m.def(
+      "simulate",
+      [](const Robot& r, const py::object& traj, std::optional<ServoConfig> servo, std::optional<PlantConfig> plant,
+         std::optional<SimOptions> options, std::optional<double> settle_time) {
+        const AnyTrajectory task = as_task(traj);
+        const ServoConfig s = servo ? *servo : ServoConfig::paper_default(r.model());
+        const PlantConfig p = plant ? *plant : PlantConfig::paper_default(r.model());
+        SimOptions o = options ? *options : SimOptions{};
+        if (settle_time) o.settle_time = *settle_time;
+        py::gil_scoped_release release;
+        return simulate(r.model(), task, s, p, o);
+      },
+      py::arg("robot"), py::arg("trajectory"), py::arg("servo") = py::none(), py::arg("plant") = py::none(),
+      py::arg("options") = py::none(), py::arg("settle_time") = py::none(),
+      R"doc(Closed-loop simulation: the servo (default ServoConfig.paper_default) on the plant (default
+PlantConfig.paper_default) along `trajectory` — a Trajectory, or a list of moves (Trajectory) and
+rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Returns a SimLog.)doc");
+
+  m.def("square_task_corners", []() {
+    const auto c = square_task_corners();
+    Eigen::Matrix<double, 4, 2, Eigen::RowMajor> a;
+    for (int k = 0; k < 4; ++k) a.row(k) = c[static_cast<std::size_t>(k)].transpose();
+    return a;
+  }, "Corners A, B, C, D [m] of the 200 mm square of Fig. 15, (4, 2).");
+  m.def(
+      "square_task_joint_targets",
+      [](const Robot& r, int elbow) {
+        const auto q = square_task_joint_targets(r.model(), elbow);
+        Eigen::Matrix<double, 4, 2, Eigen::RowMajor> a;
+        for (int k = 0; k < 4; ++k) a.row(k) = q[static_cast<std::size_t>(k)].transpose();
+        return a;
+      },
+      py::arg("robot"), py::arg("elbow") = 1, "Joint angles [rad] of the corners, (4, 2).");
+  m.def(
+      "square_task",
+      [](const Robot& r, double tm, double rest, double alpha, double beta) { return square_task(r.model(), tm, rest, alpha, beta); },
+      py::arg("robot"), py::arg("tm"), py::arg("rest") = 0.1, py::arg("alpha") = 0.2, py::arg("beta") = 0.2,
+      "Square task A->B->C->D->A of S-curve moves of tm [s], each followed by `rest` [s] (Table 5).");
+  m.def(
+      "square_task_from_moves",
+      [](const std::vector<AnyTrajectory>& moves, double rest) { return square_task(moves, rest); }, py::arg("moves"),
+      py::arg("rest") = 0.1, "Square task from four given moves (e.g. planned ones) with rests.");
+
+  py::class_<FrequencyResponse>(m, "FrequencyResponse", "Bode data of one axis at one posture (docs/sim.md).")
+      .def_property_readonly("f", [](const FrequencyResponse& r) { return vec(r.frequency); }, "[Hz]")
+      .def_property_readonly("frequencies", [](const FrequencyResponse& r) { return vec(r.frequency); }, "[Hz]")
+      .def_property_readonly("open_loop", [](const FrequencyResponse& r) { return cvec(r.open_loop); }, "L(jω), complex")
+      .def_property_readonly("closed_loop", [](const FrequencyResponse& r) { return cvec(r.closed_loop); }, "q/q_ref")
+      .def_property_readonly("plant", [](const FrequencyResponse& r) { return cvec(r.plant); }, "velocity / current ref")
+      .def_property_readonly("filters", [](const FrequencyResponse& r) { return cvec(r.filters); }, "F(z) of the axis")
+      .def_property_readonly("open_loop_db", [](const FrequencyResponse& r) { return db(r.open_loop); })
+      .def_property_readonly("open_loop_phase_deg", [](const FrequencyResponse& r) { return phase_deg(r.open_loop); })
+      .def_property_readonly("closed_loop_db", [](const FrequencyResponse& r) { return db(r.closed_loop); })
+      .def_property_readonly("closed_loop_phase_deg", [](const FrequencyResponse& r) { return phase_deg(r.closed_loop); })
+      .def_readonly("crossover_hz", &FrequencyResponse::crossover_frequency)
+      .def_readonly("phase_margin_deg", &FrequencyResponse::phase_margin_deg)
+      .def_readonly("gain_margin_db", &FrequencyResponse::gain_margin_db)
+      .def_readonly("peak_sensitivity_db", &FrequencyResponse::peak_sensitivity_db)
+      .def_readonly("mode_frequencies", &FrequencyResponse::mode_frequencies, "[Hz]")
+      .def_readonly("theta2", &FrequencyResponse::theta2)
+      .def_readonly("axis", &FrequencyResponse::axis)
+      .def_property_readonly(
+          "peaks",
+          [](const FrequencyResponse& r) {
+            py::list l;
+            for (const auto& p : r.peaks) l.append(py::make_tuple(p.frequency, p.magnitude_db, p.prominence_db));
+            return l;
+          },
+          "[(f [Hz], |L| [dB], prominence [dB]), ...]");
+
+  m.def(
+      "frequency_response",
+      [](const Robot& r, const ServoConfig& s, const PlantConfig& p, double theta2, int axis,
+         std::optional<std::vector<double>> frequencies, int points, double f_min, double f_max) {
+        FrequencyResponseOptions o;
+        if (frequencies) o.frequencies = *frequencies;
+        o.points = points;
+        o.f_min = f_min;
+        o.f_max = f_max;
+        return frequency_response(r.model(), s, p, theta2, axis, o);
+      },
+      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"), py::arg("axis") = 0,
+      py::arg("frequencies") = py::none(), py::arg("points") = 1200, py::arg("f_min") = 1.0, py::arg("f_max") = 0.0,
+      "Open-loop (velocity loop), closed-loop and plant response of `axis` at elbow angle theta2 [rad].");
+
+  py::class_<StabilityResult>(m, "StabilityResult", "Sampled-data closed-loop stability.")
+      .def_readonly("spectral_radius", &StabilityResult::spectral_radius)
+      .def_readonly("stable", &StabilityResult::stable)
+      .def_readonly("dominant_frequency", &StabilityResult::dominant_frequency, "[Hz]")
+      .def("__repr__", [](const StabilityResult& s) {
+        return "StabilityResult(spectral_radius=" + std::to_string(s.spectral_radius) + ", stable=" +
+               (s.stable ? "True" : "False") + ")";
+      });
+  m.def(
+      "closed_loop_stability",
+      [](const Robot& r, const ServoConfig& s, const PlantConfig& p, double theta2) {
+        return closed_loop_stability(r.model(), s, p, theta2);
+      },
+      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"),
+      "Spectral radius of the linearized sampled-data loop (both axes closed) at theta2 [rad].");
+
+  m.def(
+      "tune_filters",
+      [](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
+         int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
+         bool keep_low_pass, bool compensate_antiresonance, double antiresonance_damping) {
+        TuneFiltersOptions o;
+        if (grid) o.theta2_grid = *grid;
+        o.max_filters = max_filters;
+        o.depth_db = depth_db;
+        o.min_width = min_width;
+        o.min_prominence_db = min_prominence_db;
+        o.min_frequency = min_frequency;
+        o.keep_low_pass = keep_low_pass;
+        o.compensate_antiresonance = compensate_antiresonance;
+        o.antiresonance_damping = antiresonance_damping;
+        return tune_filters(r.model(), base, p, o).servo;
+      },
+      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
+      py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
+      py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
+      py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
+      R"doc(Places notch-shaped (or, with compensate_antiresonance, two-mass compensating) Bi-Quads at the
+resonance peaks of each axis over a grid of postures theta2_grid [rad] (default: 9 over the elbow
+range) and returns the servo configuration with the θ2 schedules (PCHIP).)doc");
+}
+
+}  // namespace ddscara::python
