@@ -260,6 +260,28 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
             return PostureSchedule::polynomial(k, lo, hi);
           },
           py::arg("coeffs"), py::arg("theta_min"), py::arg("theta_max"))
+      .def_static(
+          "fit_polynomial",
+          [](const Array& pts, int degree) {
+            if (pts.ndim() != 2 || pts.shape(1) != 5)
+              throw py::value_error("points must have shape (n, 5): theta2 [rad], wz [rad/s], xz, wp [rad/s], xp");
+            std::vector<ScheduleKnot> k(static_cast<std::size_t>(pts.shape(0)));
+            const double* d = pts.data();
+            for (std::size_t i = 0; i < k.size(); ++i)
+              k[i] = ScheduleKnot{d[5 * i], BiquadParams{d[5 * i + 1], d[5 * i + 2], d[5 * i + 3], d[5 * i + 4]}};
+            return PostureSchedule::fit_polynomial(k, degree);
+          },
+          py::arg("points"), py::arg("degree"), "Least-squares polynomial per parameter through measured points.")
+      .def_property_readonly(
+          "coefficients",
+          [](const PostureSchedule& s) {
+            Array out({py::ssize_t{4}, py::ssize_t{kMaxScheduleDegree + 1}});
+            for (std::size_t j = 0; j < 4; ++j)
+              for (std::size_t i = 0; i <= static_cast<std::size_t>(kMaxScheduleDegree); ++i)
+                out.mutable_at(static_cast<py::ssize_t>(j), static_cast<py::ssize_t>(i)) = s.polynomial_coefficients()[j][i];
+            return out;
+          },
+          "(4, 7) polynomial coefficients (ascending powers of θ2) of wz, xz, wp, xp (Polynomial mode)")
       .def_property_readonly("mode", &PostureSchedule::mode)
       .def_property_readonly("knots", &knots_array, "(n, 5) array theta2, wz, xz, wp, xp")
       .def_property_readonly("theta_min", &PostureSchedule::theta_min, "[rad]")

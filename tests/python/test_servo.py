@@ -179,3 +179,17 @@ def test_servo_phase_current_input():
     assert out.current_q_measured[0] == pytest.approx(iq, abs=1e-9)
     assert out.current_d_measured[0] == pytest.approx(idd, abs=1e-9)
     assert out.voltage_d[0] > 0  # drives i_d = -1 A back to 0
+
+
+def test_fitted_polynomial_schedule_matches_numpy_polyfit():
+    rng = np.random.default_rng(3)
+    th = np.linspace(-2.5, 2.5, 15)
+    wz = 1500 + 120 * th - 35 * th**2 + rng.normal(0, 5, th.size)
+    pts = np.column_stack([th, wz, np.full_like(th, 0.05), 1.1 * wz, 0.3 + 0.01 * th])
+    s = dd.PostureSchedule.fit_polynomial(pts, 2)
+    assert s.mode == dd.ScheduleMode.Polynomial
+    ref = np.polynomial.polynomial.polyfit(th, wz, 2)
+    np.testing.assert_allclose(s.coefficients[0, :3], ref, rtol=1e-9)
+    np.testing.assert_allclose(s.coefficients[0, 3:], 0.0, atol=1e-9)
+    t = np.linspace(-2.5, 2.5, 50)
+    np.testing.assert_allclose(s.evaluate_array(t)[:, 0], np.polynomial.polynomial.polyval(t, ref), rtol=1e-10)

@@ -119,6 +119,38 @@ TEST(PostureSchedule, PolynomialEvaluatesAndIsHeldOutside) {
   EXPECT_NE(why.find("xp"), std::string::npos) << why;
 }
 
+TEST(PostureSchedule, FittedPolynomialRecoversAPolynomialAndLeastSquares) {
+  // Points sampled from a known cubic: the degree-3 fit reproduces it exactly.
+  std::vector<ScheduleKnot> pts;
+  const auto f = [](double t) { return 1500.0 + 120.0 * t - 35.0 * t * t + 4.0 * t * t * t; };
+  for (int i = 0; i < 12; ++i) {
+    const double t = -2.5 + 5.0 * i / 11.0;
+    pts.push_back(ScheduleKnot{t, BiquadParams{f(t), 0.05, 1.1 * f(t), 0.3 + 0.01 * t}});
+  }
+  const PostureSchedule s = PostureSchedule::fit_polynomial(pts, 3);
+  EXPECT_EQ(s.mode(), ScheduleMode::Polynomial);
+  for (double t = -2.5; t <= 2.5; t += 0.05) {
+    const BiquadParams p = s.evaluate(t);
+    EXPECT_NEAR(p.wz, f(t), 1e-8);
+    EXPECT_NEAR(p.wp, 1.1 * f(t), 1e-8);
+    EXPECT_NEAR(p.xz, 0.05, 1e-12);
+    EXPECT_NEAR(p.xp, 0.3 + 0.01 * t, 1e-12);
+  }
+  // Degree 1 through noisy-free quadratic data: the residual is orthogonal to 1 and t (normal
+  // equations), an independent characterization of the least-squares solution.
+  const PostureSchedule lin = PostureSchedule::fit_polynomial(pts, 1);
+  double r0 = 0.0, r1 = 0.0;
+  for (const ScheduleKnot& k : pts) {
+    const double r = k.params.wz - lin.evaluate(k.theta2).wz;
+    r0 += r;
+    r1 += r * k.theta2;
+  }
+  EXPECT_NEAR(r0, 0.0, 1e-7);
+  EXPECT_NEAR(r1, 0.0, 1e-7);
+  EXPECT_THROW(PostureSchedule::fit_polynomial(pts, kMaxScheduleDegree + 1), ConfigError);
+  EXPECT_THROW(PostureSchedule::fit_polynomial(std::span<const ScheduleKnot>(pts.data(), 3), 3), ConfigError);
+}
+
 TEST(PostureSchedule, RejectsBadTables) {
   EXPECT_THROW(PostureSchedule::pchip(std::vector<ScheduleKnot>{}), ConfigError);
   try {

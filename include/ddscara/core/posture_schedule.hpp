@@ -15,6 +15,8 @@
 
 #include <ddscara/core/biquad.hpp>
 
+#include <Eigen/Dense>
+
 #include <array>
 #include <cmath>
 #include <span>
@@ -92,6 +94,50 @@ class PostureSchedule {
     s.theta_min_ = theta_min;
     s.theta_max_ = theta_max;
     return s;
+  }
+
+  //! Least-squares polynomial of degree `degree` per parameter through measured points (as the seed
+  //! fits its filter parameters to θ2, Section V-B), used on [first θ2, last θ2]. Configuration
+  //! code (allocates). Throws ConfigError unless 0 <= degree <= kMaxScheduleDegree, there are more
+  //! than `degree` points and θ2 is finite and strictly increasing. The fit is solved by a
+  //! column-pivoting QR of the Vandermonde matrix in the centred, scaled variable, then expanded
+  //! back to powers of θ2.
+  static PostureSchedule fit_polynomial(std::span<const ScheduleKnot> points, int degree) {
+    const int n = static_cast<int>(points.size());
+    if (degree < 0 || degree > kMaxScheduleDegree)
+      throw ConfigError("PostureSchedule.fit_polynomial: degree = " + std::to_string(degree) +
+                        " is invalid: must be in [0, " + std::to_string(kMaxScheduleDegree) + "]");
+    if (n <= degree)
+      throw ConfigError("PostureSchedule.fit_polynomial: points = " + std::to_string(n) +
+                        " is invalid: must be > degree (" + std::to_string(degree) + ")");
+    for (int i = 0; i < n; ++i) {
+      const double t = points[static_cast<std::size_t>(i)].theta2;
+      if (!std::isfinite(t) || (i > 0 && !(t > points[static_cast<std::size_t>(i - 1)].theta2)))
+        throw ConfigError("PostureSchedule.fit_polynomial: points[" + std::to_string(i) + "].theta2 = " +
+                          std::to_string(t) + " is invalid: must be finite and strictly increasing");
+    }
+    const double lo = points.front().theta2, hi = points.back().theta2;
+    const double c = 0.5 * (lo + hi), h = n > 1 ? 0.5 * (hi - lo) : 1.0;
+    Eigen::MatrixXd V(n, degree + 1), Y(n, 4);
+    for (int i = 0; i < n; ++i) {
+      const ScheduleKnot& k = points[static_cast<std::size_t>(i)];
+      const double u = (k.theta2 - c) / h;
+      double p = 1.0;
+      for (int j = 0; j <= degree; ++j, p *= u) V(i, j) = p;
+      Y(i, 0) = k.params.wz, Y(i, 1) = k.params.xz, Y(i, 2) = k.params.wp, Y(i, 3) = k.params.xp;
+    }
+    const Eigen::MatrixXd A = V.colPivHouseholderQr().solve(Y);  // coefficients in u = (θ2 − c)/h
+    // Expand Σ_j a_j ((θ2 − c)/h)^j into powers of θ2 (binomial theorem).
+    std::array<std::array<double, kMaxScheduleDegree + 1>, 4> coeffs{};
+    for (int j = 0; j <= degree; ++j) {
+      double binom = 1.0;  // C(j, m)
+      for (int m = 0; m <= j; ++m) {
+        const double term = binom * std::pow(-c, j - m) / std::pow(h, j);
+        for (int q = 0; q < 4; ++q) coeffs[static_cast<std::size_t>(q)][static_cast<std::size_t>(m)] += A(j, q) * term;
+        binom = binom * (j - m) / (m + 1);
+      }
+    }
+    return polynomial(coeffs, lo, n > 1 ? hi : lo + 1e-9);
   }
 
   ScheduleMode mode() const noexcept { return mode_; }
