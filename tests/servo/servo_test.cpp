@@ -232,6 +232,19 @@ TEST(Servo, OuterLoopDividerHoldsCurrentReference) {
   EXPECT_GE(changes, 8);
 }
 
+TEST(Servo, OuterLoopsAtQuarterRateStillTrack) {
+  // k = 4: position/velocity loops, filters and DFF at 5 kHz, current loop at 20 kHz.
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.outer_loop_divider = 4;
+  const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.2, 1.6), 0.6);
+  const Tracking r = run_move(m, c, tr, 0.8);
+  std::printf("k = 4: MAE %.4f / %.4f deg, max %.4f / %.4f deg\n", r.mae(0) * 180 / kPi, r.mae(1) * 180 / kPi,
+              r.max_err(0) * 180 / kPi, r.max_err(1) * 180 / kPi);
+  EXPECT_EQ(r.faults, 0u);
+  EXPECT_LT(r.max_err.maxCoeff(), 0.05 * kPi / 180);
+}
+
 TEST(Servo, BackEmfDecouplingAddsKeOmega) {
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
