@@ -89,6 +89,10 @@ void define_planner(py::module_& m) {
       .def_readwrite("warm_newton", &PlanOptions::warm_newton,
                      "Warm re-solves try Newton on the KKT conditions first (no active inequality)")
       .def_readwrite("warm_newton_max_iter", &PlanOptions::warm_newton_max_iter)
+      .def_readwrite("warm_newton_certify", &PlanOptions::warm_newton_certify)
+      .def_readwrite("cold_newton", &PlanOptions::cold_newton,
+                     "Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate")
+      .def_readwrite("cold_newton_max_iter", &PlanOptions::cold_newton_max_iter)
       .def_readwrite("infeasible_precheck_factor", &PlanOptions::infeasible_precheck_factor,
                      "Infeasible without Ipopt when tm < factor * estimated minimum tm (0 disables)")
       .def_readwrite("ipopt_string_options", &PlanOptions::ipopt_string_options)
@@ -136,8 +140,8 @@ void define_planner(py::module_& m) {
       .def_property_readonly("max_bound_violation", [](const PyPlan& p) { return p.result.max_bound_violation; })
       .def_property_readonly("estimated_min_tm", [](const PyPlan& p) { return p.result.estimated_min_tm; },
                              "Estimated shortest feasible tm [s] (NaN unless infeasible)")
-      .def_property_readonly("warm_newton", [](const PyPlan& p) { return p.result.warm_newton; },
-                             "True when the warm Newton-KKT path (no Ipopt call) produced the plan")
+      .def_property_readonly("newton_kkt", [](const PyPlan& p) { return p.result.newton_kkt; },
+                             "True when a Newton-KKT path (warm, or cold with the inertia certificate; no Ipopt call) produced the plan")
       .def_property_readonly("derivative_check_errors", [](const PyPlan& p) { return p.result.derivative_check_errors; })
       .def_property_readonly(
           "t",

@@ -1,6 +1,16 @@
 # ddscara::planner: Hermite-Simpson direct collocation solved by Ipopt (PkgConfig::IPOPT, PRIVATE).
+# Sequential MUMPS (the library Ipopt uses) is also called directly for the KKT inertia certificate
+# of the Newton-KKT path, and LAPACK's banded LU for its steps (both come with Ipopt's link line).
+find_path(DDSCARA_MUMPS_INCLUDE_DIR dmumps_c.h PATH_SUFFIXES mumps_seq REQUIRED)
+find_path(DDSCARA_MUMPS_SEQ_MPI_DIR mpi.h PATHS /usr/include/mumps_seq NO_DEFAULT_PATH)
+find_library(DDSCARA_DMUMPS_SEQ_LIB dmumps_seq REQUIRED)
 add_library(ddscara_planner STATIC hermite_simpson.cpp planner.cpp)
 add_library(ddscara::planner ALIAS ddscara_planner)
-target_link_libraries(ddscara_planner PUBLIC ddscara_core PRIVATE PkgConfig::IPOPT $<BUILD_INTERFACE:ddscara_warnings>)
+target_include_directories(ddscara_planner PRIVATE ${DDSCARA_MUMPS_INCLUDE_DIR})
+if(DDSCARA_MUMPS_SEQ_MPI_DIR)
+  target_include_directories(ddscara_planner PRIVATE ${DDSCARA_MUMPS_SEQ_MPI_DIR})
+endif()
+target_link_libraries(ddscara_planner PUBLIC ddscara_core PRIVATE PkgConfig::IPOPT ${DDSCARA_DMUMPS_SEQ_LIB}
+                      $<BUILD_INTERFACE:ddscara_warnings>)
 target_compile_features(ddscara_planner PUBLIC cxx_std_20)
 set_target_properties(ddscara_planner PROPERTIES EXPORT_NAME planner)

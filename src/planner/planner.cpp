@@ -9,6 +9,8 @@
 
 #include <Eigen/LU>
 
+#include <dmumps_c.h>
+
 #include <IpIpoptApplication.hpp>
 #include <IpJournalist.hpp>
 #include <IpSolveStatistics.hpp>
@@ -232,6 +234,8 @@ void PlanOptions::validate() const {
       derivative_test != "only-second-order")
     throw ConfigError("planner: derivative_test = \"" + derivative_test +
                       "\" is invalid: must be none, first-order, second-order or only-second-order");
+  if (cold_newton_max_iter < 1 || cold_newton_max_iter > 50)
+    fail("cold_newton_max_iter", cold_newton_max_iter, "in [1, 50]");
   if (warm_newton_max_iter < 1 || warm_newton_max_iter > 50)
     fail("warm_newton_max_iter", warm_newton_max_iter, "in [1, 50]");
   if (!(std::isfinite(infeasible_precheck_factor) && infeasible_precheck_factor >= 0.0 &&
@@ -494,19 +498,14 @@ struct Planner::Impl {
   std::vector<int> jr, jc, hr, hc, ipiv;
   std::vector<double> jv, hv, grad, g_val, res, ab;
 
-  // Returns true (and fills r) when Newton on the KKT system converged without touching a bound.
-  bool newton_warm(std::vector<double> z, const PlanResult& prev, PlanResult& r,
-                   std::chrono::steady_clock::time_point t_start) {
+  // Newton on the KKT system from (z, λ). Returns true (and fills r) when it converged without
+  // touching a bound and, if certify, the KKT matrix has the inertia of a strict local minimum.
+  bool newton(std::vector<double> z, std::vector<double> lam, int max_iter, bool certify, const char* what,
+              PlanResult& r, std::chrono::steady_clock::time_point t_start) {
     HermiteSimpson& tr = *nlp->tr;
     const int n = tr.num_vars(), m = tr.num_constraints(), np = tr.num_points();
     const auto un = static_cast<std::size_t>(n);
-    if (prev.lambda.size() != static_cast<std::size_t>(m) || prev.z_lower.size() != un || prev.z_upper.size() != un)
-      return false;
-    // No active inequality at the previous solution (free variables only; fixed ones are parameters).
-    for (std::size_t j = 0; j < un; ++j) {
-      if (nlp->x_l[j] == nlp->x_u[j]) continue;
-      if (std::abs(prev.z_lower[j]) > 1e-6 || std::abs(prev.z_upper[j]) > 1e-6) return false;
-    }
+    if (lam.size() != static_cast<std::size_t>(m)) return false;
     // Time-interleaved positions of the free variables (pos_var) and constraint rows (pos_con).
     std::vector<int> pos_var(un, -1), pos_con(static_cast<std::size_t>(m), -1);
     int dim = 0;
@@ -529,7 +528,6 @@ struct Planner::Impl {
     (void)np;
     for (std::size_t j = 0; j < un; ++j)
       if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
-    std::vector<double> lam = prev.lambda;
     const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
     jr.resize(static_cast<std::size_t>(nnzj));
     jc.resize(static_cast<std::size_t>(nnzj));
@@ -561,7 +559,7 @@ struct Planner::Impl {
     };
     int it = 0;
     bool converged = false, have_factor = false;
-    for (; it <= opt.warm_newton_max_iter; ++it) {
+    for (; it <= max_iter; ++it) {
       tr.constraints(z.data(), g_val.data());
       tr.objective_gradient(z.data(), grad.data());
       tr.jacobian_values(z.data(), jv.data());
@@ -589,7 +587,7 @@ struct Planner::Impl {
         converged = true;
         break;
       }
-      if (it == opt.warm_newton_max_iter) break;
+      if (it == max_iter) break;
       // Near convergence a chord step (the previous factorization) suffices: the error then
       // contracts like the step size, and the Hessian and factorization are skipped.
       const bool chord = have_factor && primal < 1e-7 && dual / s_d < 1e-6;
@@ -632,16 +630,72 @@ struct Planner::Impl {
       for (int i = 0; i < m; ++i) lam[static_cast<std::size_t>(i)] += res[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
     }
     if (!converged) return false;
+    if (certify && !inertia_is_minimum(z, lam, pos_var, pos_con, dim)) return false;
     r.status = PlanStatus::Solved;
     r.iterations = it;
-    r.warm_newton = true;
-    r.message = "warm Newton-KKT re-solve (no active inequality), " + std::to_string(it) + " steps";
+    r.newton_kkt = true;
+    r.message = std::string(what) + " Newton-KKT solve (no active inequality" +
+                (certify ? ", KKT inertia certified" : "") + "), " + std::to_string(it) + " steps";
     r.z = z;
-    r.z_lower = prev.z_lower;
-    r.z_upper = prev.z_upper;
+    r.z_lower.assign(un, 0.0);
+    r.z_upper.assign(un, 0.0);
     r.lambda = lam;
     finish(r, z, t_start);
     return true;
+  }
+
+  // Second-order sufficiency at a KKT point with no active bound: the KKT matrix [H Jᵀ; J 0] over the
+  // free variables must have exactly m negative and dim - m positive eigenvalues (reduced Hessian
+  // positive definite, J full rank). Inertia from MUMPS's symmetric indefinite LDLᵀ (INFOG(12)).
+  bool inertia_is_minimum(const std::vector<double>& z, const std::vector<double>& lam, const std::vector<int>& pos_var,
+                          const std::vector<int>& pos_con, int dim) {
+    HermiteSimpson& tr = *nlp->tr;
+    const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz(), m = tr.num_constraints();
+    tr.jacobian_values(z.data(), jv.data());
+    tr.hessian_values(z.data(), 1.0, lam.data(), hv.data());
+    std::vector<int> irn, jcn;
+    std::vector<double> a;
+    irn.reserve(static_cast<std::size_t>(nnzh + nnzj + dim));
+    jcn.reserve(irn.capacity());
+    a.reserve(irn.capacity());
+    auto push = [&](int i, int j, double v) {  // 1-based, any triangle (MUMPS sums duplicates)
+      irn.push_back(i + 1);
+      jcn.push_back(j + 1);
+      a.push_back(v);
+    };
+    for (int k = 0; k < nnzh; ++k) {
+      const auto sk = static_cast<std::size_t>(k);
+      const int i = pos_var[static_cast<std::size_t>(hr[sk])], j = pos_var[static_cast<std::size_t>(hc[sk])];
+      if (i >= 0 && j >= 0) push(i, j, hv[sk]);
+    }
+    for (int k = 0; k < nnzj; ++k) {
+      const auto sk = static_cast<std::size_t>(k);
+      const int c = pos_var[static_cast<std::size_t>(jc[sk])];
+      if (c >= 0) push(pos_con[static_cast<std::size_t>(jr[sk])], c, jv[sk]);
+    }
+    for (int i = 0; i < dim; ++i) push(i, i, 0.0);
+    DMUMPS_STRUC_C id{};
+    id.comm_fortran = -987654;  // USE_COMM_WORLD (sequential MUMPS)
+    id.par = 1;
+    id.sym = 2;  // general symmetric (indefinite)
+    id.job = -1;
+    dmumps_c(&id);
+    id.icntl[0] = -1;  // no output
+    id.icntl[1] = -1;
+    id.icntl[2] = -1;
+    id.icntl[3] = 0;
+    id.icntl[13] = 1000;  // ICNTL(14): workspace relaxation [%] (as Ipopt's mumps_mem_percent)
+    id.n = dim;
+    id.nnz = static_cast<MUMPS_INT8>(a.size());
+    id.irn = irn.data();
+    id.jcn = jcn.data();
+    id.a = a.data();
+    id.job = 4;  // analysis + factorization
+    dmumps_c(&id);
+    const bool ok = id.infog[0] >= 0 && id.infog[11] == m;
+    id.job = -2;
+    dmumps_c(&id);
+    return ok;
   }
 
   void prepare(const JointVec<>& q0, const JointVec<>& q1, double tm) {
@@ -662,7 +716,24 @@ const PlanOptions& Planner::options() const noexcept { return impl_->opt; }
 PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm) {
   const auto t0 = std::chrono::steady_clock::now();
   impl_->prepare(q_start, q_end, tm);
-  return impl_->run(q_start, q_end, tm, impl_->default_guess(q_start, q_end), false, nullptr, t0);
+  std::vector<double> z = impl_->default_guess(q_start, q_end);
+  const PlanOptions& o = impl_->opt;
+  if (o.cold_newton && o.derivative_test == "none" &&
+      !(o.infeasible_precheck_factor > 0.0 &&
+        tm < o.infeasible_precheck_factor * estimate_min_motion_time(impl_->model, q_start, q_end))) {
+    PlanResult r;
+    r.tm = tm;
+    r.segments = o.segments;
+    r.q_start = q_start;
+    r.q_end = q_end;
+    r.coulomb_width = o.coulomb_width;
+    std::vector<double> zc = z;
+    for (std::size_t i = 0; i < zc.size(); ++i) zc[i] = std::clamp(zc[i], impl_->nlp->x_l[i], impl_->nlp->x_u[i]);
+    if (impl_->newton(zc, std::vector<double>(static_cast<std::size_t>(impl_->nlp->tr->num_constraints()), 0.0),
+                      o.cold_newton_max_iter, true, "cold", r, t0))
+      return r;
+  }
+  return impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0);
 }
 
 PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm,
@@ -702,7 +773,15 @@ PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_en
     r.q_start = q_start;
     r.q_end = q_end;
     r.coulomb_width = impl_->opt.coulomb_width;
-    if (impl_->newton_warm(z, previous, r, t0)) return r;
+    // Only when the previous plan had no active inequality (free variables; fixed ones are parameters).
+    bool inactive = true;
+    for (std::size_t j = 0; j < z.size() && inactive; ++j)
+      if (impl_->nlp->x_l[j] != impl_->nlp->x_u[j] &&
+          (std::abs(previous.z_lower[j]) > 1e-6 || std::abs(previous.z_upper[j]) > 1e-6))
+        inactive = false;
+    if (inactive && impl_->newton(z, previous.lambda, impl_->opt.warm_newton_max_iter, impl_->opt.warm_newton_certify,
+                                  "warm", r, t0))
+      return r;
   }
   return impl_->run(q_start, q_end, tm, std::move(z), have_mult, &previous, t0);
 }

@@ -117,7 +117,9 @@ TEST(Planner, ObjectiveConvergesAsSegmentsGrow) {
 TEST(Planner, WarmStartReachesTheColdOptimumInFewerIterations) {
   const ScaraModel m(paper_ddscara());
   const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27), b2 = ik(m, 0.278, 0.266);
-  Planner p(m, with_segments(30));
+  PlanOptions ipopt_cold = with_segments(30);
+  ipopt_cold.cold_newton = false;  // the cold reference is Ipopt's
+  Planner p(m, ipopt_cold);
   const PlanResult first = p.solve(a, b, 0.4);
   ASSERT_TRUE(first.ok());
   const PlanResult warm = p.solve_warm(a, b2, 0.4, first);
@@ -126,22 +128,44 @@ TEST(Planner, WarmStartReachesTheColdOptimumInFewerIterations) {
   ASSERT_TRUE(cold.ok()) << cold.message;
   EXPECT_NEAR(warm.objective, cold.objective, 1e-9 * cold.objective);
   EXPECT_LT(warm.iterations, cold.iterations);
-  EXPECT_TRUE(warm.warm_newton);  // no active bound on this task: the Newton-KKT path is taken
-  EXPECT_FALSE(cold.warm_newton);
+  EXPECT_TRUE(warm.newton_kkt);  // no active bound on this task: the Newton-KKT path is taken
+  EXPECT_FALSE(cold.newton_kkt);
   EXPECT_LT(warm.max_defect, 1e-8);
   // The Ipopt warm start (Newton path off) reaches the same optimum.
-  PlanOptions no_newton = with_segments(30);
+  PlanOptions no_newton = ipopt_cold;
   no_newton.warm_newton = false;
   Planner p2(m, no_newton);
   const PlanResult warm_ipopt = p2.solve_warm(a, b2, 0.4, first);
   ASSERT_TRUE(warm_ipopt.ok()) << warm_ipopt.message;
-  EXPECT_FALSE(warm_ipopt.warm_newton);
+  EXPECT_FALSE(warm_ipopt.newton_kkt);
   EXPECT_NEAR(warm_ipopt.objective, cold.objective, 1e-9 * cold.objective);
   // plan_ptp with warm_start gives the same.
   const PlanResult warm2 = plan_ptp(m, a, b2, 0.4, with_segments(30), &first);
   EXPECT_NEAR(warm2.objective, cold.objective, 1e-9 * cold.objective);
   // A warm start of the wrong size is a configuration error.
   EXPECT_THROW(plan_ptp(m, a, b2, 0.4, with_segments(20), &first), ConfigError);
+}
+
+TEST(Planner, ColdNewtonPathAgreesWithIpopt) {
+  // The certified Newton-KKT cold path (default) and Ipopt from eq. (33) reach the same optimum; on
+  // the DDSCARA Table-2 task the Newton path is taken (measured: 6 steps).
+  for (int robot = 0; robot < 2; ++robot) {
+    const ScaraModel m(robot == 0 ? paper_ddscara() : paper_reducer(100.0));
+    const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+    for (int N : {25, 50}) {
+      PlanOptions on = with_segments(N), off = with_segments(N);
+      off.cold_newton = false;
+      const PlanResult rn = plan_ptp(m, a, b, 0.4, on), ri = plan_ptp(m, a, b, 0.4, off);
+      ASSERT_TRUE(rn.ok()) << rn.message;
+      ASSERT_TRUE(ri.ok()) << ri.message;
+      EXPECT_FALSE(ri.newton_kkt);
+      if (robot == 0) {
+        EXPECT_TRUE(rn.newton_kkt) << rn.message;
+      }
+      EXPECT_NEAR(rn.objective, ri.objective, 1e-9 * ri.objective) << "robot " << robot << " N " << N;
+      EXPECT_LT(rn.max_defect, 1e-8);
+    }
+  }
 }
 
 TEST(Planner, WarmStartWithAnActiveTorqueLimitFallsBackToIpopt) {
@@ -154,13 +178,14 @@ TEST(Planner, WarmStartWithAnActiveTorqueLimitFallsBackToIpopt) {
   o.infeasible_precheck_factor = 0.0;
   Planner p(m, o);
   const PlanResult first = p.solve(a, b, tm);
+  EXPECT_FALSE(first.newton_kkt);  // active torque limit: the cold Newton path must refuse too
   ASSERT_TRUE(first.ok()) << first.message;
   ASSERT_NEAR(first.points.u_knot.col(0).cwiseAbs().maxCoeff(), m.torque_limit()(0), 1e-6);
   const PlanResult warm = p.solve_warm(a, b2, tm, first);
   const PlanResult cold = p.solve(a, b2, tm);
   ASSERT_TRUE(warm.ok()) << warm.message;
   ASSERT_TRUE(cold.ok()) << cold.message;
-  EXPECT_FALSE(warm.warm_newton);
+  EXPECT_FALSE(warm.newton_kkt);
   EXPECT_NEAR(warm.objective, cold.objective, 1e-7 * cold.objective);
 }
 
@@ -218,8 +243,10 @@ TEST(Planner, BadInputIsAConfigError) {
     EXPECT_NE(std::string(e.what()).find("p_end"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("unreachable"), std::string::npos) << e.what();
   }
-  // An unavailable linear solver is reported as a status, not a crash.
+  // An unavailable linear solver is reported as a status, not a crash (when Ipopt runs: the Newton
+  // cold path is switched off here).
   o = with_segments(20);
+  o.cold_newton = false;
   o.linear_solver = "ma27";
   EXPECT_THROW(
       {

@@ -30,8 +30,9 @@ def tight():
     return o
 
 
+@pytest.mark.parametrize("cold_newton", [True, False])
 @pytest.mark.parametrize("name", ["ddscara", "reducer"])
-def test_same_optimum_as_casadi_at_n100(name):
+def test_same_optimum_as_casadi_at_n100(name, cold_newton):
     robot = dd.Robot.paper_ddscara() if name == "ddscara" else dd.Robot.paper_reducer(100.0)
     qa, qb = table2(robot)
     # The reference's independent model constants agree with the core's.
@@ -39,8 +40,12 @@ def test_same_optimum_as_casadi_at_n100(name):
     assert np.allclose((a, b, c), robot.inertia_coefficients, rtol=1e-12)
     r = ref.solve(robot, qa, qb, 0.4, segments=100, width=0.1, tol=1e-10)
     assert r["status"] == "Solve_Succeeded"
-    plan = dd.plan_ptp(robot, qa, qb, 0.4, segments=100, options=tight())
+    o = tight()
+    o.cold_newton = cold_newton  # both cold paths: certified Newton-KKT (when it applies) and Ipopt
+    plan = dd.plan_ptp(robot, qa, qb, 0.4, segments=100, options=o)
     assert plan.status == dd.PlanStatus.Solved
+    if not cold_newton:
+        assert not plan.newton_kkt
     assert abs(plan.loss - r["objective"]) <= 1e-6 * r["objective"]
     assert np.allclose(plan.loss_per_axis, r["loss_per_axis"], rtol=1e-6)
     # Same point, too (same local optimum).
@@ -86,12 +91,14 @@ def test_warm_start_and_guess():
     qa, qb = table2(robot)
     first = dd.plan_ptp(robot, qa, qb, 0.4, segments=30)
     qb2 = robot.inverse_kinematics((0.278, 0.267), 1)
-    cold = dd.plan_ptp(robot, qa, qb2, 0.4, segments=30)
+    o = dd.PlanOptions()
+    o.cold_newton = False
+    cold = dd.plan_ptp(robot, qa, qb2, 0.4, segments=30, options=o)
     warm = dd.plan_ptp(robot, qa, qb2, 0.4, segments=30, warm_start=first)
     assert warm.ok and math.isclose(warm.loss, cold.loss, rel_tol=1e-8)
-    assert warm.iterations < cold.iterations and warm.warm_newton
+    assert warm.iterations < cold.iterations and warm.newton_kkt
     again = dd.plan_ptp(robot, qa, qb, 0.4, segments=30, guess=first.z)
-    assert again.ok and math.isclose(again.loss, first.loss, rel_tol=1e-8) and again.iterations < first.iterations
+    assert again.ok and math.isclose(again.loss, first.loss, rel_tol=1e-8) and not again.newton_kkt
     with pytest.raises(dd.ConfigError):
         dd.plan_ptp(robot, qa, qb, 0.4, segments=30, guess=np.zeros((5, 6)))
 

@@ -59,6 +59,16 @@ struct PlanOptions {
   //! warm_newton_max_iter steps. Otherwise (or when false) Ipopt's warm start runs.
   bool warm_newton{true};
   int warm_newton_max_iter{6};  ///< Newton steps before falling back to Ipopt.
+  //! Also certify a warm Newton result by the inertia of its KKT matrix (see cold_newton); off by
+  //! default: the previous plan was a certified minimum and the end points moved little.
+  bool warm_newton_certify{false};
+  //! Cold solves from eq. (33) first try the same Newton-KKT iteration (λ = 0, at most
+  //! cold_newton_max_iter steps). Its result is accepted only if no bound is touched, the KKT
+  //! residuals meet tol / constr_viol_tol, and the KKT matrix has the inertia of a strict local
+  //! minimum (exactly m negative eigenvalues: reduced Hessian positive definite), computed by a
+  //! MUMPS symmetric indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
+  bool cold_newton{true};
+  int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
   std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
@@ -95,7 +105,8 @@ struct PlanResult {
   double estimated_min_tm{std::numeric_limits<double>::quiet_NaN()};  ///< Estimate of the shortest
                                                     ///< feasible tm [s] (set when status is Infeasible).
   int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
-  bool warm_newton{false};      ///< True when the warm Newton-KKT path produced this plan (no Ipopt call).
+  bool newton_kkt{false};       ///< True when a Newton-KKT path (warm or cold) produced this plan (no Ipopt call);
+                                ///< iterations then counts Newton steps.
   // Multipliers for a warm start (Ipopt's z_L, z_U, λ at the last iterate).
   std::vector<double> z, z_lower, z_upper, lambda;
   double coulomb_width{0.1};    ///< The smoothing width the plan was computed with [rad/s, motor side].

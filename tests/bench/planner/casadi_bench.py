@@ -86,7 +86,7 @@ def main():
                    "casadi_warm_s": c_warm, "casadi_warm_iterations": cw["iterations"],
                    "ddscara_cold_s": d_cold, "ddscara_cold_iterations": d.iterations,
                    "ddscara_warm_s": d_warm, "ddscara_warm_iterations": dw.iterations,
-                   "ddscara_warm_solve_time_s": dw.solve_time, "ddscara_warm_newton_path": dw.warm_newton,
+                   "ddscara_warm_solve_time_s": dw.solve_time, "ddscara_warm_newton_path": dw.newton_kkt,
                    "ddscara_warm_ipopt_s": d_warm_ip, "ddscara_warm_ipopt_iterations": dwi.iterations,
                    "objective_casadi": c["objective"], "objective_ddscara": d.loss,
                    "objective_rel_diff": abs(c["objective"] - d.loss) / c["objective"],

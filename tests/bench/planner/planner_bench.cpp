@@ -98,7 +98,7 @@ void BM_Warm(benchmark::State& st) {
     st.ResumeTiming();
   }
   report(st, r);
-  st.counters["newton_path"] = r.warm_newton ? 1 : 0;
+  st.counters["newton_path"] = r.newton_kkt ? 1 : 0;
 }
 
 void BM_PlannerConstruction(benchmark::State& st) {
