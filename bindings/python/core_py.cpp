@@ -160,7 +160,7 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
           py::arg("resistance") = py::none(), py::arg("torque_limit") = py::none(),
           "Raw parameters of eqs. 11-22 (pairs per joint), no lumped bodies. Unset: I = J = Bv = Fc = 0, "
           "N = 1, Kt = R = 1, torque_limit = 1e6.")
-      .def_property_readonly("params", &Robot::params, "A copy of the parameters (RobotParams).")
+      .def_property_readonly("params", [](const Robot& r) { return RobotParams(r.params()); }, "A copy of the parameters (RobotParams).")
       .def("save", [](const Robot& r, const std::string& path) { save_robot(r.params(), path); }, py::arg("path"),
            "Writes the robot as TOML, atomically.")
       .def("to_toml", [](const Robot& r) { return robot_to_toml(r.params()); })
