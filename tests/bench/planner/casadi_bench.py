@@ -6,7 +6,9 @@ Warm: end point B' = (0.278, 0.266) m (5 mm away), started from the solution for
 x0, lam_x0, lam_g0 and the same warm_start_* options as ddscara's Ipopt warm start). ddscara's
 default warm path is Newton on the KKT conditions (no Ipopt call when no inequality is active);
 "dd warm ipopt" is ddscara's Ipopt warm start (warm_newton = False) for comparison.
-Medians of repeated runs; ddscara "cold" includes building the planner (plan_ptp does it per call).
+Medians of repeated runs; ddscara "cold" includes building the planner (plan_ptp does it per call);
+"dd cold" is the default path (certified Newton-KKT from eq. 33 when it applies, else Ipopt) and
+"dd cold ipopt" Ipopt only (cold_newton = False), the like-for-like comparison with CasADi.
 Run as a ctest test (label bench); prints a table and writes JSON (--out).
 """
 from __future__ import annotations
@@ -77,6 +79,9 @@ def main():
             # ddscara: cold incl. planner construction; warm from the plan for B.
             o = dd_options(n, tuned, tol)
             d_cold, d = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=o), reps)
+            oc = dd_options(n, tuned, tol)
+            oc.cold_newton = False
+            d_cold_ip, dci = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=oc), reps)
             d_warm, dw = median_time(lambda: dd.plan_ptp(robot, qa, qb2, 0.4, options=o, warm_start=d), reps)
             oi = dd_options(n, tuned, tol)
             oi.warm_newton = False
@@ -85,6 +90,9 @@ def main():
                    "casadi_build_s": t_build, "casadi_solve_s": c_solve, "casadi_iterations": c["iterations"],
                    "casadi_warm_s": c_warm, "casadi_warm_iterations": cw["iterations"],
                    "ddscara_cold_s": d_cold, "ddscara_cold_iterations": d.iterations,
+                   "ddscara_cold_newton_path": d.newton_kkt,
+                   "ddscara_cold_ipopt_s": d_cold_ip, "ddscara_cold_ipopt_iterations": dci.iterations,
+                   "ratio_cold_ipopt_vs_casadi_solve": d_cold_ip / c_solve,
                    "ddscara_warm_s": d_warm, "ddscara_warm_iterations": dw.iterations,
                    "ddscara_warm_solve_time_s": dw.solve_time, "ddscara_warm_newton_path": dw.newton_kkt,
                    "ddscara_warm_ipopt_s": d_warm_ip, "ddscara_warm_ipopt_iterations": dwi.iterations,
@@ -93,23 +101,25 @@ def main():
                    "ratio_cold_vs_casadi_solve": d_cold / c_solve,
                    "ratio_cold_vs_casadi_build_plus_solve": d_cold / (t_build + c_solve),
                    "ratio_warm_vs_casadi_warm": d_warm / c_warm}
-            if not (d.ok and dw.ok and dwi.ok and c["status"] == "Solve_Succeeded"
+            if not (d.ok and dw.ok and dwi.ok and dci.ok and c["status"] == "Solve_Succeeded"
                     and abs(dw.loss - cw["objective"]) <= 1e-7 * cw["objective"]):
                 print("FAILED solve", row, file=sys.stderr)
                 return 1
             rows.append(row)
     hdr = ("N", "opts", "cas build", "cas solve", "it", "cas warm", "it", "dd cold", "it", "dd warm", "it",
-           "cold/cas solve", "cold/(build+solve)", "warm/cas warm", "rel dJ", "dd warm ipopt", "it")
-    print(("{:>4} {:>7} " + "{:>10} " * 15).format(*hdr))
+           "cold/cas solve", "cold/(build+solve)", "warm/cas warm", "rel dJ", "dd warm ipopt", "it",
+           "dd cold ipopt", "it", "ipopt/cas")
+    print(("{:>4} {:>7} " + "{:>10} " * 18).format(*hdr))
     for r in rows:
         print("{:>4} {:>7} {:>8.1f}ms {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} "
-              "{:>10.2f} {:>10.3f} {:>10.2f} {:>10.1e} {:>8.2f}ms {:>10}".format(
+              "{:>10.2f} {:>10.3f} {:>10.2f} {:>10.1e} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>10.2f}".format(
                   r["segments"], "tuned" if r["tuned"] else "default", 1e3 * r["casadi_build_s"],
                   1e3 * r["casadi_solve_s"], r["casadi_iterations"], 1e3 * r["casadi_warm_s"],
                   r["casadi_warm_iterations"], 1e3 * r["ddscara_cold_s"], r["ddscara_cold_iterations"],
                   1e3 * r["ddscara_warm_s"], r["ddscara_warm_iterations"], r["ratio_cold_vs_casadi_solve"],
                   r["ratio_cold_vs_casadi_build_plus_solve"], r["ratio_warm_vs_casadi_warm"], r["objective_rel_diff"],
-                  1e3 * r["ddscara_warm_ipopt_s"], r["ddscara_warm_ipopt_iterations"]))
+                  1e3 * r["ddscara_warm_ipopt_s"], r["ddscara_warm_ipopt_iterations"],
+                  1e3 * r["ddscara_cold_ipopt_s"], r["ddscara_cold_ipopt_iterations"], r["ratio_cold_ipopt_vs_casadi_solve"]))
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(args.out)), suffix=".tmp")

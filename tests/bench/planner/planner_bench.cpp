@@ -1,3 +1,4 @@
+// Cold: <0> default (certified Newton-KKT from eq. 33, Ipopt fallback), <1> Ipopt only, <2> Ipopt tuned.
 // Planner timing on the seed's Table-2 task: A (0.18, 0.10) m -> B (0.275, 0.27) m in 400 ms,
 // elbow +1, paper_ddscara(). Cold = eq. (33) guess; "Construct" variants include building the
 // Planner (Ipopt application + option parsing); warm = re-solve for an end point a few mm away
@@ -31,6 +32,20 @@ const Task& task() {
   return t;
 }
 
+// Mode of the cold benchmarks: 0 = default (certified Newton-KKT first, Ipopt fallback),
+// 1 = Ipopt only (cold_newton = false), 2 = Ipopt only with the tuned options.
+PlanOptions cold_options(int n, int mode) {
+  PlanOptions o;
+  o.segments = n;
+  o.cold_newton = mode == 0;
+  if (mode == 2) {
+    o.ipopt_int_options["accept_after_max_steps"] = 2;
+    o.ipopt_int_options["mumps_scaling"] = 0;
+    o.ipopt_int_options["mumps_permuting_scaling"] = 0;
+  }
+  return o;
+}
+
 PlanOptions options(int n, bool tuned, bool newton = true) {
   PlanOptions o;
   o.segments = n;
@@ -53,23 +68,24 @@ void report(benchmark::State& st, const PlanResult& r) {
   st.counters["ipopt_ms"] = r.ipopt_time * 1e3;
 }
 
-template <bool Tuned>
+template <int Mode>
 void BM_ColdWithConstruction(benchmark::State& st) {
   const Task& t = task();
   PlanResult r;
   for (auto _ : st) {
-    Planner p(t.model, options(static_cast<int>(st.range(0)), Tuned));
+    Planner p(t.model, cold_options(static_cast<int>(st.range(0)), Mode));
     r = p.solve(t.a, t.b, 0.4);
     benchmark::ClobberMemory();
   }
   check(st, r);
   report(st, r);
+  st.counters["newton_path"] = r.newton_kkt ? 1 : 0;
 }
 
-template <bool Tuned>
+template <int Mode>
 void BM_ColdReusedPlanner(benchmark::State& st) {
   const Task& t = task();
-  Planner p(t.model, options(static_cast<int>(st.range(0)), Tuned));
+  Planner p(t.model, cold_options(static_cast<int>(st.range(0)), Mode));
   PlanResult r = p.solve(t.a, t.b, 0.4);  // first solve: Ipopt's one-time structures
   for (auto _ : st) {
     r = p.solve(t.a, t.b, 0.4);
@@ -112,9 +128,10 @@ void BM_PlannerConstruction(benchmark::State& st) {
 }  // namespace
 
 BENCHMARK(BM_PlannerConstruction)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ColdWithConstruction<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ColdReusedPlanner<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ColdWithConstruction<true>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColdWithConstruction<0>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColdWithConstruction<1>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColdWithConstruction<2>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColdReusedPlanner<1>)->Arg(50)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Warm<true>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Warm<false>)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
 
