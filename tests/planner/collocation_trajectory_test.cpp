@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/alloc_counter.hpp"  // the one TU of planner_planner_test that counts allocations
+
 #include <cmath>
 
 using namespace ddscara;           // NOLINT: test file
@@ -79,4 +81,22 @@ TEST(PlannerCollocationTrajectory, CopperLossOfTheInterpolantAgreesWithTheObject
       prev_err = rel;
     }
   }
+}
+
+TEST(PlannerCollocationTrajectory, SampleAndTorqueAreAllocationFree) {
+  const ScaraModel m(paper_ddscara());
+  const Task task = table2(m);
+  PlanOptions o;
+  o.segments = 20;
+  const CollocationTrajectory tr = plan_ptp(m, task.a, task.b, 0.4, o).trajectory(m);
+  double acc = 0.0;
+  {
+    ddscara::test::AllocationGuard g;
+    for (int k = -10; k <= 1010; ++k) {
+      const double t = 0.4 * k / 1000.0;
+      acc += tr.sample(t).a(0) + tr.torque(t)(1);
+    }
+    EXPECT_EQ(g.count(), 0);
+  }
+  EXPECT_TRUE(std::isfinite(acc));
 }
