@@ -388,19 +388,25 @@ def build_parser() -> argparse.ArgumentParser:
     # tune-filters
     tf = add("tune-filters", "place filters at the resonances and write the θ2 schedule",
              """
-             Finds the resonance peaks of each axis over a grid of postures θ2, places notch / Bi-Quad
-             filters on them and writes the resulting θ2 schedule into the servo configuration file
-             (--servo, updated in place atomically, or --output).
+             Finds the resonance peaks of each axis over a grid of postures θ2 (filters off), places
+             Bi-Quad filters (eq. 24) on them and writes the resulting θ2 schedules into the servo
+             configuration file (--servo, updated in place atomically, or --output).
              """,
              ["ddscara tune-filters --servo servo.toml", "ddscara tune-filters --servo servo.toml --output tuned.toml"
-              " --theta2 0:150:16"])
+              " --theta2 0:145:16", "ddscara bode --servo servo.toml --theta2 47"])
     tf.add_argument("--servo", metavar="FILE", required=True,
                     help="servo configuration (TOML) to update; created from the paper's defaults if absent")
     tf.add_argument("--output", metavar="FILE", help="write the tuned configuration here instead of --servo")
     tf.add_argument("--robot", metavar="FILE", help=robot_help)
     tf.add_argument("--plant", metavar="FILE", help="plant configuration (TOML); default: the paper's")
-    tf.add_argument("--theta2", metavar="A:B:N", default="0:150:11",
-                    help="posture grid: N points from A to B degrees (default 0:150:11)")
+    tf.add_argument("--theta2", metavar="A:B:N", default="0:145:9",
+                    help="posture grid: N points from A to B degrees (default 0:145:9)")
+    tf.add_argument("--min-frequency", type=float, default=60.0, metavar="HZ",
+                    help="ignore resonance peaks below this frequency [Hz] (default 60)")
+    tf.add_argument("--notch", action="store_true",
+                    help="notch-shaped Bi-Quads (default: two-mass compensating Bi-Quads, zero at the resonance, "
+                         "pole at the anti-resonance)")
+    tf.add_argument("--keep-low-pass", action="store_true", help="keep the low-pass of slot 0")
     tf.set_defaults(func=cmd_tune_filters)
 
     # defaults

@@ -232,7 +232,8 @@ def simulate(args: argparse.Namespace) -> int:
     metrics = {"input": what, "robot": label, "dff": not args.no_dff, "mae_deg": log.mae_deg,
                "max_error_deg": log.max_error_deg, "copper_loss_J": log.copper_loss,
                "copper_loss_total_J": float(np.sum(log.copper_loss)), "peak_current_A": log.peak_current,
-               "rms_current_A": log.rms_current, "faults": faults, "duration_s": float(log.t[-1])}
+               "rms_current_A": log.rms_current, "faults": faults, "duration_s": float(log.t[-1]),
+               "trajectory_duration_s": float(traj.duration)}
     write_json(out / "metrics.json", metrics)
     grid = []
     for k in (0, 1):
@@ -342,10 +343,15 @@ def tune_filters(args: argparse.Namespace) -> int:
     if args.plant is not None and not Path(args.plant).is_file():
         raise UserError(f"--plant: no such file: {args.plant}")
     require("tune_filters", "ServoConfig.paper_default", "PlantConfig.paper_default")
-    servo = cfgmod.load_servo(robot, args.servo if Path(args.servo).is_file() else None)
     plant = cfgmod.load_plant(robot, args.plant)
-    res = dd.tune_filters(robot, servo, plant, theta2_grid=np.asarray(grid))
+    from . import simtools as st  # noqa: PLC0415
+
+    base = cfgmod.load_servo(robot, args.servo if Path(args.servo).is_file() else None)
+    st.set_switch(base, False, "filters_enabled")
+    res = dd.tune_filters(robot, base, plant, theta2_grid=[float(x) for x in grid], min_frequency=args.min_frequency,
+                          compensate_antiresonance=not args.notch, keep_low_pass=args.keep_low_pass)
     tuned = getattr(res, "servo", getattr(res, "config", res))
+    st.set_switch(tuned, True, "filters_enabled")
     target = Path(args.output or args.servo)
     cfgmod.dump_config(tuned, target, header=(
         "ddscara servo configuration (SI units; field reference: docs/config.md).\n"

@@ -489,85 +489,134 @@ def _check_faults(log: st.SimLog, what: str) -> None:
 
 
 # ----------------------------------------------------------------------------- section 4
+def tuned_servo(ctx: Context) -> Any:
+    """The paper-default servo with its filter schedules placed by ``tune_filters`` from the plant's
+    resonance peaks (two-mass compensating Bi-Quads above 60 Hz, the simulator's documented recipe)."""
+    dd = ctx.dd
+    if "tuned_servo" not in ctx.cache:
+        ctx.require("tune_filters")
+        base, plant = servo_plant(ctx, filters=False)
+        grid = np.radians(np.linspace(0.0, 145.0, 9))
+        tuned = dd.tune_filters(ctx.robot, base, plant, theta2_grid=list(grid), min_frequency=60.0,
+                                compensate_antiresonance=True, keep_low_pass=False)
+        st.set_switch(tuned, True, "filters_enabled")
+        ctx.cache["tuned_servo"] = tuned
+    return ctx.cache["tuned_servo"]
+
+
 def section_bode(ctx: Context, rep: Report) -> None:
     """Fig. 13: open-loop Bode of axis 0 at θ2 = 47°, without and with the scheduled filters."""
     dd, s = ctx.dd, ctx.settings
     rep.add(Heading("4. Resonances and filters: Bode plot of axis 0 at θ2 = 47° (Fig. 13)"))
-    ctx.require("frequency_response", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    ctx.require("frequency_response", "tune_filters", "ServoConfig.paper_default", "PlantConfig.paper_default")
     th2 = SEED["bode_theta2_deg"] * DEG
     f = np.logspace(np.log10(s.bode_fmin), np.log10(s.bode_fmax), s.bode_points)
     servo_off, plant = servo_plant(ctx, filters=False)
-    servo_on, _ = servo_plant(ctx, filters=True)
-    off = st.frequency_response(dd, ctx.robot, servo_off, plant, th2, 0, f)
-    on = st.frequency_response(dd, ctx.robot, servo_on, plant, th2, 0, f)
+    servo_preset, _ = servo_plant(ctx, filters=True)
+    ctx.status("tuning the filter schedules (tune_filters)")
+    servo_tuned = tuned_servo(ctx)
+    loops = {"without filters": servo_off, "preset filter bank": servo_preset, "tuned filters": servo_tuned}
+    bodes = {k: st.frequency_response(dd, ctx.robot, v, plant, th2, 0, f) for k, v in loops.items()}
+    off, pre, on = bodes["without filters"], bodes["preset filter bank"], bodes["tuned filters"]
     peaks = st.peaks_of(off)
     peak_src = "the simulator's peak search on the plant response"
     if peaks is None:
         peaks = st.resonance_peaks(off.f, off.mag_db)
         peak_src = "local maxima of the unfiltered loop magnitude (≥ 3 dB prominence)"
+    ms = {k: float(getattr(b.raw, "peak_sensitivity_db", float("nan"))) for k, b in bodes.items()}
     write_csv(ctx.path("fig13_bode.csv"),
-              ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_filters_dB", "phase_filters_deg"],
-              [off.f, off.mag_db, off.phase_deg, np.interp(off.f, on.f, on.mag_db), np.interp(off.f, on.f, on.phase_deg)])
+              ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_preset_filters_dB", "phase_preset_filters_deg",
+               "mag_filters_dB", "phase_filters_deg"],
+              [off.f, off.mag_db, off.phase_deg, pre.mag_db, pre.phase_deg, on.mag_db, on.phase_deg])
     above = on.f > (on.crossover_hz * 1.5 if np.isfinite(on.crossover_hz) else 0.0)
-    hf = {"max_mag_above_crossover_dB": float(on.mag_db[above].max()) if above.any() else float("nan"),
+    hf = {"max_mag_above_1p5_crossover_dB": float(on.mag_db[above].max()) if above.any() else float("nan"),
           "max_mag_above_300Hz_dB": float(on.mag_db[on.f > 300].max()) if (on.f > 300).any() else float("nan")}
-    res = {"theta2_deg": SEED["bode_theta2_deg"], "axis": 0,
-           "without_filters": {"crossover_Hz": off.crossover_hz, "phase_margin_deg": off.phase_margin_deg,
-                               "gain_margin_dB": off.gain_margin_db},
-           "with_filters": {"crossover_Hz": on.crossover_hz, "phase_margin_deg": on.phase_margin_deg,
-                            "gain_margin_dB": on.gain_margin_db, **hf},
-           "resonance_peaks_Hz_dB": peaks}
+
+    def entry(b: st.Bode, k: str) -> dict[str, float]:
+        return {"crossover_Hz": b.crossover_hz, "phase_margin_deg": b.phase_margin_deg, "gain_margin_dB": b.gain_margin_db,
+                "peak_sensitivity_dB": ms[k]}
+
+    res = {"theta2_deg": SEED["bode_theta2_deg"], "axis": 0, "without_filters": entry(off, "without filters"),
+           "preset_filters": entry(pre, "preset filter bank"), "with_filters": {**entry(on, "tuned filters"), **hf},
+           "resonance_peaks_Hz_dB": [list(p[:2]) for p in peaks]}
     ctx.summary["bode"] = res
     write_json(ctx.path("fig13_margins.json"), res)
     pl.bode(ctx.path("fig13_bode.png"), "Fig. 13: open loop of axis 0 at θ2 = 47°",
             [("without filters", off.f, off.mag_db, off.phase_deg, "off"),
-             ("with scheduled filters", on.f, on.mag_db, on.phase_deg, "on")],
+             ("preset filter bank", pre.f, pre.mag_db, pre.phase_deg, "#b8860b"),
+             ("tuned filters", on.f, on.mag_db, on.phase_deg, "on")],
             seed_freqs=SEED["bode_resonances_hz"],
-            margins={"without filters": (off.crossover_hz, off.phase_margin_deg),
-                     "with scheduled filters": (on.crossover_hz, on.phase_margin_deg)},
+            margins={k: (b.crossover_hz, b.phase_margin_deg) for k, b in bodes.items()},
             mag_lines=[(-20.0, "−20 dB (seed: resonances after filtering)")])
     rep.add(Paragraph(
-        "Open-loop frequency response of the axis-0 velocity loop (servo PI, filter bank, current loop, compliant-"
-        "joint plant linearized at θ1 = 0, θ2 = 47°) from `frequency_response`, once with the filter banks switched "
-        "off (`filters_enabled = False`) and once with the posture-scheduled notch/Bi-Quad filters of the paper-"
-        f"default servo. {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. The phase margin "
-        f"is the smallest 180° + arg L over the 0 dB crossings; resonance peaks from {peak_src}."))
-    rows = [["without filters", fmt(off.crossover_hz), fmt(off.phase_margin_deg), fmt(off.gain_margin_db), "–"],
-            ["with filters", fmt(on.crossover_hz), fmt(on.phase_margin_deg), fmt(on.gain_margin_db),
-             fmt(SEED["bode_phase_margin_deg"])]]
-    rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "seed phase margin [deg]"],
-                  rows, "Margins of the axis-0 loop at θ2 = 47°"))
+        "Open-loop frequency response of the axis-0 velocity loop (velocity PI, filter bank, closed current loops, "
+        "compliant-joint plant linearized at θ2 = 47°, the other axis closed) from `frequency_response`, for three "
+        "servos: the filter banks switched off (`filters_enabled = False`); the preset bank of "
+        "`ServoConfig.paper_default` (notch and Bi-Quads at the seed's 272 / 74 / 20 Hz, scheduled on θ2); and the "
+        "schedules placed by `tune_filters` from the plant's resonance peaks on a 9-posture θ2 grid (two-mass "
+        "compensating Bi-Quads above 60 Hz — the simulator's documented recipe, the model-based counterpart of the "
+        f"seed's measured placement). {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. "
+        "Phase margin = smallest angular distance of L from −1 over the 0 dB crossings; peak sensitivity "
+        f"max |1/(1+L)|; resonance peaks from {peak_src}."))
+    rows = [[k, fmt(b.crossover_hz), fmt(b.phase_margin_deg), fmt(b.gain_margin_db), fmt(ms[k]),
+             fmt(SEED["bode_phase_margin_deg"]) if k == "tuned filters" else "–"] for k, b in bodes.items()]
+    rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "peak sensitivity [dB]",
+                   "seed phase margin [deg]"], rows, "Margins of the axis-0 loop at θ2 = 47° (design bandwidth 40 Hz)"))
     seed_f = SEED["bode_resonances_hz"]
     prow = []
     for fs in seed_f:
-        if peaks:
-            fp, mp = min(peaks, key=lambda p: abs(math.log10(p[0] / fs)))
+        near = [(p[0], p[1]) for p in peaks if abs(math.log10(p[0] / fs)) < math.log10(1.3)]
+        if near:
+            fp, mp = min(near, key=lambda p: abs(math.log10(p[0] / fs)))
             prow.append([f"{fs:g}", fmt(fp), f"{pct_change(fp, fs):+.0f} %", fmt(mp)])
         else:
-            prow.append([f"{fs:g}", "–", "–", "–"])
-    rep.add(Table(["seed resonance [Hz]", "nearest computed peak [Hz]", "difference", "peak level [dB]"], prow,
-                  "Resonance peaks of the unfiltered loop"))
-    rep.add(Figure("fig13_bode.png", "Fig. 13 reproduced: magnitude and phase without and with the scheduled "
-                   "filters; dashed lines mark the seed's resonances (20, 73.7, 271.7 Hz), bars the phase margins."))
+            prow.append([f"{fs:g}", "none within ±30 %", "–", "–"])
+    modes = getattr(off.raw, "mode_frequencies", None)
+    rep.add(Table(["seed resonance [Hz]", "nearest computed peak [Hz]", "difference", "|L| at the peak [dB]"], prow,
+                  "Resonance peaks of the unfiltered loop"
+                  + (f" (plant modes: {', '.join(f'{m:.1f}' for m in modes)} Hz)" if modes is not None and len(modes) else "")))
+    rep.add(Figure("fig13_bode.png", "Fig. 13 reproduced: magnitude and phase without filters, with the preset bank "
+                   "and with the tuned schedules; dashed lines mark the seed's resonances (20, 73.7, 271.7 Hz), "
+                   "bars the phase margins."))
     rep.add(DataLinks(["fig13_bode.csv", "fig13_margins.json"]))
-    pm_on, pm_off = on.phase_margin_deg, off.phase_margin_deg
+    pm_on, pm_off, pm_pre = on.phase_margin_deg, off.phase_margin_deg, pre.phase_margin_deg
     rep.add(compare_direction(
-        "adding the filters removes the resonances and leaves the loop stable with a phase margin of about 35°.",
+        "adding the filters eliminates the resonances and gives a phase margin of about 35° (Fig. 13).",
         bool(np.isfinite(pm_on) and pm_on > 0 and (not np.isfinite(pm_off) or pm_on > pm_off)),
-        f"phase margin {pm_off:.1f}° without filters and {pm_on:.1f}° with them"))
+        f"phase margin {pm_off:.1f}° without filters (crossover {off.crossover_hz:.0f} Hz), {pm_pre:.1f}° with the "
+        f"preset bank, {pm_on:.1f}° with the tuned filters (crossover {on.crossover_hz:.0f} Hz)"
+        + ("; in this plant model the unfiltered loop is not unstable: above the 74 Hz shoulder mode only the "
+           "motor-side inertia is left, so it crosses 0 dB far above the 40 Hz design bandwidth, and what the "
+           "filters restore is the bandwidth" if np.isfinite(pm_off) and pm_off >= pm_on else "")))
+    rep.add(compare_direction(
+        "the filters keep the loop near its design bandwidth instead of letting resonances lift it.",
+        bool(on.crossover_hz < off.crossover_hz),
+        f"crossover {off.crossover_hz:.0f} Hz without filters, {on.crossover_hz:.0f} Hz with the tuned filters "
+        f"(design 40 Hz); peak sensitivity {ms['without filters']:.1f} dB → {ms['tuned filters']:.1f} dB, gain margin "
+        f"{off.gain_margin_db:.1f} dB → {on.gain_margin_db:.1f} dB"))
+    rep.add(compare_direction(
+        "placing the filters from the resonances (as the seed does from measurements) gives a usable margin.",
+        bool(pm_on > pm_pre),
+        f"tuned schedules {pm_on:.1f}° vs the preset bank at the seed's frequencies {pm_pre:.1f}°"))
     if np.isfinite(pm_on):
-        rep.add(compare_value("Phase margin with filters", pm_on, SEED["bode_phase_margin_deg"], "°", rel_tol=0.3))
-    if np.isfinite(hf["max_mag_above_crossover_dB"]):
-        lvl = hf["max_mag_above_crossover_dB"]
+        rep.add(compare_value("Phase margin with the tuned filters", pm_on, SEED["bode_phase_margin_deg"], "°", rel_tol=0.3))
+    if np.isfinite(hf["max_mag_above_1p5_crossover_dB"]):
+        lvl = hf["max_mag_above_1p5_crossover_dB"]
         rep.add(compare_direction(
             "after filtering, the resonances lie below −20 dB (and everything above 300 Hz below −10 dB).",
             lvl < -20.0 + 1e-9 or (np.isfinite(hf["max_mag_above_300Hz_dB"]) and hf["max_mag_above_300Hz_dB"] < -10.0
                                    and lvl < -10.0),
-            f"the filtered loop peaks at {lvl:.1f} dB above 1.5× crossover and at "
+            f"the tuned loop peaks at {lvl:.1f} dB above 1.5× its crossover and at "
             f"{hf['max_mag_above_300Hz_dB']:.1f} dB above 300 Hz"))
     for fs, r in zip(seed_f, prow):
-        if r[1] != "–":
+        if r[2] != "–":
             rep.add(compare_value(f"Resonance near {fs:g} Hz", float(r[1]), fs, "Hz", rel_tol=0.1))
+        else:
+            rep.add(Note(f"Resonance near {fs:g} Hz: axis 0's loop shows no peak within ±30 % of it in this model "
+                         "(the plant preset places that mode on the elbow, docs/sim.md).", "differ"))
+    rep.add(Paragraph("The plant preset is tuned so that its modes sit at the seed's frequencies at θ2 = 47° "
+                      "(`PlantConfig.paper_default`, docs/sim.md): agreement of the frequencies is by construction; "
+                      "the levels, the margins and the effect of the filters are what this section measures."))
 
 
 # ----------------------------------------------------------------------------- section 5
@@ -827,8 +876,9 @@ def headline_rows(summary: dict[str, Any]) -> list[list[str]]:
                      f"{d['DDSCARA']['saving_pct']:.1f} / {d['Reducer']['saving_pct']:.1f} %", "47.3 / 34.9 %"])
     b = summary.get("bode")
     if b:
-        rows.append(["Phase margin at θ2 = 47°, without / with filters (Fig. 13)",
-                     f"{b['without_filters']['phase_margin_deg']:.1f} / {b['with_filters']['phase_margin_deg']:.1f}°",
+        rows.append(["Axis 0 at θ2 = 47°: crossover and phase margin without / with tuned filters (Fig. 13)",
+                     f"{b['without_filters']['crossover_Hz']:.0f} Hz, {b['without_filters']['phase_margin_deg']:.1f}° / "
+                     f"{b['with_filters']['crossover_Hz']:.0f} Hz, {b['with_filters']['phase_margin_deg']:.1f}°",
                      "– / about 35°"])
     f = summary.get("dff")
     if f:

@@ -156,10 +156,23 @@ def faults_text(faults: Any) -> str:
     return "" if s in ("", "0", "None", "[]", "ServoFault.None") else s
 
 
-def run_simulation(dd: Any, robot: Any, traj: Any, servo: Any, plant: Any) -> SimLog:
-    """``dd.simulate(robot, traj, servo=servo, plant=plant)`` as a :class:`SimLog`."""
+def run_simulation(dd: Any, robot: Any, traj: Any, servo: Any, plant: Any, log_every: int = 10) -> SimLog:
+    """``dd.simulate(robot, traj, servo=servo, plant=plant)`` as a :class:`SimLog`.
+
+    The log keeps every ``log_every``-th servo tick (2 kHz at the default 20 kHz current loop);
+    the simulator's metrics (MAE, copper loss, peak current) use every tick regardless.
+    """
     require(dd, "simulate")
-    log = dd.simulate(robot, traj, servo=servo, plant=plant)
+    kw: dict[str, Any] = {}
+    if hasattr(dd, "SimOptions"):
+        opts = dd.SimOptions()
+        if hasattr(opts, "log_every"):
+            opts.log_every = int(log_every)
+        kw["options"] = opts
+    log = dd.simulate(robot, traj, servo=servo, plant=plant, **kw)
+    status = getattr(log, "status", None)
+    if status is not None and str(getattr(status, "name", status)) not in ("Ok", "0"):
+        raise RuntimeError(f"the simulation stopped: {status}")
     return to_simlog(log)
 
 
@@ -202,8 +215,10 @@ class Bode:
 def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
     """(gain crossover [Hz], phase margin [deg], gain margin [dB]) of a loop response L(f).
 
-    The crossover is the highest 0 dB crossing; the phase margin is the smallest 180° + arg L over
-    all 0 dB crossings (wrapped to [-180, 180)), each located by linear interpolation in log f. The
+    The crossover is the highest 0 dB crossing; the phase margin is the smallest angular distance
+    of L from -1 over all 0 dB crossings, 180° - |arg L| with arg L wrapped to [-180°, 180°) (so a
+    crossing at -354.7° counts as 174.7°, not -174.7°), each crossing located by linear
+    interpolation in log f. The
     gain margin is the smallest -|L| [dB] where the phase crosses -180° (mod 360); inf if none.
     """
     mag = 20 * np.log10(np.abs(L))
@@ -219,7 +234,8 @@ def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
             lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
             fcs.append(10**lf)
             phc = ph[k] + w * (ph[k + 1] - ph[k])
-            pms.append((math.degrees(phc) + 180.0 + 180.0) % 360.0 - 180.0)
+            wrapped = (math.degrees(phc) + 180.0) % 360.0 - 180.0  # arg L in [-180, 180)
+            pms.append(180.0 - abs(wrapped))  # angular distance of L from -1
         fc, pm = fcs[-1], min(pms)
     # Gain margin: smallest -|L| [dB] where the phase crosses -180° (mod 360).
     gm = float("inf")
@@ -254,16 +270,8 @@ def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: floa
     if not np.iscomplexobj(L):
         raise MissingApiError("frequency_response: open-loop response is not complex")
     fc, pm, gm = margins(fo, L)
-    # Prefer the simulator's own figures where it reports them (same definitions, finer search).
-    for n, slot in (("phase_margin_deg", "pm"), ("crossover_frequency", "fc"), ("gain_margin_db", "gm")):
-        if hasattr(res, n):
-            v = float(getattr(res, n))
-            if slot == "pm" and np.isfinite(v):
-                pm = v
-            elif slot == "fc" and np.isfinite(v):
-                fc = v
-            elif slot == "gm":
-                gm = v
+    # The margins are computed here from the complex response (one definition for every build);
+    # the simulator's own figures stay available in Bode.raw.
     ph = np.degrees(np.unwrap(np.angle(L)))
     ph -= 360.0 * np.round(ph[0] / 360.0)  # start in (-180, 180]
     return Bode(fo, 20 * np.log10(np.abs(L)), ph, fc, pm, gm, res)
@@ -328,7 +336,7 @@ def peaks_of(bode: "Bode") -> Optional[list[tuple[float, float]]]:
         f = getattr(p, "frequency", None)
         m = getattr(p, "magnitude_db", float("nan"))
         if f is None and isinstance(p, (tuple, list)):
-            f, m = p[0], p[1]
+            f, m = p[0], p[1]  # (f [Hz], |L| [dB], prominence [dB])
         if f is None:
             continue
         out.append((float(f), float(m)))

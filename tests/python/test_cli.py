@@ -238,9 +238,10 @@ def test_simulate_square_task(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert code == 0, err
     m = json.loads((tmp_path / "s" / "metrics.json").read_text())
     log = np.genfromtxt(tmp_path / "s" / "log.csv", delimiter=",", names=True)
-    # MAE reported = mean |q_ref - q| of the written log (independent recomputation, degrees).
+    # MAE reported = mean |q_ref - q| of the written log over the task (independent recomputation, degrees).
+    during = log["t_s"] <= m["trajectory_duration_s"]
     for k in (0, 1):
-        mae = np.mean(np.abs(log[f"q_ref{k}_rad"] - log[f"q{k}_rad"])) / (np.pi / 180)
+        mae = np.mean(np.abs(log[f"q_ref{k}_rad"] - log[f"q{k}_rad"])[during]) / (np.pi / 180)
         assert m["mae_deg"][k] == pytest.approx(mae, rel=0.05)
     assert (tmp_path / "s" / "simulate.png").stat().st_size > 10_000
 
@@ -268,13 +269,24 @@ def test_simulate_bad_trajectory_file(tmp_path: Path, capsys: pytest.CaptureFixt
         assert_one_line_error(code, err, "lacks")
 
 
-@pytest.mark.skipif(not HAVE_SIM, reason="extension built without the servo/simulator")
-def test_bode_filters_raise_phase_margin(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run_cli(capsys, "bode", "--theta2", "47", "--points", "300", "--out", str(tmp_path / "b"))
+@pytest.mark.skipif(not HAVE_SIM or not hasattr(dd, "tune_filters"), reason="extension lacks ddscara.tune_filters")
+def test_tuned_filters_raise_phase_margin(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """bode with the preset bank vs bode with the schedules tune-filters writes: the tuned filters
+    raise the phase margin and bring the crossover back from the resonance plateau."""
+    code, _, err = run_cli(capsys, "bode", "--theta2", "47", "--points", "300", "--out", str(tmp_path / "b0"))
     assert code == 0, err
-    m = json.loads((tmp_path / "b" / "margins.json").read_text())
-    assert m["with_filters"]["phase_margin_deg"] > m["without_filters"]["phase_margin_deg"]
-    d = np.genfromtxt(tmp_path / "b" / "bode.csv", delimiter=",", names=True)
+    preset = json.loads((tmp_path / "b0" / "margins.json").read_text())
+    servo = tmp_path / "servo.toml"
+    code, _, err = run_cli(capsys, "tune-filters", "--servo", str(servo))
+    assert code == 0, err
+    code, _, err = run_cli(capsys, "bode", "--theta2", "47", "--points", "300", "--servo", str(servo),
+                           "--out", str(tmp_path / "b1"))
+    assert code == 0, err
+    tuned = json.loads((tmp_path / "b1" / "margins.json").read_text())
+    assert tuned["with_filters"]["phase_margin_deg"] > preset["with_filters"]["phase_margin_deg"]
+    assert tuned["with_filters"]["phase_margin_deg"] > 30.0
+    assert tuned["with_filters"]["crossover_Hz"] < 0.5 * tuned["without_filters"]["crossover_Hz"]
+    d = np.genfromtxt(tmp_path / "b1" / "bode.csv", delimiter=",", names=True)
     assert np.all(np.diff(d["f_Hz"]) > 0)
 
 

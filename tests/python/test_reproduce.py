@@ -129,26 +129,40 @@ def test_dff_lowers_mae(run: tuple[int, Path, float]) -> None:
 
 
 def _phase_margin(f: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray) -> float:
-    """Smallest 180° + phase over the 0 dB crossings, by linear interpolation (written here)."""
+    """Smallest angular distance of L from -1 over the 0 dB crossings (written here)."""
     ks = np.nonzero((mag_db[:-1] > 0) != (mag_db[1:] > 0))[0]
     assert len(ks), "no gain crossover"
     pms = []
     for k in ks:
         w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
         ph = phase_deg[k] + w * (phase_deg[k + 1] - phase_deg[k])
-        pms.append((ph + 180.0 + 180.0) % 360.0 - 180.0)
+        pms.append(180.0 - abs((ph + 180.0) % 360.0 - 180.0))  # distance of L from -1
     return min(pms)
 
 
+def _crossover(f: np.ndarray, mag_db: np.ndarray) -> float:
+    k = np.nonzero((mag_db[:-1] > 0) != (mag_db[1:] > 0))[0][-1]
+    w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
+    return float(10 ** (np.log10(f[k]) + w * (np.log10(f[k + 1]) - np.log10(f[k]))))
+
+
 def test_filters_raise_phase_margin(run: tuple[int, Path, float]) -> None:
+    """Filters placed at the resonances raise the phase margin above the preset bank's and give a
+    usable margin (> 30°); they bring the crossover back from the plateau the resonances create
+    above the shoulder mode to the design bandwidth. (In this plant the unfiltered loop is not
+    unstable; its higher margin sits at 7x the design bandwidth — the report says so.)"""
     _, out, _ = run
     d = load(out / "fig13_bode.csv")
-    pm_off = _phase_margin(d["f_Hz"], d["mag_no_filters_dB"], d["phase_no_filters_deg"])
-    pm_on = _phase_margin(d["f_Hz"], d["mag_filters_dB"], d["phase_filters_deg"])
-    assert pm_on > pm_off and pm_on > 0, (pm_off, pm_on)
-    # The filters lower the resonance peaks: above 1.5x the crossover the filtered loop stays lower.
-    hi = d["f_Hz"] > 100.0
-    assert d["mag_filters_dB"][hi].max() < d["mag_no_filters_dB"][hi].max()
+    f = d["f_Hz"]
+    pm_off = _phase_margin(f, d["mag_no_filters_dB"], d["phase_no_filters_deg"])
+    pm_pre = _phase_margin(f, d["mag_preset_filters_dB"], d["phase_preset_filters_deg"])
+    pm_on = _phase_margin(f, d["mag_filters_dB"], d["phase_filters_deg"])
+    assert pm_on > pm_pre and pm_on > 30.0, (pm_off, pm_pre, pm_on)
+    fc_off, fc_on = _crossover(f, d["mag_no_filters_dB"]), _crossover(f, d["mag_filters_dB"])
+    assert fc_on < 0.5 * fc_off and 20.0 < fc_on < 100.0, (fc_off, fc_on)
+    # The filters lower the loop gain at the shoulder resonance (74 Hz) by more than 10 dB.
+    k = np.argmin(np.abs(f - 74.0))
+    assert d["mag_filters_dB"][k] < d["mag_no_filters_dB"][k] - 10.0
 
 
 def test_square_task_dcm_loses_less(run: tuple[int, Path, float]) -> None:
@@ -200,3 +214,15 @@ def test_missing_component_fails_loudly(tmp_path: Path, monkeypatch: pytest.Monk
     assert "**ERROR in Bode plot and filters (Fig. 13):**" in md and "`ddscara.frequency_response`" in md
     assert "ERROR in this run" in (tmp_path / "report.html").read_text(encoding="utf-8")
     assert math.isfinite(res.summary["coupling"]["peak_Nm"]["1"])
+
+
+def test_run_leaves_the_robot_untouched(tmp_path: Path) -> None:
+    """The study derives other arms (N = 20, 100; the reducer arm) from the robot; the robot itself
+    must come out unchanged (its parameters and its model)."""
+    from ddscara import reproduce as rp
+
+    r = dd.Robot.paper_ddscara()
+    before = (r.to_toml(), r.inertia_coefficients, np.asarray(r.ratio).tolist())
+    res = rp.run(r, tmp_path, rp.Settings.make(quick=True, sections=("coupling", "table2_scurve")), quiet=True)
+    assert res.ok
+    assert (r.to_toml(), r.inertia_coefficients, np.asarray(r.ratio).tolist()) == before
