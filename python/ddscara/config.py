@@ -149,9 +149,9 @@ def apply_dict(obj: Any, data: Mapping[str, Any], source: str, prefix: str = "")
         try:
             setattr(obj, key, new)
         except AttributeError:
-            # Read-only tuples of live references (ServoConfig.axes, FilterBankConfig.slots) were
-            # updated in place by _convert.
-            if not (isinstance(cur, tuple) and cur and _is_struct(cur[0])):
+            # Read-only sequences of live references (ServoConfig.axes, FilterBankConfig.slots,
+            # PlantConfig.joints) were updated in place by _convert.
+            if not (isinstance(cur, (tuple, list)) and cur and _is_struct(cur[0])):
                 raise ConfigFileError(f"{source}: {path}: this field cannot be set from a file") from None
         except TypeError as e:
             raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: {e}") from None

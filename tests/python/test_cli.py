@@ -393,3 +393,27 @@ def test_trajectory_file_replays_the_planned_move(tmp_path: Path, capsys: pytest
     bad.write_text(f.read_text().replace("\n0.001,", "\n0.0015,", 1))
     code, _, err = run_cli(capsys, "simulate", "--trajectory", str(bad), "--out", str(tmp_path / "s"))
     assert_one_line_error(code, err, "uniformly spaced")
+
+
+@pytest.mark.skipif(not HAVE_SIM, reason="extension built without the servo/simulator")
+def test_example_servo_and_plant_files_are_the_paper_defaults() -> None:
+    """data/servo_paper.toml and data/plant_paper.toml load, validate, and equal the paper defaults
+    (if this fails after a retuning: `ddscara defaults servo --out data/servo_paper.toml` and
+    `ddscara defaults plant --out data/plant_paper.toml`)."""
+    from ddscara import config
+
+    r = dd.Robot.load(str(ROBOT))
+    servo = config.load_servo(r, REPO / "data" / "servo_paper.toml")
+    plant = config.load_plant(r, REPO / "data" / "plant_paper.toml")
+    servo.validate()
+    plant.validate()
+    assert config.to_dict(servo) == config.to_dict(dd.ServoConfig.paper_default(r)), "regenerate data/servo_paper.toml"
+    assert config.to_dict(plant) == config.to_dict(dd.PlantConfig.paper_default(r)), "regenerate data/plant_paper.toml"
+
+
+@pytest.mark.skipif(not HAVE_SIM, reason="extension built without the servo/simulator")
+def test_bad_plant_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "plant.toml"
+    f.write_text("[[joints]]\nstiffness = -5.0\n")
+    code, _, err = run_cli(capsys, "bode", "--plant", str(f), "--out", str(tmp_path / "b"))
+    assert_one_line_error(code, err, "stiffness", "-5", "> 0")
