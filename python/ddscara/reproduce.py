@@ -185,6 +185,11 @@ def compare_direction(claim: str, holds: bool, detail: str) -> Note:
     )
 
 
+def _db(x: float) -> str:
+    """A margin in dB; ∞ when the phase never reaches −180°."""
+    return "∞ (no −180° crossing)" if math.isinf(x) else f"{x:.1f} dB"
+
+
 def fmt(x: float, digits: int = 3) -> str:
     """Table cell for a number."""
     if x is None or not np.isfinite(x):
@@ -558,7 +563,8 @@ def section_bode(ctx: Context, rep: Report) -> None:
         f"seed's measured placement). {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. "
         "Phase margin = smallest angular distance of L from −1 over the 0 dB crossings; peak sensitivity "
         f"max |1/(1+L)|; resonance peaks from {peak_src}."))
-    rows = [[k, fmt(b.crossover_hz), fmt(b.phase_margin_deg), fmt(b.gain_margin_db), fmt(ms[k]),
+    rows = [[k, fmt(b.crossover_hz), fmt(b.phase_margin_deg), "∞" if math.isinf(b.gain_margin_db) else fmt(b.gain_margin_db),
+             fmt(ms[k]),
              fmt(SEED["bode_phase_margin_deg"]) if k == "tuned filters" else "–"] for k, b in bodes.items()]
     rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "peak sensitivity [dB]",
                    "seed phase margin [deg]"], rows, "Margins of the axis-0 loop at θ2 = 47° (design bandwidth 40 Hz)"))
@@ -593,7 +599,7 @@ def section_bode(ctx: Context, rep: Report) -> None:
         bool(on.crossover_hz < off.crossover_hz),
         f"crossover {off.crossover_hz:.0f} Hz without filters, {on.crossover_hz:.0f} Hz with the tuned filters "
         f"(design 40 Hz); peak sensitivity {ms['without filters']:.1f} dB → {ms['tuned filters']:.1f} dB, gain margin "
-        f"{off.gain_margin_db:.1f} dB → {on.gain_margin_db:.1f} dB"))
+        f"{_db(off.gain_margin_db)} → {_db(on.gain_margin_db)}"))
     rep.add(compare_direction(
         "placing the filters from the resonances (as the seed does from measurements) gives a usable margin.",
         bool(pm_on > pm_pre),
