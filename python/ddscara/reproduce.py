@@ -297,7 +297,7 @@ def section_coupling(ctx: Context, rep: Report) -> None:
         "With θ̇1 = θ̈1 = 0, eq. (21) leaves only the coupling term: the axis-0 motor must supply "
         "τ1 = τd1 / N1 with τd1 = M12 θ̈2 + C221 θ̇2² (eq. 19). The curves are computed from `motor_torque` "
         f"(eqs. 21–22) for the robot's links with both ratios set to N; they match τd1/N from `coupling_torque` "
-        f"within {check:.1e} N·m."))
+        + ("exactly." if check == 0.0 else f"within {check:.1e} N·m.")))
     rep.add(Table(["N", "peak |τ1| [N·m]", "RMS τ1 [N·m]", "peak relative to N = 1"],
                   [[f"{int(N)}", fmt(peak[N]), fmt(rms[N]), fmt(peak[N] / peak[1.0])] for N in ratios],
                   "Axis-0 torque needed to reject the coupling of axis 1"))
