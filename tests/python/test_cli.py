@@ -214,16 +214,33 @@ def test_bad_robot_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_example_robot_file_is_the_paper_platform() -> None:
-    a = dd.Robot.load(str(ROBOT)).params
-    b = dd.Robot.paper_ddscara().params
-    for ja, jb in zip(a.joints, b.joints):
-        for k in ("link_length", "com_distance", "link_mass", "link_inertia", "rotor_inertia", "ratio", "viscous",
-                  "coulomb", "torque_constant", "resistance", "inductance", "continuous_current", "peak_current",
-                  "torque_limit", "position_min", "position_max"):
-            assert getattr(ja, k) == pytest.approx(getattr(jb, k), rel=1e-12), k
-    for body in ("elbow_body", "payload"):
-        assert getattr(a, body).mass == pytest.approx(getattr(b, body).mass, rel=1e-12)
-        assert getattr(a, body).inertia == pytest.approx(getattr(b, body).inertia, rel=1e-12)
+    """data/paper_ddscara.toml gives every field and loads to the paper preset (compared over the
+    complete serialization, so a field added to the format later is compared too)."""
+    import tomllib
+
+    def flat(d: dict, prefix: str = "") -> dict:
+        out = {}
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    a = flat(tomllib.loads(dd.Robot.load(str(ROBOT)).to_toml()))
+    b = flat(tomllib.loads(dd.Robot.paper_ddscara().to_toml()))
+    assert a.keys() == b.keys()
+    for k in a:
+        if isinstance(a[k], (int, float)) and not isinstance(a[k], bool):
+            assert a[k] == pytest.approx(b[k], rel=1e-12, abs=1e-15), k
+        else:
+            assert a[k] == b[k], k
+    # The file states every field explicitly: it does not rely on a preset for any value.
+    text = ROBOT.read_text()
+    assert 'preset = "none"' in text
+    given = flat(tomllib.loads(text))
+    missing = [k for k in a if k not in given and k != "preset"]
+    assert not missing, f"data/paper_ddscara.toml does not set {missing}"
 
 
 def test_reproduce_unknown_section(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
