@@ -63,7 +63,13 @@ void read_body(const toml::table& t, const std::string& source, const std::strin
   }
 }
 
-void read_joint(const toml::table& t, const std::string& source, const std::string& name, JointParams* j) {
+void read_joint(const toml::table& t, const std::string& source, const std::string& name, JointParams* j,
+                bool all_required) {
+  if (all_required) {
+    for (const Field& f : kJointFields)
+      if (!t.contains(f.key))
+        fail(source, name + "." + f.key + ": missing (every joint key is required with preset = \"none\")");
+  }
   for (const auto& [k, node] : t) {
     const std::string key(k.str());
     bool found = false;
@@ -90,12 +96,16 @@ RobotParams parse_robot_toml(const std::string& text, const std::string& source)
     fail(source, m.str());
   }
   RobotParams p = paper_ddscara();
+  bool from_scratch = false;
   if (auto preset = root["preset"]) {
     auto name = preset.value<std::string>();
     if (!name) fail(source, "preset: expected a string (\"paper_ddscara\", \"paper_reducer\" or \"none\")");
     if (*name == "paper_ddscara") p = paper_ddscara();
     else if (*name == "paper_reducer") p = paper_reducer(100.0);
-    else if (*name == "none") p = RobotParams{};
+    else if (*name == "none") {
+      p = RobotParams{};
+      from_scratch = true;
+    }
     else fail(source, "preset = \"" + *name + "\" is invalid: must be \"paper_ddscara\", \"paper_reducer\" or \"none\"");
   }
   for (const auto& [k, node] : root) {
@@ -106,7 +116,7 @@ RobotParams parse_robot_toml(const std::string& text, const std::string& source)
     } else if (key == "joint0" || key == "joint1") {
       const toml::table* t = node.as_table();
       if (t == nullptr) fail(source, key + ": expected a table [" + key + "]");
-      read_joint(*t, source, key, &p.joints[key == "joint0" ? 0 : 1]);
+      read_joint(*t, source, key, &p.joints[key == "joint0" ? 0 : 1], from_scratch);
     } else if (key == "elbow_body" || key == "payload") {
       const toml::table* t = node.as_table();
       if (t == nullptr) fail(source, key + ": expected a table [" + key + "]");
@@ -114,6 +124,10 @@ RobotParams parse_robot_toml(const std::string& text, const std::string& source)
     } else {
       fail(source, key + ": unknown key (expected preset, copper_loss_phase_factor, joint0, joint1, elbow_body, payload)");
     }
+  }
+  if (from_scratch) {
+    for (const char* j : {"joint0", "joint1"})
+      if (!root.contains(j)) fail(source, std::string(j) + ": missing table (required with preset = \"none\")");
   }
   std::string why;
   if (!p.validate<false>(&why)) {

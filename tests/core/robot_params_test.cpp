@@ -41,6 +41,19 @@ TEST(RobotParams, ValidationNamesFieldValueAndLimit) {
   EXPECT_TRUE(paper_ddscara().validate<false>());
 }
 
+TEST(RobotParams, SingularReflectedInertiaRejected) {
+  // Link 0 without mass or inertia, no rotor inertia and a bare link 1: M + diag(J N²) is singular at
+  // θ2 = 0, where forward dynamics would divide by zero.
+  RobotParams p = paper_ddscara();
+  p.joints[0].link_mass = p.joints[0].link_inertia = p.joints[0].rotor_inertia = 0.0;
+  p.elbow_body = {};
+  p.joints[1].link_inertia = p.joints[1].rotor_inertia = 0.0;
+  p.payload = {};
+  EXPECT_NE(message_of(p).find("det(M(θ2) + diag(J N²)) at θ2 = 0"), std::string::npos) << message_of(p);
+  p.joints[0].rotor_inertia = 1e-3;  // a rotor on joint 0 makes it regular
+  EXPECT_TRUE(p.validate<false>());
+}
+
 TEST(RobotParams, LumpedBodiesFoldByParallelAxisTheorem) {
   // A point mass at the tip of a massless link: effective inertia about the joint = m L².
   RobotParams p = paper_ddscara();
@@ -150,6 +163,8 @@ TEST_F(RobotFile, ErrorsNameFileKeyAndProblem) {
   const std::string f4 = write("syntax.toml", "[joint0\n");
   EXPECT_NE(load_error(f4).find(f4 + ": line 1"), std::string::npos) << load_error(f4);
   EXPECT_NE(load_error(path("missing.toml")).find("cannot open"), std::string::npos);
+  const std::string f6 = write("none.toml", "preset = \"none\"\n[joint0]\nlink_length = 0.2\n");
+  EXPECT_NE(load_error(f6).find("joint0.com_distance: missing"), std::string::npos) << load_error(f6);
   const std::string f5 = write("preset.toml", "preset = \"scara9000\"\n");
   EXPECT_NE(load_error(f5).find("preset = \"scara9000\" is invalid"), std::string::npos);
 }

@@ -5,8 +5,10 @@
 //!
 //! Link side: T = M(θ) θ̈ + c(θ, θ̇)   (M of eqs. 11-14, c from the Christoffel terms 15-16).
 //! Motor side, eqs. (21)-(22):  τ_i = J_i N_i θ̈_i + Bv_i N_i θ̇_i + Fc_i sign(N_i θ̇_i) + T_i / N_i.
-//! The rotor inertia is counted about the motor axis only (the paper's reduced model): the
-//! gyroscopic coupling of a rotor carried by link 0 is neglected.
+//! The rotor inertia J_i enters only through the motor's own coordinate q_i (the paper's reduced
+//! model, eqs. 17, 21-22). Neglected: the coupling of rotor 2, which is carried by link 0, with joint 0
+//! (for N = 1 rotor 2 turns with link 1, so J2 would also appear in M11 and M12; about 1 % of M12 for
+//! the paper platform), and for N > 1 the terms J2 N2 θ̈1 of a rotor turning at θ̇1 + N2 θ̇2.
 
 #include <ddscara/core/scara_model.hpp>
 #include <ddscara/core/types.hpp>

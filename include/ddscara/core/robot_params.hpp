@@ -7,6 +7,7 @@
 
 #include <ddscara/core/types.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -85,6 +86,27 @@ inline EffectiveLink effective_link(const RobotParams& p, int i) {
                    i == 0 ? p.elbow_body : p.payload);
 }
 
+//! Constant coefficients of the inertia matrix of eqs. (12)-(14) for the effective links:
+//! M11 = a + 2 b cos θ2, M12 = M21 = c + b cos θ2, M22 = c [kg·m²].
+struct InertiaCoefficients {
+  double a{0.0};  ///< m1 Lc1² + I1 + m2 (L1² + Lc2²) + I2
+  double b{0.0};  ///< m2 L1 Lc2
+  double c{0.0};  ///< m2 Lc2² + I2
+};
+
+//! The coefficients a, b, c of `p` (elbow body folded into link 0, payload into link 1).
+inline InertiaCoefficients inertia_coefficients(const RobotParams& p) {
+  const EffectiveLink e0 = effective_link(p, 0);
+  const EffectiveLink e1 = effective_link(p, 1);
+  const double L1 = p.joints[0].link_length;
+  InertiaCoefficients k;
+  k.a = e0.mass * e0.com_distance * e0.com_distance + e0.inertia +
+        e1.mass * (L1 * L1 + e1.com_distance * e1.com_distance) + e1.inertia;
+  k.b = e1.mass * L1 * e1.com_distance;
+  k.c = e1.mass * e1.com_distance * e1.com_distance + e1.inertia;
+  return k;
+}
+
 namespace detail {
 
 //! Collects the first violation; throws or reports it depending on Throw.
@@ -151,11 +173,23 @@ bool RobotParams::validate(std::string* why) const {
   c.require(fin(payload.inertia) && payload.inertia >= 0.0, "payload.inertia", payload.inertia, ">= 0 kg·m²");
   c.require(fin(copper_loss_phase_factor) && copper_loss_phase_factor > 0.0, "copper_loss_phase_factor",
             copper_loss_phase_factor, "> 0 (1 = eq. 29, 3 = three-phase with Kt in N·m/A_rms)");
-  // The arm must have inertia about both joints, or M(θ) is singular.
-  const EffectiveLink e1 = effective_link(*this, 1);
-  const double M22 = e1.mass * e1.com_distance * e1.com_distance + e1.inertia;
-  c.require(M22 + joints[1].rotor_inertia * joints[1].ratio * joints[1].ratio > 0.0,
-            "joints[1] inertia (m Lc² + I + payload + J N²)", M22, "> 0 kg·m²");
+  // The reflected inertia A(θ2) = M(θ2) + diag(J N²) must be positive definite at every posture,
+  // or forward dynamics is singular. det A is a concave quadratic in x = cos θ2 (leading coefficient
+  // -b²), so it is smallest at x = ±1: checking both ends covers every θ2.
+  if (c.ok()) {
+    const InertiaCoefficients k = inertia_coefficients(*this);
+    const double r0 = joints[0].rotor_inertia * joints[0].ratio * joints[0].ratio;
+    const double r1 = joints[1].rotor_inertia * joints[1].ratio * joints[1].ratio;
+    const double A22 = k.c + r1;
+    c.require(A22 > 0.0, "joints[1] inertia (m Lc² + I + payload + J N²)", A22, "> 0 kg·m²");
+    for (double x : {1.0, -1.0}) {
+      const double A11 = k.a + 2.0 * k.b * x + r0, A12 = k.c + k.b * x;
+      const double det = A11 * A22 - A12 * A12;
+      const double scale = std::max(A11 * A22, 1e-300);
+      c.require(det > 1e-12 * scale, "det(M(θ2) + diag(J N²)) at θ2 = " + std::string(x > 0 ? "0" : "π"), det,
+                "> 0 (the arm needs inertia about joint 0 independent of joint 1: link 0 mass/inertia or rotor J0)");
+    }
+  }
   return c.ok();
 }
 

@@ -16,13 +16,10 @@ class ScaraModel {
  public:
   explicit ScaraModel(const RobotParams& params) : params_(params) {
     params_.validate<true>();
-    const EffectiveLink e0 = effective_link(params_, 0);
-    const EffectiveLink e1 = effective_link(params_, 1);
-    const double L1 = params_.joints[0].link_length;
-    a_ = e0.mass * e0.com_distance * e0.com_distance + e0.inertia +
-         e1.mass * (L1 * L1 + e1.com_distance * e1.com_distance) + e1.inertia;
-    b_ = e1.mass * L1 * e1.com_distance;
-    c_ = e1.mass * e1.com_distance * e1.com_distance + e1.inertia;
+    const InertiaCoefficients k = inertia_coefficients(params_);
+    a_ = k.a;
+    b_ = k.b;
+    c_ = k.c;
     for (int i = 0; i < kNumJoints; ++i) {
       const JointParams& j = params_.joints[static_cast<std::size_t>(i)];
       length_(i) = j.link_length;

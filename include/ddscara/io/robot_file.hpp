@@ -1,7 +1,9 @@
 #pragma once
 //! Robot files in TOML: load, save (atomically) and parse. Part of ddscara::io (compiled).
 //!
-//! Layout (SI units; every key optional unless the preset is "none"):
+//! Layout (SI units). With preset "paper_ddscara" (the default when `preset` is absent) or
+//! "paper_reducer", every key is optional and overrides the preset; with preset "none" both joint
+//! tables and all their keys are required ([elbow_body] and [payload] stay optional, default: none).
 //!   preset = "paper_ddscara"          # or "paper_reducer" (then `ratio` of each joint applies), or "none"
 //!   copper_loss_phase_factor = 1.0    # 1 = eq. (29), 3 = three-phase with Kt in N·m/A_rms
 //!   [joint0]  link_length = 0.2  com_distance = 0.095  link_mass = 1.55  link_inertia = ...
