@@ -61,12 +61,11 @@ def accelerations(a, b, c, per, x, u, width):
     return (A22 * r1 - A12 * r2) / det, (A11 * r2 - A12 * r1) / det
 
 
-def solve(robot, q0, q1, tm, segments=50, width=0.1, box_factor=2.0, joint_limits=True, tol=1e-10,
-          print_level=0, z0=None):
-    """Builds and solves the transcription with CasADi + its bundled Ipopt (MUMPS).
+def build(robot, q0, q1, tm, segments=50, width=0.1, box_factor=2.0, joint_limits=True, tol=1e-10,
+          print_level=0, z0=None, ipopt_options=None):
+    """Builds the transcription as a CasADi nlpsol (SX graph, bundled Ipopt + MUMPS).
 
-    Returns a dict: objective, loss_per_axis, z, iterations, status, t_build, t_solve [s]."""
-    t_start = time.perf_counter()
+    Returns a dict with solver, lbx, ubx, x0, loss (a Function z -> loss per axis)."""
     params = robot.params
     a, b, c, per = model_constants(params)
     kphase = params.copper_loss_phase_factor
@@ -123,14 +122,36 @@ def solve(robot, q0, q1, tm, segments=50, width=0.1, box_factor=2.0, joint_limit
             z0[6 * p: 6 * p + 2] = q0 + s * (q1 - q0)
     opts = {"ipopt.tol": tol, "ipopt.constr_viol_tol": tol, "ipopt.print_level": print_level,
             "print_time": False, "ipopt.sb": "yes", "ipopt.linear_solver": "mumps", "ipopt.mu_init": 0.1}
+    for k, v in (ipopt_options or {}).items():
+        opts["ipopt." + k] = v
     G = ca.vertcat(*g)
     solver = ca.nlpsol("hs", "ipopt", {"x": z, "f": J, "g": G}, opts)
     lossf = ca.Function("loss", [z], [ca.vertcat(*loss)])
-    t_built = time.perf_counter()
-    sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
-    t_done = time.perf_counter()
-    stats = solver.stats()
+    return {"solver": solver, "lbx": lbx, "ubx": ubx, "x0": z0, "loss": lossf}
+
+
+def run(problem, x0=None, lam_x0=None, lam_g0=None):
+    """Solves a built problem; returns objective, loss_per_axis, z, multipliers, iterations, status, t_solve."""
+    args = {"x0": problem["x0"] if x0 is None else x0, "lbx": problem["lbx"], "ubx": problem["ubx"], "lbg": 0, "ubg": 0}
+    if lam_x0 is not None:
+        args["lam_x0"] = lam_x0
+        args["lam_g0"] = lam_g0
+    t0 = time.perf_counter()
+    sol = problem["solver"](**args)
+    t1 = time.perf_counter()
+    stats = problem["solver"].stats()
     zs = np.array(sol["x"]).ravel()
-    return {"objective": float(sol["f"]), "loss_per_axis": np.array(lossf(zs)).ravel(), "z": zs,
-            "iterations": int(stats["iter_count"]), "status": stats["return_status"],
-            "t_build": t_built - t_start, "t_solve": t_done - t_built, "max_defect": float(np.max(np.abs(sol["g"])))}
+    return {"objective": float(sol["f"]), "loss_per_axis": np.array(problem["loss"](zs)).ravel(), "z": zs,
+            "lam_x": np.array(sol["lam_x"]).ravel(), "lam_g": np.array(sol["lam_g"]).ravel(),
+            "iterations": int(stats["iter_count"]), "status": stats["return_status"], "t_solve": t1 - t0,
+            "max_defect": float(np.max(np.abs(np.array(sol["g"]))))}
+
+
+def solve(robot, q0, q1, tm, segments=50, **kw):
+    """build + run; adds t_build [s] (graph construction and nlpsol creation)."""
+    t0 = time.perf_counter()
+    problem = build(robot, q0, q1, tm, segments, **kw)
+    t1 = time.perf_counter()
+    out = run(problem)
+    out["t_build"] = t1 - t0
+    return out

@@ -5,7 +5,7 @@ set_tests_properties(planner_bench PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=
 if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
   add_test(NAME planner_casadi_bench
            COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/casadi_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_casadi_bench.json)
-  set_tests_properties(planner_casadi_bench PROPERTIES LABELS bench TIMEOUT 300
+  set_tests_properties(planner_casadi_bench PROPERTIES LABELS bench TIMEOUT 300 SKIP_RETURN_CODE 77
     ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python:${PROJECT_SOURCE_DIR}/tests/python")
 endif()
 if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)

@@ -24,7 +24,12 @@ import time
 import numpy as np
 
 import ddscara as dd
-import casadi_hs_reference as ref
+
+try:
+    import casadi_hs_reference as ref
+except ImportError as e:  # casadi is a test-only dependency
+    print(f"skipped: {e}", file=sys.stderr)
+    sys.exit(77)
 
 TUNED = {"accept_after_max_steps": 2, "mumps_scaling": 0, "mumps_permuting_scaling": 0}
 WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
