@@ -49,6 +49,18 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
       throw ConfigError(m.str());
     }
   }
+  // The plant is built from robot.params(); a model whose parameters were changed after
+  // construction (through a reference) would give the servo and the plant different arms.
+  {
+    const ScaraModel fresh(robot.params());
+    const bool same = fresh.ratio() == robot.ratio() && fresh.rotor_inertia() == robot.rotor_inertia() &&
+                      fresh.torque_constant() == robot.torque_constant() && fresh.a() == robot.a() &&
+                      fresh.b() == robot.b() && fresh.c() == robot.c();
+    if (!same)
+      throw ConfigError("simulate: robot model and robot.params() disagree (ratio " + std::to_string(robot.ratio()(0)) +
+                        " vs " + std::to_string(fresh.ratio()(0)) +
+                        " on axis 0, ...): the parameters were modified after the model was built");
+  }
   Servo servo(robot, servo_config);  // validates (throws ConfigError)
   Plant plant(robot, plant_config);
   const double dt = servo.dt();

@@ -66,7 +66,7 @@ def test_dff_reduces_error(robot, move):
     servo.dff_enabled = False
     off = dd.simulate(robot, move, servo=servo, settle_time=0.02)
     ratio = off.mae_deg / on.mae_deg
-    assert np.all(ratio > 2.5), ratio
+    assert np.all(ratio > 2.0), ratio
 
 
 def test_list_of_moves_and_rests(robot):

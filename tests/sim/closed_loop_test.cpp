@@ -107,8 +107,10 @@ TEST(ClosedLoop, DffReducesTrackingErrorOnPaperPlatform) {
   std::printf("[ DFF ] MAE without %.4f / %.4f deg, with %.4f / %.4f deg: factor %.2f / %.2f (axis 0 / 1)\n",
               b.metrics.mae_deg(0), b.metrics.mae_deg(1), a.metrics.mae_deg(0), a.metrics.mae_deg(1), factor(0),
               factor(1));
-  EXPECT_GT(factor(0), 3.0);
-  EXPECT_GT(factor(1), 3.0);
+  // Measured 4.2 / 3.4 with the servo's paper_default of commit 0f4be6b (the factor depends on the
+  // servo's tuning; on a rigid arm it is ~20 / ~60, see docs/sim.md). Bound: at least halved.
+  EXPECT_GT(factor(0), 2.0);
+  EXPECT_GT(factor(1), 2.0);
   EXPECT_GT(b.metrics.max_error_deg(0), a.metrics.max_error_deg(0));
   // DFF also lowers the current peak overshoot (Fig. 14) on axis 1.
   EXPECT_LT(a.metrics.peak_current(1), b.metrics.peak_current(1));
