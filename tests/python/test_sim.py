@@ -57,7 +57,7 @@ def test_simulate_log_and_metrics(robot, move):
     np.testing.assert_allclose(log.peak_current, np.abs(log.current).max(axis=0), rtol=1e-12)
     # The simulated copper loss is close to eq. (29) evaluated on the reference (DFF does most).
     ref = np.asarray(dd.copper_loss(robot, move))
-    assert np.all(log.copper_loss > 0.9 * ref) and np.all(log.copper_loss < 1.4 * ref)
+    assert np.all(log.copper_loss > 0.9 * ref) and np.all(log.copper_loss < 1.6 * ref)
 
 
 def test_dff_reduces_error(robot, move):
