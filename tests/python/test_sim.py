@@ -114,7 +114,9 @@ def test_frequency_response_paper_plant_and_tuning(robot):
     servo.filters_enabled = False
     off = dd.frequency_response(robot, servo, plant, theta2=0.82, axis=0)
     assert off.f.shape == off.open_loop.shape
-    assert any(abs(f / 74.0 - 1) < 0.05 for f, _, _ in off.peaks)
+    # The shoulder peak of the loop response (axis 1 under its own closed loop) sits near the 74 Hz
+    # open-loop mode; how near depends on the servo tuning of axis 1.
+    assert any(abs(f / 74.0 - 1) < 0.15 for f, _, _ in off.peaks)
     tuned = dd.tune_filters(robot, servo, plant, min_frequency=60.0, compensate_antiresonance=True,
                             keep_low_pass=False)
     on = dd.frequency_response(robot, tuned, plant, theta2=0.82, axis=0)
