@@ -191,3 +191,15 @@ def test_copper_loss_against_scipy_quad(robot: "dd.Robot") -> None:
     seq = dd.TrajectorySequence()
     seq.add_move(traj).add_rest(0.1)
     np.testing.assert_allclose(dd.copper_loss(robot, seq), ref, rtol=1e-9)
+
+
+def test_params_is_a_copy(robot: "dd.Robot") -> None:
+    """Editing robot.params must not change the validated model behind its precomputed coefficients."""
+    before = robot.motor_torque([0.1, 0.5], [1.0, 1.0], [5.0, 5.0])
+    p = robot.params
+    p.payload = dd.LumpedBody(9.0, 0.0)
+    robot.params.payload = dd.LumpedBody(9.0, 0.0)
+    assert robot.params.payload.mass == 1.55
+    np.testing.assert_array_equal(robot.motor_torque([0.1, 0.5], [1.0, 1.0], [5.0, 5.0]), before)
+    heavier = dd.Robot(p)
+    assert heavier.motor_torque([0.1, 0.5], [1.0, 1.0], [5.0, 5.0])[0] > before[0]
