@@ -363,11 +363,15 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("electrical_offset", &AxisServoConfig::electrical_offset, "θe at motor angle 0 [rad]")
       .def_readwrite("encoder_counts_per_rev", &AxisServoConfig::encoder_counts_per_rev, "motor side")
       .def_readwrite("encoder_max_jump", &AxisServoConfig::encoder_max_jump, "[counts/tick], 0 = derived")
+      .def_readwrite("encoder_count_modulus", &AxisServoConfig::encoder_count_modulus,
+                     "the counter wraps modulo this [counts]; 0 = absolute counts (no wrap)")
       .def_readwrite("following_error_limit", &AxisServoConfig::following_error_limit, "[rad]")
       .def_readwrite("velocity_limit", &AxisServoConfig::velocity_limit, "link side [rad/s]")
       .def_readwrite("overcurrent_limit", &AxisServoConfig::overcurrent_limit, "[A]")
       .def_readwrite("continuous_current", &AxisServoConfig::continuous_current, "i²t rating [A]")
       .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]")
+      .def_readwrite("i2t_reset_level", &AxisServoConfig::i2t_reset_level,
+                     "reset() clears a latched I2t fault only below this fraction of the trip level [-]")
       .def("__repr__", [](const AxisServoConfig& a) {
         std::ostringstream o;
         o.precision(6);
@@ -438,16 +442,21 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readonly("current_d_measured", &ServoOutput::current_d_measured, "[A]")
       .def_readonly("electrical_angle", &ServoOutput::electrical_angle, "[rad]")
       .def_readonly("velocity_gain_scale", &ServoOutput::velocity_gain_scale, "J(θ2)/J_ref applied to Kvp, Kvi")
+      .def_readonly("velocity_integral", &ServoOutput::velocity_integral, "velocity-PI integrator [A]")
       .def_readonly("faults", &ServoOutput::faults, "OR of ServoFault bits")
       .def_property_readonly("fault_names", [](const ServoOutput& o) { return fault_names(o.faults); })
       .def_readonly("axis_faults", &ServoOutput::axis_faults)
-      .def_readonly("saturated", &ServoOutput::saturated)
+      .def_readonly("saturated", &ServoOutput::saturated, "a clamp was active (False in the safe state)")
+      .def_readonly("pwm_enabled", &ServoOutput::pwm_enabled,
+                    "gate enable: False (any latched fault) = all gates off, open-circuit windings; zero voltage "
+                    "with the gates on would short a spinning motor")
       .def_readonly("posture", &ServoOutput::posture, "θ2 [rad]")
       .def("__repr__", [](const ServoOutput& o) {
         std::ostringstream s2;
         s2.precision(6);
         s2 << "ServoOutput(voltage_q=[" << o.voltage_q(0) << ", " << o.voltage_q(1) << "], current_ref=["
-           << o.current_ref(0) << ", " << o.current_ref(1) << "], faults=0x" << std::hex << o.faults << ")";
+           << o.current_ref(0) << ", " << o.current_ref(1) << "], pwm_enabled=" << (o.pwm_enabled ? "True" : "False")
+           << ", faults=0x" << std::hex << o.faults << ")";
         return s2.str();
       });
 
@@ -483,7 +492,11 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
           py::arg("phase_currents") = py::none(),
           "One tick: setpoint (rad, rad/s, rad/s²), motor encoder counts, q-axis currents [A], bus [V].")
       .def("reset", [](Servo& s, const Array& q) { s.reset(pair(q, "q_link")); }, py::arg("q_link"),
-           "Clears integrators, filters, i²t and latched faults; q_link [rad].")
+           "Clears integrators, filters and latched faults (a latched I2t fault only once the i²t level is below "
+           "i2t_reset_level; the i²t estimate itself is kept). q_link [rad]: the expected position, checked "
+           "against the next encoder reading (EncoderFault if further than the jump limit); NaN = unknown.")
+      .def_property_readonly("i2t_level", &Servo::i2t_level, "i²t energy / trip level per axis [-]")
+      .def("encoder_jump_limit", &Servo::encoder_jump_limit, py::arg("axis"), "per-tick jump limit in use [counts]")
       .def_property_readonly("dt", &Servo::dt, "[s]")
       .def_property_readonly("outer_dt", &Servo::outer_dt, "[s]")
       .def_property_readonly("config", &Servo::config)

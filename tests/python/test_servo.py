@@ -193,3 +193,32 @@ def test_fitted_polynomial_schedule_matches_numpy_polyfit():
     np.testing.assert_allclose(s.coefficients[0, 3:], 0.0, atol=1e-9)
     t = np.linspace(-2.5, 2.5, 50)
     np.testing.assert_allclose(s.evaluate_array(t)[:, 0], np.polynomial.polynomial.polyval(t, ref), rtol=1e-10)
+
+
+def test_safe_state_gates_off_and_i2t_survives_reset():
+    """pwm_enabled is False in the safe state; reset() does not give back a fresh i²t budget."""
+    robot = dd.Robot.paper_ddscara()
+    cfg = dd.ServoConfig.paper_default(robot)
+    cfg.dff_enabled = False
+    assert cfg.axes[0].encoder_count_modulus == 0 and cfg.axes[0].i2t_reset_level == pytest.approx(0.5)
+    servo = dd.Servo(robot, cfg)
+    cur = [0.0, 0.0]
+    out = None
+    for _ in range(30000):  # blocked rotor, 0.05 rad error: 30 A until i²t trips (~1.01 s)
+        out = servo.step([0.05, 0.0], [0, 0], [0, 0], [0, 0], cur)
+        cur = list(out.current_ref) if out.pwm_enabled else [0.0, 0.0]
+        if out.faults:
+            break
+    assert out.fault_names == ["I2t"] and not out.pwm_enabled and not out.saturated
+    assert 1.0 <= servo.i2t_level[0] < 1.001
+    servo.reset([0.0, 0.0])
+    out = servo.step([0.05, 0.0], [0, 0], [0, 0], [0, 0], [0.0, 0.0])
+    assert out.fault_names == ["I2t"]  # still latched: level ~1 > 0.5
+    np.testing.assert_array_equal(out.voltage_q, [0.0, 0.0])
+    # 1.5 s at zero current cools it by Ic²/E_max = 1/3 per second: below 0.5, reset clears it.
+    for _ in range(30002):
+        servo.step([0.0, 0.0], [0, 0], [0, 0], [0, 0], [0.0, 0.0])
+    assert servo.i2t_level[0] < 0.5
+    servo.reset([0.0, 0.0])
+    out = servo.step([0.0, 0.0], [0, 0], [0, 0], [0, 0], [0.0, 0.0])
+    assert out.faults == 0 and out.pwm_enabled

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <random>
 #include <string>
 
 namespace ddscara {
@@ -393,12 +394,9 @@ TEST(Servo, VelocityGainSchedulingScalesWithAxisInertia) {
     a.reset(JointVec<>(0.0, q1));
     b.reset(JointVec<>(0.0, q1));
     const ServoOutput oa = a.step(in), ob = b.step(in);
-    // Independent inertias: axis 0 sees M11 + J0, axis 1 sees M22 - M12^2 / (M11 + J0) + J1 (N = 1).
-    const auto J = [&](int axis, double t) {
-      const JointMat<> M = mass_matrix(m, JointVec<>(0.0, t));
-      const double J0 = m.rotor_inertia()(0), J1 = m.rotor_inertia()(1);
-      return axis == 0 ? M(0, 0) + J0 : M(1, 1) - M(0, 1) * M(0, 1) / (M(0, 0) + J0) + J1;
-    };
+    // The documented convention: other axis locked, J_i = A_ii of the reflected mass matrix
+    // (M_ii + J_i N_i²); for the paper's arm axis 1's is M22 + J1, constant, so its scale is 1.
+    const auto J = [&](int axis, double t) { return reflected_mass_matrix<double>(m, JointVec<>(0.0, t))(axis, axis); };
     for (int ax = 0; ax < 2; ++ax) {
       const double ratio = J(ax, q1) / J(ax, 0.82030474843733492);
       EXPECT_NEAR(ob.velocity_gain_scale(ax), ratio, 1e-12) << th2;
@@ -408,7 +406,23 @@ TEST(Servo, VelocityGainSchedulingScalesWithAxisInertia) {
   }
 }
 
+TEST(Servo, PaperDefaultVelocityGainsUseLockedAxisInertia) {
+  // Design rule Kvp = A_ii(47°) ωv / (N Kt), Kvi = Kvp ωv / 8, ωv = 2π·40 Hz, A = reflected_mass_matrix.
+  const ScaraModel m = paper_model();
+  const ServoConfig c = ServoConfig::paper_default(m);
+  const JointMat<> A = reflected_mass_matrix<double>(m, JointVec<>(0.0, 47.0 * kPi / 180.0));
+  const double wv = 2 * kPi * 40.0;
+  for (int i = 0; i < 2; ++i) {
+    const auto& a = c.axes[static_cast<std::size_t>(i)];
+    const double kvp = A(i, i) * wv / (m.ratio()(i) * m.torque_constant()(i));
+    EXPECT_NEAR(a.velocity_gain, kvp, 1e-12 * kvp) << i;
+    EXPECT_NEAR(a.velocity_integral_gain, kvp * wv / 8.0, 1e-9 * kvp * wv) << i;
+  }
+}
+
 TEST(Servo, AntiWindupLeavesSaturationPromptly) {
+  // Recovery from a deep saturation. (The P term alone, ~150 A, saturates here, so this test does not
+  // guard the conditional integration; VelocityIntegratorHoldsWhileSaturatedBySmallError does.)
   // Blocked rotor, +0.05 rad error for 0.5 s: the velocity PI saturates at +30 A. A wound-up
   // integrator would hold ~ Kvi · Kpp · 0.05 · 0.5 s ≈ 2300 A; with clamping and conditional
   // integration, reversing the error to −0.05 rad brings i_ref below zero within ~1 ms (the
@@ -442,6 +456,128 @@ TEST(Servo, AntiWindupLeavesSaturationPromptly) {
   std::printf("anti-windup: i_ref leaves +30 A and crosses 0 %d ticks after the error reverses\n", ticks_to_negative);
   EXPECT_GT(ticks_to_negative, 0);
   EXPECT_LE(ticks_to_negative, 20);  // 1 ms
+}
+
+TEST(Servo, VelocityIntegratorHoldsWhileSaturatedBySmallError) {
+  // Blocked rotor; the position error is chosen so that the velocity P term is only 10 A, a third of
+  // the 30 A limit, so only the integrator can take i_pi to the limit. Conditional integration must
+  // freeze it at ~30 − 10 = 20 A (within one increment) for as long as the output stays saturated;
+  // without it the integrator would run on to its own clamp, 30 A. Reversing the error (P = −10 A)
+  // then gives i_pi ≈ 20 − 10 = 10 A at once (a wound-up 30 A integrator: 20 A).
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_enabled = false;
+  c.velocity_ff_enabled = false;
+  c.filters_enabled = false;  // i_ref = clamp(i_pi): no filter transient in the recovery figure
+  for (auto& a : c.axes) a.i2t_time = 100.0;  // keep i²t out of the way
+  Servo s(m, c);
+  const double P = 10.0, lim = 30.0;
+  JointVec<> e_q, inc;
+  for (int i = 0; i < 2; ++i) {
+    const auto& a = c.axes[static_cast<std::size_t>(i)];
+    ASSERT_NEAR(a.current_limit, lim, 1e-12);
+    e_q(i) = P / (a.velocity_gain * a.position_gain);                       // v_cmd = Kpp e_q, P = Kvp v_cmd
+    inc(i) = a.velocity_integral_gain * a.position_gain * e_q(i) * s.outer_dt();  // one integration step [A]
+  }
+  ServoInput in;
+  in.setpoint.q = e_q;
+  ServoOutput out;
+  // k_sat: first tick with P + I >= 30 A (rounding aside); the held value is taken one tick later
+  // (allowing for a last increment at the boundary) and must not move afterwards.
+  int k_sat[2] = {-1, -1};
+  JointVec<> I_sat = JointVec<>::Zero(), max_dev = JointVec<>::Zero();
+  const int n = static_cast<int>(0.4 / s.dt());
+  for (int k = 0; k < n; ++k) {
+    out = s.step(in);
+    in.current_q = out.current_ref;  // ideal current loop, rotor blocked (counts stay 0)
+    ASSERT_EQ(out.faults, 0u);
+    for (int i = 0; i < 2; ++i) {
+      if (k_sat[i] < 0) {
+        if (out.velocity_integral(i) + P >= lim - 1e-9) k_sat[i] = k;
+      } else if (k == k_sat[i] + 1) {
+        I_sat(i) = out.velocity_integral(i);
+      } else if (k > k_sat[i] + 1) {
+        max_dev(i) = std::max(max_dev(i), std::abs(out.velocity_integral(i) - I_sat(i)));
+      }
+    }
+  }
+  for (int i = 0; i < 2; ++i) {
+    std::printf("anti-windup, axis %d: P = 10 A, i_pi reaches 30 A after %.1f ms, integrator frozen at %.4f A "
+                "(max drift %.2e A over the next %.0f ms)\n",
+                i, k_sat[i] * s.dt() * 1e3, I_sat(i), max_dev(i), (n - k_sat[i]) * s.dt() * 1e3);
+    ASSERT_GE(k_sat[i], 0) << i;
+    EXPECT_LT(k_sat[i] * s.dt(), 0.1) << i;  // 20 A at Kvi Kpp e_q = ωv/8 · 10 A = 314 A/s: ~64 ms
+    EXPECT_GE(I_sat(i), lim - P - 1e-9) << i;
+    EXPECT_LE(I_sat(i), lim - P + 2 * inc(i) + 1e-9) << i;
+    EXPECT_LE(max_dev(i), 1e-12) << i;  // holds while saturated
+    EXPECT_NEAR(out.current_ref(i), lim, 1e-9) << i;
+  }
+  EXPECT_TRUE(out.saturated);
+  in.setpoint.q = -e_q;
+  for (int k = 0; k < 40; ++k) {  // 2 ms: the integrator moves by 0.6 A
+    out = s.step(in);
+    in.current_q = out.current_ref;
+  }
+  for (int i = 0; i < 2; ++i) {
+    std::printf("anti-windup, axis %d: 2 ms after the error reverses i_ref = %.2f A (frozen integrator: ~10 A; "
+                "wound up to 30 A: ~20 A)\n", i, out.current_ref(i));
+    EXPECT_LT(out.current_ref(i), 14.0) << i;
+    EXPECT_GT(out.current_ref(i), 6.0) << i;
+  }
+}
+
+TEST(Servo, VelocityIntegratorBacksOffWhenDffAloneSaturatesCurrentReference) {
+  // The DFF alone asks for ~60 A (a large reference acceleration on axis 0, which also loads
+  // axis 1 through M12), so i_ref = i_fb + I_FF is clamped at +30 A while i_pi itself (P = ±5 A)
+  // is not. Direction-aware back-off: with a positive velocity error the integrator must hold
+  // (one increment at most, on the first cycle); with a negative one it must integrate down at
+  // Kvi · Kpp · |e_q| as if unsaturated.
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.velocity_ff_enabled = false;
+  for (auto& a : c.axes) a.i2t_time = 100.0;
+  Servo s(m, c);
+  const double P = 5.0;
+  JointVec<> e_q, rate;
+  for (int i = 0; i < 2; ++i) {
+    const auto& a = c.axes[static_cast<std::size_t>(i)];
+    e_q(i) = P / (a.velocity_gain * a.position_gain);
+    rate(i) = a.velocity_integral_gain * a.position_gain * e_q(i);  // [A/s] when integrating
+  }
+  ServoInput in;
+  in.setpoint.q = e_q;
+  const JointMat<> A = reflected_mass_matrix<double>(m, e_q);
+  in.setpoint.a = JointVec<>(60.0 * m.torque_constant()(0) / A(0, 0), 0.0);  // I_FF(0) ≈ 60 A (+ friction 0 at v = 0)
+  ServoOutput out;
+  JointVec<> I_max = JointVec<>::Constant(-1e9);
+  for (int k = 0; k < static_cast<int>(0.2 / s.dt()); ++k) {
+    out = s.step(in);
+    in.current_q = out.current_ref;
+    ASSERT_EQ(out.faults, 0u);
+    I_max = I_max.cwiseMax(out.velocity_integral);
+  }
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_GT(out.current_ff(i), 30.0 + 2 * P + 10.0) << i;  // the DFF alone saturates
+    EXPECT_NEAR(out.current_ref(i), 30.0, 1e-9) << i;
+    EXPECT_LE(I_max(i), rate(i) * s.outer_dt() + 1e-12) << i;  // held (without back-off: +31 A after 0.2 s)
+  }
+  EXPECT_TRUE(out.saturated);
+  const JointVec<> I0 = out.velocity_integral;
+  in.setpoint.q = -e_q;
+  const int n2 = static_cast<int>(0.1 / s.dt());
+  bool always_sat = true;
+  for (int k = 0; k < n2; ++k) {
+    out = s.step(in);
+    in.current_q = out.current_ref;
+    always_sat = always_sat && out.saturated;
+  }
+  EXPECT_TRUE(always_sat);  // still clamped at +30 A: I_FF − 5 A + I > 30 A throughout
+  for (int i = 0; i < 2; ++i) {
+    const double expect = I0(i) - rate(i) * n2 * s.dt();
+    std::printf("DFF-saturated back-off, axis %d: integrator %.3f -> %.3f A in 0.1 s (expected %.3f A)\n", i, I0(i),
+                out.velocity_integral(i), expect);
+    EXPECT_NEAR(out.velocity_integral(i), expect, 2 * rate(i) * s.outer_dt()) << i;
+  }
 }
 
 // ---- protections
@@ -610,6 +746,321 @@ TEST(Servo, BusVoltageAndOverVelocityTrip) {
     EXPECT_TRUE(has_fault(out.faults, ServoFault::OverVelocity));
     expect_safe(out);
   }
+}
+
+TEST(Servo, I2tEstimateSurvivesResetAndLatchesUntilCooled) {
+  // i²t law: dE/dt = i² − Ic² (E >= 0), trip at E_max = (Ilim² − Ic²) · i2t_time. With 30 A / 15 A / 1 s:
+  // at zero current the level (E / E_max) falls by Ic² / E_max = 1/3 per second, so from the trip
+  // (level 1) it is below the 50 % reset level after 1.5 s, and from 50 % a new saturation at 30 A
+  // re-trips after 0.5 s. reset() must not give back a fresh 1 s at 30 A.
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_enabled = false;
+  const auto& a0 = c.axes[0];
+  const double E_max = (a0.current_limit * a0.current_limit - a0.continuous_current * a0.continuous_current) * a0.i2t_time;
+  const double cool_rate = a0.continuous_current * a0.continuous_current / E_max;  // level per second at i = 0
+  Servo s(m, c);
+  ServoInput in;
+  in.setpoint.q = JointVec<>(0.05, 0.0);  // blocked rotor: saturates axis 0 at +30 A
+  // The drive honours the gate flag: gates off, the current is zero.
+  const auto drive = [&](const ServoOutput& o) { in.current_q = o.pwm_enabled ? o.current_ref : JointVec<>::Zero(); };
+  ServoOutput out;
+  int k = 0;
+  for (; k < 60000; ++k) {
+    out = s.step(in);
+    drive(out);
+    if (out.faults != 0u) break;
+  }
+  ASSERT_EQ(out.faults, static_cast<std::uint32_t>(ServoFault::I2t));
+  const double level_trip = s.i2t_level()(0);
+  EXPECT_GE(level_trip, 1.0);
+  EXPECT_LT(level_trip, 1.0 + 1e-3);
+  // Reset right after the trip: refused (still latched), the safe state continues.
+  s.reset(JointVec<>::Zero());
+  EXPECT_EQ(s.faults(), static_cast<std::uint32_t>(ServoFault::I2t));
+  out = s.step(in);
+  drive(out);
+  EXPECT_TRUE(has_fault(out.faults, ServoFault::I2t));
+  EXPECT_TRUE(has_fault(out.axis_faults[0], ServoFault::I2t));
+  EXPECT_FALSE(out.pwm_enabled);
+  expect_safe(out);
+  // Cooling at zero current, 0.6 s: level_trip − 0.2; a reset there is still refused.
+  int ticks = 1;
+  for (; ticks < static_cast<int>(0.6 / s.dt()); ++ticks) {
+    out = s.step(in);
+    drive(out);
+  }
+  EXPECT_NEAR(s.i2t_level()(0), level_trip - cool_rate * ticks * s.dt(), 1e-9);
+  s.reset(JointVec<>::Zero());
+  EXPECT_TRUE(has_fault(s.step(in).faults, ServoFault::I2t));
+  ++ticks;
+  // Until below 50 %: the fault clears on reset, at the time the law predicts.
+  while (s.i2t_level()(0) >= c.axes[0].i2t_reset_level && ticks < 100000) {
+    out = s.step(in);
+    drive(out);
+    ++ticks;
+  }
+  const double t_cool = ticks * s.dt();
+  std::printf("i2t: trip level %.5f, cooled below 50 %% %.4f s later (law: %.4f s)\n", level_trip, t_cool,
+              (level_trip - 0.5) / cool_rate);
+  EXPECT_NEAR(t_cool, (level_trip - 0.5) / cool_rate, 2 * s.dt());
+  const double level_reset = s.i2t_level()(0);
+  s.reset(JointVec<>::Zero());
+  EXPECT_EQ(s.faults(), 0u);
+  // Saturated again: the trip comes after (1 − level) · 1 s, not a fresh 1 s.
+  double t_retrip = -1.0;
+  for (int j = 0; j < 40000; ++j) {
+    out = s.step(in);
+    drive(out);
+    if (out.faults != 0u) {
+      t_retrip = (j + 1) * s.dt();
+      break;
+    }
+  }
+  std::printf("i2t: re-trip %.4f s after the reset at level %.4f (from cold: ~1.01 s)\n", t_retrip, level_reset);
+  EXPECT_EQ(out.faults, static_cast<std::uint32_t>(ServoFault::I2t));
+  EXPECT_GT(t_retrip, (1.0 - level_reset) * a0.i2t_time);
+  EXPECT_LT(t_retrip, (1.0 - level_reset) * a0.i2t_time + 0.03);  // + the filter bank's start-up dip
+}
+
+TEST(Servo, ResetClearsOtherFaultsButKeepsAHotI2tLatched) {
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_enabled = false;
+  Servo s(m, c);
+  ServoInput in;
+  in.setpoint.q = JointVec<>(0.05, 0.0);
+  ServoOutput out;
+  for (int k = 0; k < 60000 && out.faults == 0u; ++k) {
+    out = s.step(in);
+    in.current_q = out.pwm_enabled ? out.current_ref : JointVec<>::Zero();
+  }
+  ASSERT_TRUE(has_fault(out.faults, ServoFault::I2t));
+  in.encoder_ok[1] = false;  // a second fault on the other axis
+  out = s.step(in);
+  EXPECT_TRUE(has_fault(out.faults, ServoFault::EncoderFault));
+  in.encoder_ok[1] = true;
+  s.reset(JointVec<>::Zero());
+  EXPECT_EQ(s.faults(), static_cast<std::uint32_t>(ServoFault::I2t));
+  out = s.step(in);
+  EXPECT_EQ(out.axis_faults[0], static_cast<std::uint32_t>(ServoFault::I2t));
+  EXPECT_EQ(out.axis_faults[1], 0u);
+}
+
+TEST(Servo, SafeStateSwitchesGatesOffAndOpenWindingsCarryNoCurrent) {
+  // Axis 0 spins at 15 rad/s (a flywheel: speed imposed) under the servo; then the axis-1 encoder
+  // reports an error. The servo must request gates off. The plant here models both readings of the
+  // output: gates honoured (open circuit: the current decays against the bus through the diodes,
+  // then stays 0 since |Ke ω| = 30 V < Vdc/√3 = 179 V), and the gates wrongly left on at u = 0
+  // (short circuit: i → −Ke ω / R = −2 · 15 / 0.69 = −43.5 A, above the 37.5 A over-current trip).
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  Servo s(m, c);
+  const JointParams& jp = m.params().joints[0];
+  const double w = 15.0, vdc = 310.0, u_bus = vdc / std::sqrt(3.0);
+  const double a = std::exp(-jp.resistance * s.dt() / jp.inductance);
+  const auto rl = [&](double i, double u) {  // exact R-L-EMF step over one tick, ω constant
+    return a * i + (1 - a) * (u - jp.torque_constant * w) / jp.resistance;
+  };
+  ServoInput in;
+  in.bus_voltage = vdc;
+  double i_open = 0.0, i_short = 0.0;
+  s.reset(JointVec<>::Zero());
+  ServoOutput out;
+  for (int k = 0; k < 2000; ++k) {
+    const double q = w * k * s.dt();
+    in.setpoint.q = JointVec<>(q, 0.0);
+    in.setpoint.v = JointVec<>(w, 0.0);
+    in.encoder_counts[0] = counts(m, c, 0, q);
+    in.current_q(0) = i_open;
+    if (k == 1000) in.encoder_ok[1] = false;
+    out = s.step(in);
+    if (k < 1000) {
+      ASSERT_EQ(out.faults, 0u) << k;
+      ASSERT_TRUE(out.pwm_enabled) << k;
+      i_open = i_short = rl(i_open, out.voltage_q(0));
+      continue;
+    }
+    ASSERT_TRUE(has_fault(out.faults, ServoFault::EncoderFault));
+    ASSERT_FALSE(out.pwm_enabled) << k;
+    ASSERT_EQ(out.voltage_q(0), 0.0);
+    ASSERT_FALSE(out.saturated);
+    // Gates off: free-wheeling diodes clamp the terminal voltage to −sign(i) Vdc/√3 until i = 0.
+    if (i_open != 0.0) {
+      const double nxt = rl(i_open, i_open > 0 ? -u_bus : u_bus);
+      i_open = (nxt > 0) != (i_open > 0) ? 0.0 : nxt;
+    }
+    i_short = rl(i_short, out.voltage_q(0));  // gates on, zero voltage
+  }
+  std::printf("safe state at 15 rad/s after 50 ms: open windings %.3g A, shorted windings %.2f A (-Ke w / R = %.2f A)\n",
+              i_open, i_short, -jp.torque_constant * w / jp.resistance);
+  EXPECT_EQ(i_open, 0.0);
+  EXPECT_NEAR(i_short, -jp.torque_constant * w / jp.resistance, 0.01 * 43.5);
+  EXPECT_GT(std::abs(i_short), c.axes[0].overcurrent_limit);
+}
+
+TEST(Servo, SaturatedIsFalseInTheSafeState) {
+  const ScaraModel m = paper_model();
+  Servo s(m, ServoConfig::paper_default(m));
+  ServoInput in;
+  in.setpoint.q = JointVec<>(0.1, -0.1);  // large error: everything clamps
+  ServoOutput out;
+  for (int k = 0; k < 100; ++k) out = s.step(in);
+  ASSERT_EQ(out.faults, 0u);
+  ASSERT_TRUE(out.saturated);
+  ASSERT_TRUE(out.pwm_enabled);
+  in.current_q = JointVec<>(40.0, 0.0);  // over-current
+  for (int k = 0; k < 3; ++k) {
+    out = s.step(in);
+    EXPECT_TRUE(has_fault(out.faults, ServoFault::OverCurrent));
+    EXPECT_FALSE(out.saturated) << k;
+    EXPECT_FALSE(out.pwm_enabled) << k;
+    EXPECT_EQ(out.velocity_integral, JointVec<>::Zero());
+    expect_safe(out);
+  }
+}
+
+TEST(Servo, ResetPositionIsCheckedAgainstTheFirstReading) {
+  const ScaraModel m = paper_model();
+  const ServoConfig c = ServoConfig::paper_default(m);
+  Servo s(m, c);
+  const double jump_rad = s.counts_to_link(1, s.encoder_jump_limit(1));  // ~4 mrad per tick
+  ServoInput in;
+  const JointVec<> q(1.0, 0.5);
+  for (int i = 0; i < 2; ++i) in.encoder_counts[static_cast<std::size_t>(i)] = counts(m, c, i, q(i));
+  in.setpoint.q = JointVec<>(s.counts_to_link(0, in.encoder_counts[0]), s.counts_to_link(1, in.encoder_counts[1]));
+  // Consistent: no fault; the position is the encoder's, not q_link.
+  s.reset(q + JointVec<>(0.0, 0.5 * jump_rad));
+  ServoOutput out = s.step(in);
+  EXPECT_EQ(out.faults, 0u);
+  EXPECT_EQ(out.position(1), s.counts_to_link(1, in.encoder_counts[1]));
+  EXPECT_EQ(out.velocity_estimate, JointVec<>::Zero());
+  // A first reading further from q_link than the jump limit is an encoder fault, not a silent re-alignment.
+  s.reset(q + JointVec<>(0.0, 2.0 * jump_rad));
+  out = s.step(in);
+  EXPECT_TRUE(has_fault(out.axis_faults[1], ServoFault::EncoderFault));
+  EXPECT_FALSE(has_fault(out.axis_faults[0], ServoFault::EncoderFault));
+  expect_safe(out);
+  // Unknown position (NaN): the first reading is taken unchecked.
+  s.reset(JointVec<>::Constant(std::nan("")));
+  in.encoder_counts = {123456789, -987654321};
+  in.setpoint.q = JointVec<>(s.counts_to_link(0, in.encoder_counts[0]), s.counts_to_link(1, in.encoder_counts[1]));
+  EXPECT_EQ(s.step(in).faults, 0u);
+  EXPECT_EQ(s.step(in).faults, 0u);
+}
+
+TEST(Servo, EncoderCountExtremesAreDefinedAndTrip) {
+  // Built with -fsanitize=undefined -fno-sanitize-recover, any signed overflow in the count arithmetic
+  // aborts this test. Readings further apart than the jump limit trip EncoderFault, including
+  // INT64_MIN -> INT64_MAX (a 64-bit modular difference would call that a 1-count step). The
+  // reference difference is computed exactly in 128 bits.
+  __extension__ typedef __int128 i128;
+  const ScaraModel m = paper_model();
+  const ServoConfig c = ServoConfig::paper_default(m);
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  const auto check_pair = [&](std::int64_t a, std::int64_t b) {
+    Servo s(m, c);
+    ServoInput in;
+    in.encoder_counts = {a, 0};
+    in.setpoint.q = JointVec<>(s.counts_to_link(0, a), 0.0);
+    ServoOutput out = s.step(in);  // unaligned start: the first reading is the position
+    EXPECT_EQ(out.faults, 0u) << a;
+    in.encoder_counts = {b, 0};
+    in.setpoint.q = JointVec<>(s.counts_to_link(0, b), 0.0);
+    out = s.step(in);
+    const i128 d = static_cast<i128>(b) - static_cast<i128>(a);
+    const bool jump = d > s.encoder_jump_limit(0) || d < -static_cast<i128>(s.encoder_jump_limit(0));
+    EXPECT_EQ(has_fault(out.axis_faults[0], ServoFault::EncoderFault), jump) << a << " -> " << b;
+    EXPECT_TRUE(out.voltage_q.allFinite() && out.position.allFinite() && out.velocity_estimate.allFinite());
+    s.step(in);
+  };
+  const std::int64_t cases[][2] = {{kMin, kMax}, {kMax, kMin}, {0, kMin},          {0, kMax},
+                                   {kMin, kMin + 1}, {kMax - 1, kMax}, {kMax, kMax - 5000}, {-1, kMax}};
+  for (const auto& p : cases) check_pair(p[0], p[1]);
+  std::mt19937_64 gen(test::seed());
+  for (int k = 0; k < test::sample_count(300); ++k) {
+    const auto a = static_cast<std::int64_t>(gen()), b = static_cast<std::int64_t>(gen());
+    const auto near = static_cast<std::int64_t>(static_cast<std::uint64_t>(a) + gen() % 9000 - 4500);  // wraps, no UB
+    check_pair(a, k % 3 == 0 ? near : b);
+  }
+  {  // Huge q_link: saturated expected count, no UB; extremes with a modulus and in phase-current mode.
+    Servo s(m, c);
+    s.reset(JointVec<>(1e300, -1e300));
+    ServoInput in;
+    in.encoder_counts = {kMax, kMin};
+    const ServoOutput out = s.step(in);
+    EXPECT_TRUE(has_fault(out.faults, ServoFault::EncoderFault));
+    EXPECT_TRUE(out.position.allFinite());
+    EXPECT_EQ(s.link_to_counts(0, 1e300), Servo::kMaxCount);
+    EXPECT_EQ(s.link_to_counts(0, -std::numeric_limits<double>::infinity()), -Servo::kMaxCount);
+    EXPECT_EQ(s.link_to_counts(0, std::nan("")), 0);
+  }
+  {
+    ServoConfig w = c;
+    w.current_input = CurrentInput::PhaseCurrents;
+    for (auto& a : w.axes) a.encoder_count_modulus = std::int64_t{1} << 32;
+    Servo s(m, w);
+    ServoInput in;
+    in.encoder_counts = {kMin, kMax};
+    in.setpoint.q = JointVec<>(s.counts_to_link(0, 0), s.counts_to_link(1, (std::int64_t{1} << 32) - 1));
+    EXPECT_EQ(s.step(in).faults, 0u);
+    in.encoder_counts = {kMax, kMin};  // kMin ≡ 0, kMax ≡ 2^32 − 1 (mod 2^32): a 1-count step on each axis
+    const ServoOutput out = s.step(in);
+    EXPECT_EQ(out.faults & static_cast<std::uint32_t>(ServoFault::EncoderFault), 0u);
+    EXPECT_NEAR(out.position(0), s.counts_to_link(0, -1), 1e-12);
+    EXPECT_NEAR(out.position(1), s.counts_to_link(1, std::int64_t{1} << 32), 1e-12);
+  }
+}
+
+TEST(Servo, WrappingEncoderCounterIsUnwrapped) {
+  // Axis 0: a counter modulo 2^24 with 2^23 counts/rev (wraps every 4π rad of link angle), moving at
+  // 10 rad/s through several wraps, negative start. Axis 1: a signed 32-bit counter (modulus 2^32, values
+  // in [−2^31, 2^31)) crossing +2^31 → −2^31 at 2 rad/s. The servo's position must be the unwrapped angle.
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.axes[0].encoder_count_modulus = std::int64_t{1} << 24;
+  c.axes[1].encoder_count_modulus = std::int64_t{1} << 32;
+  Servo s(m, c);
+  const double step0 = 2 * kPi / 8388608.0;
+  const double q1_start = s.counts_to_link(1, (std::int64_t{1} << 31) - 100000);
+  const auto q_true = [&](double t) { return JointVec<>(-1.0 + 10.0 * t, q1_start + 2.0 * t); };
+  const auto raw = [&](const JointVec<>& q) {
+    const std::int64_t n0 = counts(m, c, 0, q(0)), n1 = counts(m, c, 1, q(1));
+    std::int64_t r0 = n0 % (std::int64_t{1} << 24);
+    if (r0 < 0) r0 += std::int64_t{1} << 24;
+    const auto r1 = static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(n1)));
+    return std::array<std::int64_t, 2>{r0, r1};
+  };
+  s.reset(q_true(0.0));  // q_link selects the turn
+  ServoInput in;
+  double max_err = 0.0, max_verr = 0.0;
+  bool wrapped1 = false;
+  const int n = static_cast<int>(1.5 / s.dt());
+  for (int k = 0; k < n; ++k) {
+    const double t = k * s.dt();
+    in.setpoint.q = q_true(t);
+    in.setpoint.v = JointVec<>(10.0, 2.0);
+    in.encoder_counts = raw(in.setpoint.q);
+    wrapped1 = wrapped1 || in.encoder_counts[1] < 0;
+    const ServoOutput out = s.step(in);
+    ASSERT_EQ(out.faults, 0u) << k;
+    max_err = std::max(max_err, (out.position - in.setpoint.q).cwiseAbs().maxCoeff());
+    if (k > 0) max_verr = std::max(max_verr, std::abs(out.velocity_estimate(0) - 10.0));
+  }
+  std::printf("wrapping counters: max |q - q_true| %.3g rad (1 count = %.3g rad), max velocity error %.3g rad/s\n",
+              max_err, step0, max_verr);
+  EXPECT_TRUE(wrapped1);
+  EXPECT_LE(max_err, 1.01 * step0);
+  EXPECT_LE(max_verr, 1.01 * step0 / s.dt());  // one count over one tick
+  // A q_link one wrap period away selects that turn (the reading alone cannot tell).
+  const JointVec<> q = q_true(0.2);
+  in.setpoint.q = q + JointVec<>(4 * kPi, 0.0);
+  in.encoder_counts = raw(q);
+  s.reset(in.setpoint.q);
+  const ServoOutput out = s.step(in);
+  EXPECT_EQ(out.faults, 0u);
+  EXPECT_NEAR(out.position(0), q(0) + 4 * kPi, 1.01 * step0);
 }
 
 TEST(Servo, RandomGarbageNeverGivesNaNOrExceedsLimits) {

@@ -21,14 +21,24 @@
 //! |u_q| <= sqrt((Vdc/√3)² − u_d²).
 //!
 //! Anti-windup (both PIs): the integrator is clamped to the output limit and does not integrate
-//! while the output is saturated in the direction of the error (conditional integration).
+//! while the output is saturated in the direction of the error (conditional integration). For the
+//! velocity PI "saturated" also means the final i_ref = i_fb + I_FF was clamped on the last outer cycle
+//! (e.g. by the DFF alone): the integrator then holds against the clamp and may still back off.
 //!
 //! Protections (latched until reset()): following error |q_ref − q| > limit; measured current
-//! |i| > overcurrent_limit; i²t: E += (i² − Ic²) dt (E ≥ 0) exceeding (Ilim² − Ic²) · i2t_time;
-//! link speed |v| > velocity_limit; any non-finite input; encoder fault (flagged invalid by the
-//! interface or an implausible count jump); bus voltage outside [bus_voltage_min, bus_voltage_max].
-//! While a fault is latched the output is the safe state: zero voltage, zero current reference,
-//! integrators and filters cleared. The output is never NaN.
+//! |i| > overcurrent_limit; i²t: E += (i² − Ic²) dt (E ≥ 0, so it cools at Ic² − i² per second)
+//! exceeding (Ilim² − Ic²) · i2t_time; link speed |v| > velocity_limit; any non-finite input;
+//! encoder fault (flagged invalid by the interface or an implausible count jump); bus voltage outside
+//! [bus_voltage_min, bus_voltage_max]. E is a thermal state: it runs every tick (also while faulted,
+//! on the measured current) and survives reset(); a latched I2t fault is cleared by reset() only once
+//! E has cooled below i2t_reset_level (50 %) of the trip level.
+//!
+//! Safe state (any latched fault): pwm_enabled = false — the power stage must switch ALL gates off,
+//! so the windings are open-circuit (current only through the free-wheeling diodes into the bus, see
+//! ServoOutput::pwm_enabled) — plus zero voltage, zero current reference, integrators and filters
+//! cleared. voltage_q = 0 with the gates ON is not a safe state on a spinning PM motor: it shorts the
+//! back-EMF, i_q → −Ke ω_motor / R (−43.5 A at 15 rad/s on axis 0 of paper_ddscara()), a braking
+//! torque above the peak rating. The output is never NaN.
 //!
 //! Real-time contract: step() is noexcept, allocation-free and takes/returns fixed-size structs.
 //! Configuration is validated in the constructor (throws ConfigError naming field, value, limit).
@@ -45,6 +55,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <sstream>
 #include <string>
 
@@ -68,14 +79,21 @@ struct AxisServoConfig {
   int pole_pairs{1};                      ///< p: electrical angle θe = p · θ_motor + offset (phase-current input)
   double electrical_offset{0.0};          ///< θe at motor angle 0 [rad] (phase-current input)
   // --- encoder
-  std::int64_t encoder_counts_per_rev{8388608};  ///< motor-side counts per revolution (23 bit)
-  std::int64_t encoder_max_jump{0};       ///< max |Δcounts| per tick, 0 = 4 × velocity_limit [counts]
+  std::int64_t encoder_counts_per_rev{8388608};  ///< motor-side counts per revolution (23 bit), <= 2^62
+  std::int64_t encoder_max_jump{0};       ///< max |Δcounts| per tick, 0 = 4 × velocity_limit [counts], <= 2^62
+  //! The interface's counter wraps modulo this many counts (e.g. 2^32 for a 32-bit counter, or
+  //! encoder_counts_per_rev for a single-turn absolute encoder) [counts]; 0 = the counts are absolute and
+  //! never wrap. With a modulus the servo differences successive readings modulo it (wrapped to ±modulus/2)
+  //! and accumulates its own int64 position; it must exceed 2 × the per-tick jump limit. In [4, 2^62] or 0.
+  std::int64_t encoder_count_modulus{0};
   // --- protections
   double following_error_limit{0.2};      ///< [rad]
   double velocity_limit{20.0};            ///< link-side speed trip [rad/s]
   double overcurrent_limit{37.5};         ///< measured-current trip [A]
   double continuous_current{15.0};        ///< i²t continuous rating Ic [A]
   double i2t_time{1.0};                   ///< time allowed at current_limit from cold [s]
+  //! reset() clears a latched I2t fault only when E has cooled below this fraction of the trip level [-]
+  double i2t_reset_level{0.5};
 };
 
 //! Which current measurement step() uses.
@@ -100,8 +118,9 @@ struct ServoConfig {
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
   CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
   //! Scale Kvp and Kvi of each axis by J(θ2) / J(velocity_gain_reference_theta2), the link-side
-  //! inertia the axis sees (other axis free), so the velocity-loop bandwidth stays constant over
-  //! postures (the seed changes its loop gains with posture, Section III-B). Off by default.
+  //! inertia the axis sees with the other axis locked, J_i = A_ii of reflected_mass_matrix
+  //! (M_ii + J_i N_i², eqs. 11-14), so the velocity-loop bandwidth stays constant over postures (the
+  //! seed changes its loop gains with posture, Section III-B). Off by default.
   bool velocity_gain_scheduling{false};
   double velocity_gain_reference_theta2{0.82030474843733492};  ///< θ2 the gains were designed at [rad] (47°)
 
@@ -111,7 +130,8 @@ struct ServoConfig {
 
   //! Gains for paper_ddscara() (or any model) by the design rule of docs/servo.md:
   //! current loop ωc = 2π·1 kHz (Kcp = L ωc, Kci = R ωc, pole-zero cancellation);
-  //! velocity loop ωv = 2π·40 Hz on the link-side inertia at θ2 = 47° (Kvp = J ωv / (N Kt),
+  //! velocity loop ωv = 2π·40 Hz on the link-side inertia at θ2 = 47°, other axis locked
+  //! (J = M_ii + J_i N_i², detail::axis_inertia; Kvp = J ωv / (N Kt),
   //! Kvi = Kvp ωv / 8, PI zero at 5 Hz); position loop Kpp = ωv / 4 (10 Hz). Filters: low-pass 1 kHz, and notch /
   //! Bi-Quads at the seed's resonances (272, 74, 20 Hz at θ2 = 47°, Fig. 13) scheduled on θ2 by
   //! f(θ2) = f(47°) · sqrt(J(47°) / J(θ2)) (assumption: stiffness constant, load inertia varies).
@@ -176,9 +196,18 @@ struct ServoOutput {
   JointVec<> current_d_measured{JointVec<>::Zero()}; ///< i_d from the Park transform [A] (0 for QAxis)
   JointVec<> electrical_angle{JointVec<>::Zero()};   ///< θe used by the Park transform [rad] (PhaseCurrents)
   JointVec<> velocity_gain_scale{JointVec<>::Ones()};  ///< J(θ2)/J_ref applied to Kvp, Kvi (1 when off)
+  JointVec<> velocity_integral{JointVec<>::Zero()};  ///< velocity-PI integrator state [A] (0 in the safe state)
   std::uint32_t faults{0};                           ///< OR of ServoFault bits; latched
   std::array<std::uint32_t, kNumJoints> axis_faults{};  ///< per-axis fault bits
-  bool saturated{false};                             ///< voltage or current clamp active this tick
+  bool saturated{false};  ///< a clamp is active this tick: i_pi, i_ref or the voltage (false in the safe state)
+  //! Power-stage gate enable. true: the inverter applies voltage_q (and voltage_d). false (any latched
+  //! fault): switch ALL six gates of both axes off. The windings are then open-circuit: a current that is
+  //! flowing decays through the free-wheeling diodes against the bus (terminal voltage −sign(i)·Vdc/√3 in
+  //! the q-axis model, i → 0 within ≈ L·|i| / (Vdc/√3): 1.0 ms from 30 A at 6 mH, 310 V), after which no current flows
+  //! while the back-EMF |Ke ω_motor| stays below the rectification threshold Vdc/√3 (line-to-line peak
+  //! below Vdc); above it the diodes rectify and a braking current flows into the bus. NOT equivalent to
+  //! applying voltage_q = 0 with the gates on, which shorts the windings (i → −Ke ω_motor / R).
+  bool pwm_enabled{false};
   double posture{0.0};                               ///< θ2 used for the filter schedule [rad]
 };
 
@@ -190,24 +219,45 @@ class Servo {
 
   //! One current-loop tick (noexcept, allocation-free).
   ServoOutput step(const ServoInput& in) noexcept;
-  //! Clears integrators, filters, i²t state and latched faults; the next step() takes its encoder
-  //! counts as the velocity reference (no velocity spike). q_link sets the assumed position [rad].
+  //! Clears integrators, filters and latched faults, except a latched I2t fault of an axis whose
+  //! i²t level is still >= i2t_reset_level (the thermal estimate is never cleared; it keeps cooling).
+  //! q_link [rad] is where the caller believes the arm is; the encoder stays the measurement:
+  //!  - absolute counts (encoder_count_modulus = 0): the first step() after reset takes its reading as the
+  //!    position, and checks it against q_link: a difference above the per-tick jump limit trips
+  //!    EncoderFault (a reading that disagrees with the expected position is not silently accepted);
+  //!  - wrapping counter (modulus > 0): q_link also selects the turn — the position is the count congruent
+  //!    to the reading (mod modulus) nearest q_link, with the same jump check.
+  //! A non-finite q_link(i) (e.g. NaN) means "unknown": the first reading of axis i is taken as is, unchecked
+  //! (what the constructor does). The first step() after reset takes its counts as the velocity reference
+  //! (velocity 0, no spike).
   void reset(const JointVec<>& q_link) noexcept;
   double dt() const noexcept { return dt_; }  ///< 1 / current_loop_rate [s]
   double outer_dt() const noexcept { return dt_ * config_.outer_loop_divider; }  ///< [s]
   const ServoConfig& config() const noexcept { return config_; }
   const ScaraModel& model() const noexcept { return model_; }
   std::uint32_t faults() const noexcept { return faults_; }
+  //! i²t energy / trip level per axis [-] (trips at 1; reset() clears I2t below i2t_reset_level).
+  JointVec<> i2t_level() const noexcept {
+    JointVec<> r;
+    for (int i = 0; i < kNumJoints; ++i) r(i) = axes_[static_cast<std::size_t>(i)].i2t / i2t_trip_(i);
+    return r;
+  }
+  //! Per-tick encoder jump limit of `axis` in use (encoder_max_jump or the derived default) [counts].
+  std::int64_t encoder_jump_limit(int axis) const noexcept { return max_jump_[static_cast<std::size_t>(axis)]; }
   //! The filter bank of `axis` (its current coefficients, response()).
   const FilterBank<double>& filter_bank(int axis) const noexcept { return axes_[static_cast<std::size_t>(axis)].bank; }
   //! Encoder counts → link angle [rad] of `axis`.
   double counts_to_link(int axis, std::int64_t counts) const noexcept {
     return static_cast<double>(counts) * rad_per_count_(axis);
   }
-  //! Link angle [rad] → nearest encoder count of `axis`.
+  //! Link angle [rad] → nearest encoder count of `axis`, saturated to ±2^62 (0 for NaN).
   std::int64_t link_to_counts(int axis, double q_link) const noexcept {
-    return static_cast<std::int64_t>(std::llround(q_link / rad_per_count_(axis)));
+    const double x = q_link / rad_per_count_(axis);
+    if (!(std::abs(x) < kMaxCountMagnitude)) return x > 0.0 ? kMaxCount : (x < 0.0 ? -kMaxCount : 0);
+    return static_cast<std::int64_t>(std::llround(x));
   }
+  static constexpr std::int64_t kMaxCount = std::int64_t{1} << 62;  ///< bound of counts, jump limits, modulus
+  static constexpr double kMaxCountMagnitude = 4611686018427387904.0;  ///< 2^62 as a double
 
  private:
   struct AxisState {
@@ -221,9 +271,13 @@ class Servo {
     double current_ref{0.0};        // [A]
     double current_ff{0.0};         // [A]
     double i2t{0.0};                // [A²·s]
-    std::int64_t prev_counts{0};    // last tick
-    std::int64_t outer_counts{0};   // last outer update
+    std::int64_t prev_raw{0};       // raw reading of the last tick [counts]
+    std::int64_t position{0};       // measured motor position (accumulated when wrapping) [counts]
+    std::int64_t outer_position{0}; // position at the last outer update [counts]
+    std::int64_t reset_ref{0};      // expected first reading after reset() [counts]
+    bool reset_ref_valid{false};    // reset() got a finite q_link for this axis
     int ref_saturation{0};          // +1 / -1: i_ref clamped at +/- current_limit last outer cycle
+    bool pi_clamped{false};         // i_pi clamped at +/- current_limit last outer cycle
   };
   static std::array<AxisState, kNumJoints> make_axes(const ServoConfig& c);
   void safe_state(ServoOutput* out) noexcept;
@@ -234,6 +288,7 @@ class Servo {
   JointVec<> rad_per_count_{JointVec<>::Ones()};
   JointVec<> reference_inertia_{JointVec<>::Ones()};  // J(θ2_ref) per axis [kg·m²]
   JointVec<> gain_scale_{JointVec<>::Ones()};
+  JointVec<> i2t_trip_{JointVec<>::Ones()};           // (Ilim² − Ic²) · i2t_time per axis [A²·s]
   std::array<AxisState, kNumJoints> axes_;
   std::array<std::int64_t, kNumJoints> max_jump_{};
   std::uint32_t faults_{0};
@@ -287,10 +342,18 @@ bool ServoConfig::validate(std::string* why) const {
     nonneg(a.current_gain, "current_gain", "V/A");
     nonneg(a.current_integral_gain, "current_integral_gain", "V/(A·s)");
     nonneg(a.back_emf_constant, "back_emf_constant", "V·s/rad");
-    c.require(a.encoder_counts_per_rev >= 4, p + "encoder_counts_per_rev", static_cast<double>(a.encoder_counts_per_rev),
-              ">= 4 counts/rev");
-    c.require(a.encoder_max_jump >= 0, p + "encoder_max_jump", static_cast<double>(a.encoder_max_jump),
-              ">= 0 counts (0 = derived from velocity_limit)");
+    constexpr std::int64_t kMaxCount = std::int64_t{1} << 62;
+    c.require(a.encoder_counts_per_rev >= 4 && a.encoder_counts_per_rev <= kMaxCount, p + "encoder_counts_per_rev",
+              static_cast<double>(a.encoder_counts_per_rev), "in [4, 2^62] counts/rev");
+    c.require(a.encoder_max_jump >= 0 && a.encoder_max_jump <= kMaxCount, p + "encoder_max_jump",
+              static_cast<double>(a.encoder_max_jump), "in [0, 2^62] counts (0 = derived from velocity_limit)");
+    c.require(a.encoder_count_modulus == 0 || (a.encoder_count_modulus >= 4 && a.encoder_count_modulus <= kMaxCount),
+              p + "encoder_count_modulus", static_cast<double>(a.encoder_count_modulus),
+              "0 (absolute counts) or in [4, 2^62] counts");
+    c.require(a.encoder_count_modulus == 0 || a.encoder_max_jump == 0 ||
+                  (a.encoder_count_modulus >= 4 && (a.encoder_count_modulus - 1) / 2 >= a.encoder_max_jump),
+              p + "encoder_count_modulus", static_cast<double>(a.encoder_count_modulus),
+              "> 2 x encoder_max_jump (2 x " + std::to_string(a.encoder_max_jump) + " counts)");
     pos(a.following_error_limit, "following_error_limit", "rad");
     pos(a.velocity_limit, "velocity_limit", "rad/s");
     c.require(fin(a.overcurrent_limit) && a.overcurrent_limit >= a.current_limit, p + "overcurrent_limit",
@@ -299,6 +362,8 @@ bool ServoConfig::validate(std::string* why) const {
               p + "continuous_current", a.continuous_current,
               "> 0 A and < current_limit (" + std::to_string(a.current_limit) + " A)");
     pos(a.i2t_time, "i2t_time", "s");
+    c.require(fin(a.i2t_reset_level) && a.i2t_reset_level > 0.0 && a.i2t_reset_level <= 1.0, p + "i2t_reset_level",
+              a.i2t_reset_level, "in (0, 1]");
     c.require(a.pole_pairs >= 1 && a.pole_pairs <= 1000, p + "pole_pairs", a.pole_pairs, "in [1, 1000]");
     c.require(fin(a.electrical_offset), p + "electrical_offset", a.electrical_offset, "finite [rad]");
     if (!c.ok()) return false;
@@ -308,13 +373,34 @@ bool ServoConfig::validate(std::string* why) const {
 }
 
 namespace detail {
-//! Link-side inertia seen by axis i at elbow angle θ2 with the other axis free [kg·m²]
-//! (axis 0: M11 + J0 N0²; axis 1: M22 − M12²/M11 + J1 N1²).
+//! Link-side inertia seen by axis i at elbow angle θ2 with the other axis locked [kg·m²]:
+//! A_ii = M_ii(θ2) + J_i N_i², the diagonal of reflected_mass_matrix (eqs. 11-14 plus the rotors).
+//! (With the paper's M, axis 1's is M22 + J1 N1², independent of θ2.)
 inline double axis_inertia(const ScaraModel& m, int axis, double theta2) noexcept {
-  const JointMat<> M = mass_matrix(m, JointVec<>(0.0, theta2));
-  const double N = m.ratio()(axis), J = m.rotor_inertia()(axis) * N * N;
-  if (axis == 0) return M(0, 0) + J;
-  return M(1, 1) - M(0, 1) * M(0, 1) / (M(0, 0) + m.rotor_inertia()(0) * m.ratio()(0) * m.ratio()(0)) + J;
+  return reflected_mass_matrix(m, JointVec<>(0.0, theta2))(axis, axis);
+}
+
+//! a − b, saturated to the int64 range instead of overflowing [counts].
+constexpr std::int64_t saturating_count_diff(std::int64_t a, std::int64_t b) noexcept {
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  if (b < 0 && a > kMax + b) return kMax;
+  if (b > 0 && a < kMin + b) return kMin;
+  return a - b;
+}
+//! a − b of a counter that wraps modulo `mod` (in [1, 2^62]), wrapped into (−mod/2, mod/2] [counts].
+constexpr std::int64_t wrapped_count_diff(std::int64_t a, std::int64_t b, std::int64_t mod) noexcept {
+  std::int64_t ra = a % mod, rb = b % mod;  // well defined for every int64 with mod > 0
+  if (ra < 0) ra += mod;
+  if (rb < 0) rb += mod;
+  std::int64_t d = ra - rb;  // in (−mod, mod): no overflow for mod <= 2^62
+  if (2 * d > mod) d -= mod;
+  else if (2 * d <= -mod) d += mod;
+  return d;
+}
+//! a + b with two's-complement wrap-around (no UB) [counts].
+constexpr std::int64_t wrapping_count_add(std::int64_t a, std::int64_t b) noexcept {
+  return static_cast<std::int64_t>(static_cast<std::uint64_t>(a) + static_cast<std::uint64_t>(b));
 }
 }  // namespace detail
 
@@ -401,28 +487,59 @@ inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
   for (int i = 0; i < kNumJoints; ++i) {
     const AxisServoConfig& a = config_.axes[static_cast<std::size_t>(i)];
     rad_per_count_(i) = detail::kTwoPi / (static_cast<double>(a.encoder_counts_per_rev) * model_.ratio()(i));
+    const std::string p = "ServoConfig.axes[" + std::to_string(i) + "].";
     std::int64_t jump = a.encoder_max_jump;
     if (jump == 0) {
-      jump = static_cast<std::int64_t>(std::ceil(4.0 * a.velocity_limit * dt_ / rad_per_count_(i))) + 2;
+      // 4 × velocity_limit worth of counts per tick; validated before the cast (a huge finite
+      // velocity_limit would make the double → int64 conversion undefined).
+      const double x = std::ceil(4.0 * a.velocity_limit * dt_ / rad_per_count_(i)) + 2.0;
+      if (!(x < kMaxCountMagnitude)) {
+        std::ostringstream m;
+        m.precision(12);
+        m << p << "velocity_limit = " << a.velocity_limit
+          << " is invalid: the derived encoder jump limit 4 · velocity_limit · dt · cpr · N / 2π + 2 = " << x
+          << " counts must be < 2^62 (lower velocity_limit or set encoder_max_jump)";
+        throw ConfigError(m.str());
+      }
+      jump = static_cast<std::int64_t>(x);
+    }
+    if (a.encoder_count_modulus != 0 && !((a.encoder_count_modulus - 1) / 2 >= jump)) {
+      std::ostringstream m;
+      m << p << "encoder_count_modulus = " << a.encoder_count_modulus << " is invalid: must be > 2 x the per-tick jump limit ("
+        << 2 * jump << " counts), or wrapped differences are ambiguous";
+      throw ConfigError(m.str());
     }
     max_jump_[static_cast<std::size_t>(i)] = jump;
     reference_inertia_(i) = detail::axis_inertia(model_, i, config_.velocity_gain_reference_theta2);
+    i2t_trip_(i) = (a.current_limit * a.current_limit - a.continuous_current * a.continuous_current) * a.i2t_time;
   }
-  reset(JointVec<>::Zero());
+  reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));  // position unknown until the first reading
 }
 
 inline void Servo::reset(const JointVec<>& q_link) noexcept {
+  std::uint32_t keep = 0;
+  std::array<std::uint32_t, kNumJoints> keep_axis{};
+  constexpr auto kI2t = static_cast<std::uint32_t>(ServoFault::I2t);
   for (int i = 0; i < kNumJoints; ++i) {
-    AxisState& s = axes_[static_cast<std::size_t>(i)];
+    const auto u = static_cast<std::size_t>(i);
+    AxisState& s = axes_[u];
     s.bank.reset(0.0);
-    s.bank.update(q_link(1));
+    if (std::isfinite(q_link(1))) s.bank.update(q_link(1));
     s.vel_integral = s.cur_integral = s.cur_integral_d = s.velocity = s.velocity_cmd = 0.0;
-    s.current_ref = s.current_ff = s.i2t = 0.0;
-    s.prev_counts = s.outer_counts = std::isfinite(q_link(i)) ? link_to_counts(i, q_link(i)) : 0;
+    s.current_ref = s.current_ff = 0.0;
+    // s.i2t is a thermal estimate of the motor: kept (it cools on the measured current every tick).
+    s.reset_ref_valid = std::isfinite(q_link(i));
+    s.reset_ref = s.reset_ref_valid ? link_to_counts(i, q_link(i)) : 0;
+    s.prev_raw = s.position = s.outer_position = s.reset_ref;
     s.ref_saturation = 0;
+    s.pi_clamped = false;
+    if ((axis_faults_[u] & kI2t) != 0u && s.i2t >= config_.axes[u].i2t_reset_level * i2t_trip_(i)) {
+      keep |= kI2t;
+      keep_axis[u] = kI2t;
+    }
   }
-  faults_ = 0;
-  axis_faults_ = {};
+  faults_ = keep;
+  axis_faults_ = keep_axis;
   gain_scale_.setOnes();
   tick_ = 0;
   first_ = true;
@@ -439,6 +556,9 @@ inline void Servo::safe_state(ServoOutput* out) noexcept {
   out->current_ref.setZero();
   out->current_ff.setZero();
   out->velocity_command.setZero();
+  out->velocity_integral.setZero();
+  out->saturated = false;     // nothing is being clamped: the power stage is off
+  out->pwm_enabled = false;   // gates off: open-circuit windings (see ServoOutput::pwm_enabled)
 }
 
 inline ServoOutput Servo::step(const ServoInput& in) noexcept {
@@ -464,18 +584,41 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   if (!std::isfinite(in.bus_voltage)) trip(-1, ServoFault::NonFiniteInput);
   else if (in.bus_voltage < c.bus_voltage_min || in.bus_voltage > c.bus_voltage_max) trip(-1, ServoFault::BusVoltage);
 
-  // --- encoder
+  // --- encoder: differences without overflow (saturated for absolute counts, modular for a wrapping
+  // counter), position accumulated in int64 when wrapping.
   JointVec<> q;
   for (int i = 0; i < kNumJoints; ++i) {
-    AxisState& s = axes_[static_cast<std::size_t>(i)];
-    const std::int64_t cnt = in.encoder_counts[static_cast<std::size_t>(i)];
-    if (first_) s.prev_counts = s.outer_counts = cnt;
-    const std::int64_t jump = cnt - s.prev_counts;
-    if (!in.encoder_ok[static_cast<std::size_t>(i)] || jump > max_jump_[static_cast<std::size_t>(i)] ||
-        jump < -max_jump_[static_cast<std::size_t>(i)])
-      trip(i, ServoFault::EncoderFault);
-    s.prev_counts = cnt;
-    q(i) = counts_to_link(i, cnt);
+    const auto u = static_cast<std::size_t>(i);
+    AxisState& s = axes_[u];
+    const std::int64_t raw = in.encoder_counts[u];
+    const std::int64_t mod = c.axes[u].encoder_count_modulus;
+    const std::int64_t mj = max_jump_[u];
+    const auto diff = [mod](std::int64_t a, std::int64_t b) {
+      return mod > 0 ? detail::wrapped_count_diff(a, b, mod) : detail::saturating_count_diff(a, b);
+    };
+    bool bad = !in.encoder_ok[u];
+    if (first_) {
+      // After reset(): check the reading against the expected position (if any); with a modulus that
+      // position also selects the turn.
+      std::int64_t pos = raw;
+      if (mod > 0) {
+        pos = raw % mod;
+        if (pos < 0) pos += mod;
+      }
+      if (s.reset_ref_valid) {
+        const std::int64_t d = diff(raw, s.reset_ref);
+        if (d > mj || d < -mj) bad = true;
+        if (mod > 0) pos = detail::wrapping_count_add(s.reset_ref, d);
+      }
+      s.position = s.outer_position = pos;
+    } else {
+      const std::int64_t d = diff(raw, s.prev_raw);
+      if (d > mj || d < -mj) bad = true;
+      s.position = mod > 0 ? detail::wrapping_count_add(s.position, d) : raw;
+    }
+    if (bad) trip(i, ServoFault::EncoderFault);
+    s.prev_raw = raw;
+    q(i) = counts_to_link(i, s.position);
   }
   first_ = false;
   out.position = q;
@@ -504,9 +647,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     out.following_error(i) = e_q;
     if (std::abs(e_q) > a.following_error_limit) trip(i, ServoFault::FollowingError);
     if (outer) {
-      const std::int64_t cnt = in.encoder_counts[static_cast<std::size_t>(i)];
-      const double v_raw = static_cast<double>(cnt - s.outer_counts) * rad_per_count_(i) / Td;
-      s.outer_counts = cnt;
+      const double v_raw =
+          static_cast<double>(detail::saturating_count_diff(s.position, s.outer_position)) * rad_per_count_(i) / Td;
+      s.outer_position = s.position;
       if (a.velocity_filter_cutoff > 0.0) {
         const double alpha = 1.0 - std::exp(-detail::kTwoPi * a.velocity_filter_cutoff * Td);
         s.velocity += alpha * (v_raw - s.velocity);
@@ -529,7 +672,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
         s.vel_integral += gain_scale_(i) * a.velocity_integral_gain * e_v * Td;
         s.vel_integral = std::clamp(s.vel_integral, -a.current_limit, a.current_limit);
       }
-      i_pi = std::clamp(p_term + s.vel_integral, -a.current_limit, a.current_limit);
+      const double i_pi_unclamped = p_term + s.vel_integral;
+      i_pi = std::clamp(i_pi_unclamped, -a.current_limit, a.current_limit);
+      s.pi_clamped = i_pi != i_pi_unclamped;
       // Filter bank on the current command, scheduled on the measured θ2.
       double i_fb = i_pi;
       if (c.filters_enabled) {
@@ -543,9 +688,10 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     }
     out.velocity_estimate(i) = s.velocity;
     out.velocity_command(i) = s.velocity_cmd;
+    out.velocity_integral(i) = s.vel_integral;
     out.current_ff(i) = s.current_ff;
     out.current_ref(i) = s.current_ref;
-    if (s.ref_saturation != 0) out.saturated = true;
+    if (s.ref_saturation != 0 || s.pi_clamped) out.saturated = true;
   }
 
   // --- current loop every tick
@@ -561,7 +707,7 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
       const auto& ph = in.phase_currents[static_cast<std::size_t>(i)];
       const double ia = std::isfinite(ph[0]) ? ph[0] : 0.0, ib = std::isfinite(ph[1]) ? ph[1] : 0.0;
       const std::int64_t cpr = a.encoder_counts_per_rev;
-      std::int64_t rem = in.encoder_counts[static_cast<std::size_t>(i)] % cpr;
+      std::int64_t rem = s.position % cpr;  // motor angle from the (unwrapped) measured position
       if (rem < 0) rem += cpr;
       const double th_m = detail::kTwoPi * static_cast<double>(rem) / static_cast<double>(cpr);
       const double th_e = std::fmod(a.pole_pairs * th_m + a.electrical_offset, detail::kTwoPi);
@@ -577,9 +723,10 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     out.current_d_measured(i) = i_d;
     const double i_mag2 = i_q * i_q + i_d * i_d;
     if (i_mag2 > a.overcurrent_limit * a.overcurrent_limit) trip(i, ServoFault::OverCurrent);
-    // i²t against the continuous rating.
+    // i²t against the continuous rating: heats at i² − Ic², cools at Ic² − i² (E ≥ 0); runs in every
+    // state, faulted or not, on the measured current.
     const double Ic2 = a.continuous_current * a.continuous_current;
-    const double E_max = (a.current_limit * a.current_limit - Ic2) * a.i2t_time;
+    const double E_max = i2t_trip_(i);
     s.i2t = std::max(0.0, s.i2t + (i_mag2 - Ic2) * dt_);
     out.i2t_level(i) = s.i2t / E_max;
     if (s.i2t > E_max) trip(i, ServoFault::I2t);
@@ -620,6 +767,7 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   for (int i = 0; i < kNumJoints; ++i) axis_faults_[static_cast<std::size_t>(i)] |= af[static_cast<std::size_t>(i)];
   out.faults = faults_;
   out.axis_faults = axis_faults_;
+  out.pwm_enabled = true;
   if (faults_ != 0u) safe_state(&out);
   if (!out.velocity_estimate.allFinite()) out.velocity_estimate.setZero();
   if (!out.following_error.allFinite()) out.following_error.setZero();
