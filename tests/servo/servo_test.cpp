@@ -116,6 +116,24 @@ TEST(Servo, ConfigurationErrorsNameFieldValueAndLimit) {
   b = c;
   b.outer_loop_divider = 40;  // 500 Hz: the 272 Hz notch is above 0.45 x 500 Hz
   EXPECT_NE(config_error(m, b).find("0.45 fs"), std::string::npos) << config_error(m, b);
+  // A huge finite velocity_limit: the derived jump limit would not fit an int64 (the old cast was UB).
+  b = c;
+  b.axes[0].velocity_limit = 1e300;
+  EXPECT_NE(config_error(m, b).find("axes[0].velocity_limit = 1e+300"), std::string::npos) << config_error(m, b);
+  EXPECT_NE(config_error(m, b).find("< 2^62"), std::string::npos) << config_error(m, b);
+  b.axes[0].encoder_max_jump = 100000;  // an explicit jump limit needs no derived term
+  EXPECT_EQ(config_error(m, b), "");
+  b = c;
+  b.axes[1].encoder_max_jump = std::numeric_limits<std::int64_t>::max();
+  EXPECT_NE(config_error(m, b).find("axes[1].encoder_max_jump"), std::string::npos) << config_error(m, b);
+  b = c;
+  b.axes[0].encoder_count_modulus = 3;
+  EXPECT_NE(config_error(m, b).find("axes[0].encoder_count_modulus = 3"), std::string::npos) << config_error(m, b);
+  b.axes[0].encoder_count_modulus = 8000;  // < 2 x the derived 5343-count jump limit
+  EXPECT_NE(config_error(m, b).find("> 2 x the per-tick jump limit"), std::string::npos) << config_error(m, b);
+  b = c;
+  b.axes[1].i2t_reset_level = 0.0;
+  EXPECT_NE(config_error(m, b).find("axes[1].i2t_reset_level = 0"), std::string::npos) << config_error(m, b);
 }
 
 TEST(Servo, CurrentLoopBandwidthAgainstExactRLPlant) {
