@@ -31,6 +31,26 @@ void check_options(const SimOptions& o) {
   if (o.faults.nonfinite_current_axis < 0 || o.faults.nonfinite_current_axis >= kNumJoints)
     fail("faults.nonfinite_current_axis", o.faults.nonfinite_current_axis, "0 or 1");
 }
+
+//! Terminal q-axis voltage of an inverter whose gates are all off (ServoOutput::pwm_enabled = false):
+//! the windings are open, a flowing current decays through the free-wheeling diodes against the bus
+//! (terminal voltage -sign(i) Vdc/√3), and once it has reached zero no current flows while the
+//! back-EMF stays below Vdc/√3 (the terminal voltage then equals the back-EMF). Over one tick this is
+//! the voltage that brings the current to zero by the end of the tick (L di/dt = v - R i - Ke ω),
+//! clamped to the diode limit ±Vdc/√3.
+JointVec<> gates_off_voltage(const Plant& plant, double bus_voltage, double dt) {
+  const JointVec<> i = plant.current();
+  const JointVec<> w_link = plant.motor_velocity();
+  const double v_max = bus_voltage / std::sqrt(3.0);
+  JointVec<> v;
+  for (int a = 0; a < kNumJoints; ++a) {
+    const JointParams& j = plant.model().params().joints[static_cast<std::size_t>(a)];
+    const double back_emf = j.torque_constant * j.ratio * w_link(a);  // Ke = Kt (SI), motor-side speed
+    const double to_zero = -j.inductance * i(a) / dt + j.resistance * i(a) + back_emf;
+    v(a) = std::clamp(to_zero, -v_max, v_max);
+  }
+  return v;
+}
 }  // namespace
 
 SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const ServoConfig& servo_config,
@@ -165,7 +185,9 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
 
     // Integrate over [t_k, t_k+1]: copper loss and RMS by the trapezoid rule on the true current.
     const JointVec<> i0 = i;
-    const SimStatus st = plant.advance(out.voltage_q, dt);
+    // Safe state: the servo switches the power stage off; model the open-circuit windings.
+    const JointVec<> terminal = out.pwm_enabled ? out.voltage_q : gates_off_voltage(plant, in.bus_voltage, dt);
+    const SimStatus st = plant.advance(terminal, dt);
     if (st != SimStatus::Ok) {
       log.status = st;
       break;

@@ -257,6 +257,39 @@ TEST(ClosedLoopFaults, NonFiniteCurrentReadingTrips) {
   expect_safe_after_fault(log);
 }
 
+TEST(ClosedLoopFaults, GatesOffSafeStateDoesNotShortCircuitBrake) {
+  // A fault mid-move at speed: the servo switches the gates off (pwm_enabled = false), so the
+  // windings are open and the current dies out within a few ms. With the gates on and zero voltage
+  // the windings would be shorted instead and carry about -Ke ω / R (tens of amperes here).
+  const ScaraModel m = paper();
+  SimOptions opt;
+  opt.settle_time = 0.03;
+  opt.faults.encoder_dropout_time = 0.125;  // the middle of the move, near peak speed
+  opt.faults.encoder_dropout_axis = 1;
+  opt.faults.encoder_dropout_mode = ddscara::sim::EncoderDropout::Flagged;
+  const SimLog log = ddscara::sim::simulate(m, move_ab(m, 0.25), ServoConfig::paper_default(m),
+                                            PlantConfig::paper_default(m), opt);
+  ASSERT_EQ(log.status, SimStatus::Ok);
+  ASSERT_TRUE(has_fault(log.final_faults, ServoFault::EncoderFault));
+  double short_circuit_current = 0.0;  // |Ke ω / R| at the trip, largest axis
+  double max_after = 0.0;              // |i| from 3 ms after the trip on
+  for (std::size_t k = 0; k < log.t.size(); ++k) {
+    if (std::abs(log.t[k] - log.first_fault_time) < 0.5 / 20000.0) {
+      for (int a = 0; a < 2; ++a) {
+        const auto& j = m.params().joints[static_cast<std::size_t>(a)];
+        short_circuit_current =
+            std::max(short_circuit_current, std::abs(j.torque_constant * log.velocity[k](a) / j.resistance));
+      }
+    }
+    if (log.t[k] > log.first_fault_time + 3e-3) max_after = std::max(max_after, log.current[k].cwiseAbs().maxCoeff());
+  }
+  std::printf("[ gates off ] short-circuit current would be %.1f A; max |i| 3 ms after the trip %.3f A\n",
+              short_circuit_current, max_after);
+  EXPECT_GT(short_circuit_current, 5.0);  // the test is only meaningful at speed
+  EXPECT_LT(max_after, 0.05 * short_circuit_current);
+  expect_safe_after_fault(log);
+}
+
 TEST(ClosedLoop, RejectsInconsistentConfiguration) {
   const ScaraModel m = paper();
   PlantConfig plant = PlantConfig::paper_default(m);
