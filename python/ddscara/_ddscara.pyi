@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ConfigError', 'JointParams', 'LumpedBody', 'NUM_JOINTS', 'Robot', 'RobotFileError', 'RobotParams', 'ScurveTrajectory', 'Status', 'Trajectory', 'TrajectorySequence', 'copper_loss', 'copper_loss_details', 'scurve']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -372,6 +372,9 @@ class Trajectory:
     @typing.overload
     def __init__(self, arg0: TrajectorySequence) -> None:
         ...
+    @typing.overload
+    def __init__(self, arg0: CollocationTrajectory) -> None:
+        ...
     def breakpoints(self) -> list[float]:
         """
         Instants [s] where the trajectory is not smooth.
@@ -456,6 +459,1988 @@ class TrajectorySequence:
         """
         [s]
         """
+class FilterType:
+    """
+    Analog prototype of a filter slot (eq. 24 and special cases).
+    
+    Members:
+    
+      LowPass
+    
+      Notch
+    
+      Biquad
+    """
+    Biquad: typing.ClassVar[FilterType]
+    LowPass: typing.ClassVar[FilterType]
+    Notch: typing.ClassVar[FilterType]
+    __members__: typing.ClassVar[dict[str, FilterType]]
+    @typing.overload
+    def __eq__(self, other: FilterType) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: FilterType) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ScheduleMode:
+    """
+    Members:
+    
+      Constant
+    
+      Pchip
+    
+      Polynomial
+    """
+    Constant: typing.ClassVar[ScheduleMode]
+    Pchip: typing.ClassVar[ScheduleMode]
+    Polynomial: typing.ClassVar[ScheduleMode]
+    __members__: typing.ClassVar[dict[str, ScheduleMode]]
+    @typing.overload
+    def __eq__(self, other: ScheduleMode) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: ScheduleMode) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class CurrentInput:
+    """
+    Current measurement used by the servo's current loop.
+    
+    Members:
+    
+      QAxis
+    
+      PhaseCurrents
+    """
+    PhaseCurrents: typing.ClassVar[CurrentInput]
+    QAxis: typing.ClassVar[CurrentInput]
+    __members__: typing.ClassVar[dict[str, CurrentInput]]
+    @typing.overload
+    def __eq__(self, other: CurrentInput) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: CurrentInput) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ServoFault:
+    """
+    Fault bits of ServoOutput.faults (latched).
+    
+    Members:
+    
+      None_
+    
+      FollowingError
+    
+      OverCurrent
+    
+      I2t
+    
+      OverVelocity
+    
+      NonFiniteInput
+    
+      EncoderFault
+    
+      BusVoltage
+    """
+    BusVoltage: typing.ClassVar[ServoFault]
+    EncoderFault: typing.ClassVar[ServoFault]
+    FollowingError: typing.ClassVar[ServoFault]
+    I2t: typing.ClassVar[ServoFault]
+    NonFiniteInput: typing.ClassVar[ServoFault]
+    None_: typing.ClassVar[ServoFault]
+    OverCurrent: typing.ClassVar[ServoFault]
+    OverVelocity: typing.ClassVar[ServoFault]
+    __members__: typing.ClassVar[dict[str, ServoFault]]
+    @typing.overload
+    def __eq__(self, other: ServoFault) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    @typing.overload
+    def __ge__(self, other: ServoFault) -> bool:
+        ...
+    @typing.overload
+    def __ge__(self, other: typing.Any) -> None:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    @typing.overload
+    def __gt__(self, other: ServoFault) -> bool:
+        ...
+    @typing.overload
+    def __gt__(self, other: typing.Any) -> None:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __le__(self, other: ServoFault) -> bool:
+        ...
+    @typing.overload
+    def __le__(self, other: typing.Any) -> None:
+        ...
+    @typing.overload
+    def __lt__(self, other: ServoFault) -> bool:
+        ...
+    @typing.overload
+    def __lt__(self, other: typing.Any) -> None:
+        ...
+    @typing.overload
+    def __ne__(self, other: ServoFault) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class BiquadParams:
+    """
+    Physical parameters of eq. (24): wz, wp [rad/s], xz, xp [-].
+    """
+    def __init__(self, wz: typing.SupportsFloat | typing.SupportsIndex = 100.0, xz: typing.SupportsFloat | typing.SupportsIndex = 0.0, wp: typing.SupportsFloat | typing.SupportsIndex = 100.0, xp: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    @property
+    def wp(self) -> float:
+        """
+        ωp [rad/s]
+        """
+    @wp.setter
+    def wp(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wz(self) -> float:
+        """
+        ωz [rad/s]
+        """
+    @wz.setter
+    def wz(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def xp(self) -> float:
+        """
+        ξp [-]
+        """
+    @xp.setter
+    def xp(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def xz(self) -> float:
+        """
+        ξz [-]
+        """
+    @xz.setter
+    def xz(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Biquad:
+    """
+    Bi-Quad filter of eq. (24), discretized by the prewarped bilinear transform.
+    
+    Biquad(wz, xz, wp, xp, fs, type=FilterType.Biquad, structure="svf"): frequencies in rad/s, fs in Hz.
+    Notch: type=FilterType.Notch (wp is forced to wz). Low-pass: type=FilterType.LowPass (wz, xz unused).
+    structure: "svf" (TPT state-variable filter, used by the servo), "df1" or "df2t" (same H(z)).
+    """
+    @staticmethod
+    def lowpass(wp: typing.SupportsFloat | typing.SupportsIndex, xp: typing.SupportsFloat | typing.SupportsIndex, fs: typing.SupportsFloat | typing.SupportsIndex) -> Biquad:
+        """
+        2nd-order low-pass wp² / (s² + 2 xp wp s + wp²).
+        """
+    @staticmethod
+    def notch(w0: typing.SupportsFloat | typing.SupportsIndex, xz: typing.SupportsFloat | typing.SupportsIndex, xp: typing.SupportsFloat | typing.SupportsIndex, fs: typing.SupportsFloat | typing.SupportsIndex) -> Biquad:
+        """
+        Notch at w0 [rad/s], depth xz/xp.
+        """
+    def __init__(self, wz: typing.SupportsFloat | typing.SupportsIndex, xz: typing.SupportsFloat | typing.SupportsIndex, wp: typing.SupportsFloat | typing.SupportsIndex, xp: typing.SupportsFloat | typing.SupportsIndex, fs: typing.SupportsFloat | typing.SupportsIndex, type: FilterType = ..., structure: str = 'svf') -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def analog_response(self, omega: typing.Any) -> typing.Any:
+        """
+        Analog T(jω) of eq. (24) at ω [rad/s].
+        """
+    def filter(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        Filters the samples x (state carries over between calls).
+        """
+    def reset(self, x: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        """
+        Steady state for a constant input x.
+        """
+    def response(self, omega: typing.Any) -> typing.Any:
+        """
+        Discrete response H(exp(j ω / fs)) at ω [rad/s] (scalar or array).
+        """
+    def set_params(self, params: BiquadParams) -> None:
+        """
+        Loads new parameters (clamped, never throws).
+        """
+    def step(self, x: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        Filters one sample.
+        """
+    @property
+    def coefficients(self) -> tuple[list[float], list[float]]:
+        """
+        (b, a) of H(z) = (b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)
+        """
+    @property
+    def fs(self) -> float:
+        """
+        [Hz]
+        """
+    @property
+    def params(self) -> BiquadParams:
+        ...
+    @property
+    def prewarp_frequency(self) -> float:
+        """
+        ω0 [rad/s] where the discrete response equals the analog one
+        """
+    @property
+    def structure(self) -> str:
+        ...
+    @property
+    def type(self) -> FilterType:
+        ...
+class PostureSchedule:
+    """
+    Filter parameters over the elbow angle θ2.
+    
+    PostureSchedule.constant(params), PostureSchedule.pchip(knots) with knots of shape (n, 5):
+    theta2 [rad], wz [rad/s], xz, wp [rad/s], xp (monotone cubic, Fritsch-Carlson), or
+    PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending powers, theta_min, theta_max).
+    """
+    @staticmethod
+    def constant(params: BiquadParams) -> PostureSchedule:
+        ...
+    @staticmethod
+    def fit_polynomial(points: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], degree: typing.SupportsInt | typing.SupportsIndex) -> PostureSchedule:
+        """
+        Least-squares polynomial per parameter through measured points.
+        """
+    @staticmethod
+    def pchip(knots: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> PostureSchedule:
+        ...
+    @staticmethod
+    def polynomial(coeffs: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], theta_min: typing.SupportsFloat | typing.SupportsIndex, theta_max: typing.SupportsFloat | typing.SupportsIndex) -> PostureSchedule:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def evaluate(self, theta2: typing.SupportsFloat | typing.SupportsIndex) -> BiquadParams:
+        """
+        Parameters at θ2 [rad].
+        """
+    def evaluate_array(self, theta2: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n, 4) array of wz, xz, wp, xp at each θ2.
+        """
+    def validate(self, type: FilterType, fs: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Raises ConfigError if some posture gives invalid parameters.
+        """
+    @property
+    def coefficients(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (4, 7) polynomial coefficients (ascending powers of θ2) of wz, xz, wp, xp (Polynomial mode)
+        """
+    @property
+    def knots(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n, 5) array theta2, wz, xz, wp, xp
+        """
+    @property
+    def mode(self) -> ScheduleMode:
+        ...
+    @property
+    def theta_max(self) -> float:
+        """
+        [rad]
+        """
+    @property
+    def theta_min(self) -> float:
+        """
+        [rad]
+        """
+class FilterSlotConfig:
+    """
+    One slot of a filter bank.
+    """
+    enabled: bool
+    type: FilterType
+    def __init__(self) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    @property
+    def schedule(self) -> PostureSchedule:
+        """
+        PostureSchedule (assign a new one to change it)
+        """
+    @schedule.setter
+    def schedule(self, arg0: PostureSchedule) -> None:
+        ...
+class FilterBankConfig:
+    """
+    Up to MAX_FILTERS posture-scheduled filters in series.
+    """
+    def __getitem__(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> FilterSlotConfig:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __len__(self) -> int:
+        ...
+    def active_count(self) -> int:
+        ...
+    def analog_response(self, omega: typing.Any, theta2: typing.SupportsFloat | typing.SupportsIndex) -> typing.Any:
+        ...
+    def response(self, omega: typing.Any, theta2: typing.SupportsFloat | typing.SupportsIndex, fs: typing.SupportsFloat | typing.SupportsIndex) -> typing.Any:
+        """
+        Discrete response of the enabled slots at posture θ2 [rad], ω [rad/s], sample rate fs [Hz].
+        """
+    @property
+    def slots(self) -> tuple:
+        """
+        Tuple of the slots (live references: slot fields can be assigned).
+        """
+class AxisServoConfig:
+    """
+    Gains, limits, filters and encoder of one axis (SI units).
+    """
+    def __init__(self) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    @property
+    def back_emf_constant(self) -> float:
+        """
+        Ke, motor side [V·s/rad]
+        """
+    @back_emf_constant.setter
+    def back_emf_constant(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def continuous_current(self) -> float:
+        """
+        i²t rating [A]
+        """
+    @continuous_current.setter
+    def continuous_current(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def current_gain(self) -> float:
+        """
+        Kcp [V/A]
+        """
+    @current_gain.setter
+    def current_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def current_integral_gain(self) -> float:
+        """
+        Kci [V/(A·s)]
+        """
+    @current_integral_gain.setter
+    def current_integral_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def current_limit(self) -> float:
+        """
+        [A]
+        """
+    @current_limit.setter
+    def current_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def electrical_offset(self) -> float:
+        """
+        θe at motor angle 0 [rad]
+        """
+    @electrical_offset.setter
+    def electrical_offset(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def encoder_count_modulus(self) -> int:
+        """
+        the counter wraps modulo this [counts]; 0 = absolute counts (no wrap)
+        """
+    @encoder_count_modulus.setter
+    def encoder_count_modulus(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def encoder_counts_per_rev(self) -> int:
+        """
+        motor side
+        """
+    @encoder_counts_per_rev.setter
+    def encoder_counts_per_rev(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def encoder_max_jump(self) -> int:
+        """
+        [counts/tick], 0 = derived
+        """
+    @encoder_max_jump.setter
+    def encoder_max_jump(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def filters(self) -> FilterBankConfig:
+        """
+        FilterBankConfig (live reference)
+        """
+    @filters.setter
+    def filters(self, arg0: FilterBankConfig) -> None:
+        ...
+    @property
+    def following_error_limit(self) -> float:
+        """
+        [rad]
+        """
+    @following_error_limit.setter
+    def following_error_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def i2t_reset_level(self) -> float:
+        """
+        reset() clears a latched I2t fault only below this fraction of the trip level [-]
+        """
+    @i2t_reset_level.setter
+    def i2t_reset_level(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def i2t_time(self) -> float:
+        """
+        time allowed at current_limit [s]
+        """
+    @i2t_time.setter
+    def i2t_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def overcurrent_limit(self) -> float:
+        """
+        [A]
+        """
+    @overcurrent_limit.setter
+    def overcurrent_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def pole_pairs(self) -> int:
+        """
+        p, for the Park transform
+        """
+    @pole_pairs.setter
+    def pole_pairs(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def position_gain(self) -> float:
+        """
+        Kpp [1/s]
+        """
+    @position_gain.setter
+    def position_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_command_limit(self) -> float:
+        """
+        [rad/s]
+        """
+    @velocity_command_limit.setter
+    def velocity_command_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_filter_cutoff(self) -> float:
+        """
+        [Hz], 0 = off
+        """
+    @velocity_filter_cutoff.setter
+    def velocity_filter_cutoff(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_gain(self) -> float:
+        """
+        Kvp [A/(rad/s)]
+        """
+    @velocity_gain.setter
+    def velocity_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_integral_gain(self) -> float:
+        """
+        Kvi [A/rad]
+        """
+    @velocity_integral_gain.setter
+    def velocity_integral_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_limit(self) -> float:
+        """
+        link side [rad/s]
+        """
+    @velocity_limit.setter
+    def velocity_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ServoConfig:
+    """
+    Configuration of the two-axis servo (validated by Servo()).
+    
+    ServoConfig.paper_default(robot): the design rule of docs/servo.md (current loop 1 kHz, velocity loop
+    40 Hz, position loop 10 Hz, low-pass + notch + two Bi-Quads scheduled on θ2). cfg.axes[i] are live
+    references: cfg.axes[0].velocity_gain = 20 changes the configuration.
+    """
+    back_emf_decoupling: bool
+    filters_enabled: bool
+    velocity_ff_enabled: bool
+    @staticmethod
+    def paper_default(robot: Robot) -> ServoConfig:
+        ...
+    def __copy__(self) -> ServoConfig:
+        ...
+    def __deepcopy__(self, memo: dict) -> ServoConfig:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def axis(self, i: typing.SupportsInt | typing.SupportsIndex) -> AxisServoConfig:
+        ...
+    def copy(self) -> ServoConfig:
+        ...
+    def validate(self) -> None:
+        """
+        Raises ConfigError naming the bad field.
+        """
+    @property
+    def axes(self) -> tuple:
+        """
+        (axis 0, axis 1) AxisServoConfig, live references
+        """
+    @property
+    def bus_voltage_max(self) -> float:
+        """
+        [V]
+        """
+    @bus_voltage_max.setter
+    def bus_voltage_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bus_voltage_min(self) -> float:
+        """
+        [V]
+        """
+    @bus_voltage_min.setter
+    def bus_voltage_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bus_voltage_nominal(self) -> float:
+        """
+        [V]
+        """
+    @bus_voltage_nominal.setter
+    def bus_voltage_nominal(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def current_input(self) -> CurrentInput:
+        """
+        CurrentInput.QAxis or PhaseCurrents
+        """
+    @current_input.setter
+    def current_input(self, arg0: CurrentInput) -> None:
+        ...
+    @property
+    def current_loop_rate(self) -> float:
+        """
+        f_cur [Hz]
+        """
+    @current_loop_rate.setter
+    def current_loop_rate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def dff_coulomb_width(self) -> float:
+        """
+        [rad/s]
+        """
+    @dff_coulomb_width.setter
+    def dff_coulomb_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def dff_enabled(self) -> bool:
+        """
+        dynamics feedforward, eq. (25)
+        """
+    @dff_enabled.setter
+    def dff_enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def outer_loop_divider(self) -> int:
+        """
+        k: outer loops at f_cur / k
+        """
+    @outer_loop_divider.setter
+    def outer_loop_divider(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_gain_reference_theta2(self) -> float:
+        """
+        [rad]
+        """
+    @velocity_gain_reference_theta2.setter
+    def velocity_gain_reference_theta2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_gain_scheduling(self) -> bool:
+        """
+        scale Kvp, Kvi by J(θ2)/J(reference θ2)
+        """
+    @velocity_gain_scheduling.setter
+    def velocity_gain_scheduling(self, arg0: bool) -> None:
+        ...
+    @property
+    def voltage_limit_factor(self) -> float:
+        """
+        |u| <= factor · Vdc
+        """
+    @voltage_limit_factor.setter
+    def voltage_limit_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ServoOutput:
+    """
+    Outputs of one servo tick.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def axis_faults(self) -> typing.Annotated[list[int], "FixedSize(2)"]:
+        ...
+    @property
+    def current_d_measured(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [A]
+        """
+    @property
+    def current_ff(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        DFF part, eq. (25) [A]
+        """
+    @property
+    def current_q_measured(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [A]
+        """
+    @property
+    def current_ref(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [A]
+        """
+    @property
+    def electrical_angle(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [rad]
+        """
+    @property
+    def fault_names(self) -> list:
+        ...
+    @property
+    def faults(self) -> int:
+        """
+        OR of ServoFault bits
+        """
+    @property
+    def following_error(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [rad]
+        """
+    @property
+    def i2t_level(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        trips at 1
+        """
+    @property
+    def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        link, from the encoder [rad]
+        """
+    @property
+    def posture(self) -> float:
+        """
+        θ2 [rad]
+        """
+    @property
+    def pwm_enabled(self) -> bool:
+        """
+        gate enable: False (any latched fault) = all gates off, open-circuit windings; zero voltage with the gates on would short a spinning motor
+        """
+    @property
+    def saturated(self) -> bool:
+        """
+        a clamp was active (False in the safe state)
+        """
+    @property
+    def velocity_command(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [rad/s]
+        """
+    @property
+    def velocity_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [rad/s]
+        """
+    @property
+    def velocity_gain_scale(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        J(θ2)/J_ref applied to Kvp, Kvi
+        """
+    @property
+    def velocity_integral(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        velocity-PI integrator [A]
+        """
+    @property
+    def voltage_d(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [V] (PhaseCurrents only)
+        """
+    @property
+    def voltage_q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [V]
+        """
+class Servo:
+    """
+    The two-axis real-time servo (Fig. 5): one step() per current-loop tick.
+    """
+    def __init__(self, robot: Robot, config: ServoConfig) -> None:
+        ...
+    def counts_to_link(self, axis: typing.SupportsInt | typing.SupportsIndex, counts: typing.SupportsInt | typing.SupportsIndex) -> float:
+        """
+        [rad]
+        """
+    def encoder_jump_limit(self, axis: typing.SupportsInt | typing.SupportsIndex) -> int:
+        """
+        per-tick jump limit in use [counts]
+        """
+    def filter_response(self, axis: typing.SupportsInt | typing.SupportsIndex, omega: typing.Any) -> typing.Any:
+        """
+        Response of the axis's filter bank as currently loaded, ω [rad/s].
+        """
+    def link_to_counts(self, axis: typing.SupportsInt | typing.SupportsIndex, q_link: typing.SupportsFloat | typing.SupportsIndex) -> int:
+        ...
+    def reset(self, q_link: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        """
+        Clears integrators, filters and latched faults (a latched I2t fault only once the i²t level is below i2t_reset_level; the i²t estimate itself is kept). q_link [rad]: the expected position, checked against the next encoder reading (EncoderFault if further than the jump limit); NaN = unknown.
+        """
+    def step(self, q_ref: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], v_ref: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], a_ref: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], encoder_counts: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], current_q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], bus_voltage: typing.SupportsFloat | typing.SupportsIndex = 310.0, encoder_ok: collections.abc.Sequence[bool] = [True, True], phase_currents: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None) -> ServoOutput:
+        """
+        One tick: setpoint (rad, rad/s, rad/s²), motor encoder counts, q-axis currents [A], bus [V].
+        """
+    @property
+    def config(self) -> ServoConfig:
+        ...
+    @property
+    def dt(self) -> float:
+        """
+        [s]
+        """
+    @property
+    def faults(self) -> int:
+        ...
+    @property
+    def i2t_level(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        i²t energy / trip level per axis [-]
+        """
+    @property
+    def outer_dt(self) -> float:
+        """
+        [s]
+        """
+class PlanStatus:
+    """
+    Outcome of a plan (Ipopt return codes mapped; negative = failure).
+    
+    Members:
+    
+      Solved
+    
+      SolvedAcceptable
+    
+      Infeasible
+    
+      MaxIterations
+    
+      Timeout
+    
+      NumericalFailure
+    
+      NanDetected
+    
+      InvalidOption
+    
+      InternalError
+    """
+    Infeasible: typing.ClassVar[PlanStatus]
+    InternalError: typing.ClassVar[PlanStatus]
+    InvalidOption: typing.ClassVar[PlanStatus]
+    MaxIterations: typing.ClassVar[PlanStatus]
+    NanDetected: typing.ClassVar[PlanStatus]
+    NumericalFailure: typing.ClassVar[PlanStatus]
+    Solved: typing.ClassVar[PlanStatus]
+    SolvedAcceptable: typing.ClassVar[PlanStatus]
+    Timeout: typing.ClassVar[PlanStatus]
+    __members__: typing.ClassVar[dict[str, PlanStatus]]
+    @typing.overload
+    def __eq__(self, other: PlanStatus) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: PlanStatus) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class PlanOptions:
+    """
+    Options of the minimum-copper-loss planner (see docs/planner.md).
+    """
+    warm_newton_certify: bool
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def cold_newton(self) -> bool:
+        """
+        Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate
+        """
+    @cold_newton.setter
+    def cold_newton(self, arg0: bool) -> None:
+        ...
+    @property
+    def cold_newton_max_iter(self) -> int:
+        ...
+    @cold_newton_max_iter.setter
+    def cold_newton_max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def constr_viol_tol(self) -> float:
+        """
+        Ipopt constr_viol_tol
+        """
+    @constr_viol_tol.setter
+    def constr_viol_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def coulomb_width(self) -> float:
+        """
+        Coulomb smoothing Fc tanh(N θ̇ / width) [rad/s, motor side]
+        """
+    @coulomb_width.setter
+    def coulomb_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def derivative_test(self) -> str:
+        """
+        none, first-order, second-order
+        """
+    @derivative_test.setter
+    def derivative_test(self, arg0: str) -> None:
+        ...
+    @property
+    def hessian_approximation(self) -> str:
+        """
+        exact or limited-memory
+        """
+    @hessian_approximation.setter
+    def hessian_approximation(self, arg0: str) -> None:
+        ...
+    @property
+    def infeasible_precheck_factor(self) -> float:
+        """
+        Infeasible without Ipopt when tm < factor * estimated minimum tm (0 disables)
+        """
+    @infeasible_precheck_factor.setter
+    def infeasible_precheck_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ipopt_int_options(self) -> dict[str, int]:
+        ...
+    @ipopt_int_options.setter
+    def ipopt_int_options(self, arg0: collections.abc.Mapping[str, typing.SupportsInt | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def ipopt_num_options(self) -> dict[str, float]:
+        ...
+    @ipopt_num_options.setter
+    def ipopt_num_options(self, arg0: collections.abc.Mapping[str, typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def ipopt_string_options(self) -> dict[str, str]:
+        ...
+    @ipopt_string_options.setter
+    def ipopt_string_options(self, arg0: collections.abc.Mapping[str, str]) -> None:
+        ...
+    @property
+    def joint_limits(self) -> bool:
+        """
+        Also apply the robot's joint limits
+        """
+    @joint_limits.setter
+    def joint_limits(self, arg0: bool) -> None:
+        ...
+    @property
+    def linear_solver(self) -> str:
+        """
+        Ipopt linear_solver (mumps)
+        """
+    @linear_solver.setter
+    def linear_solver(self, arg0: str) -> None:
+        ...
+    @property
+    def max_cpu_time(self) -> float:
+        """
+        Ipopt max_cpu_time [s]
+        """
+    @max_cpu_time.setter
+    def max_cpu_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iter(self) -> int:
+        """
+        Ipopt max_iter
+        """
+    @max_iter.setter
+    def max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def print_level(self) -> int:
+        """
+        Ipopt print_level
+        """
+    @print_level.setter
+    def print_level(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def segments(self) -> int:
+        """
+        N uniform Hermite-Simpson segments (>= 2)
+        """
+    @segments.setter
+    def segments(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def state_box_factor(self) -> float:
+        """
+        b of eq. (31) (2 in the paper)
+        """
+    @state_box_factor.setter
+    def state_box_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tol(self) -> float:
+        """
+        Ipopt tol
+        """
+    @tol.setter
+    def tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def warm_newton(self) -> bool:
+        """
+        Warm re-solves try Newton on the KKT conditions first (no active inequality)
+        """
+    @warm_newton.setter
+    def warm_newton(self, arg0: bool) -> None:
+        ...
+    @property
+    def warm_newton_max_iter(self) -> int:
+        ...
+    @warm_newton_max_iter.setter
+    def warm_newton_max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+class CollocationTrajectory:
+    """
+    Interpolant of a plan: cubic Hermite states, quadratic torques.
+    """
+    def __init__(self, tm: typing.SupportsFloat | typing.SupportsIndex, x_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 4]"], a_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"], u_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"], u_mid: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"]) -> None:
+        """
+        From uniform knots: tm [s]; x_knot (N+1, 4) θ1, θ2 [rad], θ̇1, θ̇2 [rad/s]; a_knot (N+1, 2) θ̈ [rad/s²]; u_knot (N+1, 2) and u_mid (N, 2) torques [N·m]. Used by `ddscara simulate --trajectory`.
+        """
+    def breakpoints(self) -> list[float]:
+        """
+        Interior knot times [s]
+        """
+    def sample(self, t: typing.SupportsFloat | typing.SupportsIndex) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]]:
+        """
+        (q [rad], v [rad/s], a [rad/s²]) at t [s]
+        """
+    def torque(self, t: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        Planned motor torques [N·m] at t [s] (quadratic per segment)
+        """
+    @property
+    def duration(self) -> float:
+        """
+        tm [s]
+        """
+class Plan:
+    """
+    Result of plan_ptp (SI units).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def derivative_check_errors(self) -> int:
+        ...
+    @property
+    def estimated_min_tm(self) -> float:
+        """
+        Estimated shortest feasible tm [s] (NaN unless infeasible)
+        """
+    @property
+    def ipopt_time(self) -> float:
+        """
+        [s]
+        """
+    @property
+    def iterations(self) -> int:
+        ...
+    @property
+    def loss(self) -> float:
+        """
+        J of eq. (29) [J]
+        """
+    @property
+    def loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [J]
+        """
+    @property
+    def max_bound_violation(self) -> float:
+        ...
+    @property
+    def max_defect(self) -> float:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def newton_kkt(self) -> bool:
+        """
+        True when a Newton-KKT path (warm, or cold with the inertia certificate; no Ipopt call) produced the plan
+        """
+    @property
+    def ok(self) -> bool:
+        ...
+    @property
+    def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (2N+1, 2) [rad]
+        """
+    @property
+    def segments(self) -> int:
+        ...
+    @property
+    def solve_time(self) -> float:
+        """
+        Wall time of the solve incl. setup [s]
+        """
+    @property
+    def status(self) -> PlanStatus:
+        ...
+    @property
+    def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Times of the 2N+1 collocation points (knot, midpoint, ...) [s]
+        """
+    @property
+    def tau(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (2N+1, 2) [N·m]
+        """
+    @property
+    def tm(self) -> float:
+        """
+        [s]
+        """
+    @property
+    def trajectory(self) -> CollocationTrajectory:
+        """
+        The interpolant (a Trajectory: duration, sample(t), torque(t))
+        """
+    @property
+    def v(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (2N+1, 2) [rad/s]
+        """
+    @property
+    def z(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (2N+1, 6): θ1, θ2, θ̇1, θ̇2, τ1, τ2 per collocation point
+        """
+class SequencePlan:
+    """
+    Result of plan_sequence.
+    """
+    @property
+    def loss(self) -> float:
+        """
+        [J]
+        """
+    @property
+    def loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [J]
+        """
+    @property
+    def move_losses(self) -> list[float]:
+        ...
+    @property
+    def move_statuses(self) -> list[PlanStatus]:
+        ...
+    @property
+    def ok(self) -> bool:
+        ...
+    @property
+    def scurve(self) -> TrajectorySequence:
+        """
+        The same task with S-curve moves
+        """
+    @property
+    def scurve_loss(self) -> float:
+        """
+        [J]
+        """
+    @property
+    def scurve_loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [J]
+        """
+    @property
+    def solve_time(self) -> float:
+        """
+        [s]
+        """
+    @property
+    def status(self) -> PlanStatus:
+        ...
+    @property
+    def trajectory(self) -> TrajectorySequence:
+        """
+        Planned moves and rests (a TrajectorySequence)
+        """
+class SimStatus:
+    """
+    Outcome of a simulation (SUNDIALS flags mapped to names).
+    
+    Members:
+    
+      Ok
+    
+      TooMuchWork
+    
+      TooMuchAccuracy
+    
+      ErrorTestFailure
+    
+      ConvergenceFailure
+    
+      RhsFailure
+    
+      NonFiniteInput
+    
+      SolverError
+    """
+    ConvergenceFailure: typing.ClassVar[SimStatus]
+    ErrorTestFailure: typing.ClassVar[SimStatus]
+    NonFiniteInput: typing.ClassVar[SimStatus]
+    Ok: typing.ClassVar[SimStatus]
+    RhsFailure: typing.ClassVar[SimStatus]
+    SolverError: typing.ClassVar[SimStatus]
+    TooMuchAccuracy: typing.ClassVar[SimStatus]
+    TooMuchWork: typing.ClassVar[SimStatus]
+    __members__: typing.ClassVar[dict[str, SimStatus]]
+    @typing.overload
+    def __eq__(self, other: SimStatus) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: SimStatus) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Integrator:
+    """
+    ODE integrator of the plant (SUNDIALS 6.4).
+    
+    Members:
+    
+      ArkodeDirk
+    
+      ArkodeErk
+    
+      CvodeBdf
+    """
+    ArkodeDirk: typing.ClassVar[Integrator]
+    ArkodeErk: typing.ClassVar[Integrator]
+    CvodeBdf: typing.ClassVar[Integrator]
+    __members__: typing.ClassVar[dict[str, Integrator]]
+    @typing.overload
+    def __eq__(self, other: Integrator) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Integrator) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class EncoderDropout:
+    """
+    How an injected encoder dropout looks to the servo.
+    
+    Members:
+    
+      Flagged
+    
+      Zero
+    
+      Stuck
+    """
+    Flagged: typing.ClassVar[EncoderDropout]
+    Stuck: typing.ClassVar[EncoderDropout]
+    Zero: typing.ClassVar[EncoderDropout]
+    __members__: typing.ClassVar[dict[str, EncoderDropout]]
+    @typing.overload
+    def __eq__(self, other: EncoderDropout) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: EncoderDropout) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class JointCompliance:
+    """
+    Compliance of one joint (Fig. 6), link side.
+    """
+    def __init__(self) -> None:
+        ...
+    @property
+    def compliant(self) -> bool:
+        """
+        False: rigid joint
+        """
+    @compliant.setter
+    def compliant(self, arg0: bool) -> None:
+        ...
+    @property
+    def damping(self) -> float:
+        """
+        K_CV [N·m·s/rad]
+        """
+    @damping.setter
+    def damping(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stiffness(self) -> float:
+        """
+        K_S [N·m/rad]
+        """
+    @stiffness.setter
+    def stiffness(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def transferred_inertia(self) -> float:
+        """
+        ΔJ: part of M_kk on the motor side of the compliance [kg·m²]
+        """
+    @transferred_inertia.setter
+    def transferred_inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class BaseFlexibility:
+    """
+    Flexible mounting under the shoulder motor.
+    """
+    enabled: bool
+    def __init__(self) -> None:
+        ...
+    @property
+    def damping(self) -> float:
+        """
+        D_B [N·m·s/rad]
+        """
+    @damping.setter
+    def damping(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def inertia(self) -> float:
+        """
+        J_B [kg·m²]
+        """
+    @inertia.setter
+    def inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stiffness(self) -> float:
+        """
+        K_B [N·m/rad]
+        """
+    @stiffness.setter
+    def stiffness(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class PlantConfig:
+    """
+    Configuration of the simulated plant (docs/sim.md).
+    
+    PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20 / 74 / 272 Hz at
+    θ2 = 47° (Fig. 13, documented assumptions). PlantConfig.rigid(): the core model plus electrics.
+    `joints` returns live references: plant.joints[0].stiffness = 1e4 changes the configuration.
+    """
+    analytic_jacobian: bool
+    base: BaseFlexibility
+    integrator: Integrator
+    reinit_every_tick: bool
+    @staticmethod
+    def paper_default(robot: Robot) -> PlantConfig:
+        ...
+    @staticmethod
+    def rigid() -> PlantConfig:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def validate(self) -> None:
+        """
+        Raises ConfigError naming the bad field.
+        """
+    @property
+    def atol_current(self) -> float:
+        """
+        [A]
+        """
+    @atol_current.setter
+    def atol_current(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def atol_position(self) -> float:
+        """
+        [rad]
+        """
+    @atol_position.setter
+    def atol_position(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def atol_velocity(self) -> float:
+        """
+        [rad/s]
+        """
+    @atol_velocity.setter
+    def atol_velocity(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def coulomb_width(self) -> float:
+        """
+        [rad/s], motor side
+        """
+    @coulomb_width.setter
+    def coulomb_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def current_noise_std(self) -> float:
+        """
+        [A]
+        """
+    @current_noise_std.setter
+    def current_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def current_offset(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [A], (2,)
+        """
+    @current_offset.setter
+    def current_offset(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> None:
+        ...
+    @property
+    def encoder_counts_per_rev(self) -> typing.Annotated[list[int], "FixedSize(2)"]:
+        ...
+    @encoder_counts_per_rev.setter
+    def encoder_counts_per_rev(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], "FixedSize(2)"]) -> None:
+        ...
+    @property
+    def friction_scale(self) -> float:
+        ...
+    @friction_scale.setter
+    def friction_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def joints(self) -> list:
+        """
+        [JointCompliance, JointCompliance] (live references)
+        """
+    @property
+    def max_steps_per_tick(self) -> int:
+        ...
+    @max_steps_per_tick.setter
+    def max_steps_per_tick(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def noise_seed(self) -> int:
+        ...
+    @noise_seed.setter
+    def noise_seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def payload_mass_scale(self) -> float:
+        """
+        plant payload / model payload
+        """
+    @payload_mass_scale.setter
+    def payload_mass_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rtol(self) -> float:
+        ...
+    @rtol.setter
+    def rtol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class FaultInjection:
+    """
+    Faults injected into the loop (times [s], inf = never).
+    """
+    encoder_dropout_mode: EncoderDropout
+    def __init__(self) -> None:
+        ...
+    @property
+    def encoder_dropout_axis(self) -> int:
+        ...
+    @encoder_dropout_axis.setter
+    def encoder_dropout_axis(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def encoder_dropout_time(self) -> float:
+        ...
+    @encoder_dropout_time.setter
+    def encoder_dropout_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def external_torque(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [N·m] on the links, (2,)
+        """
+    @external_torque.setter
+    def external_torque(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> None:
+        ...
+    @property
+    def external_torque_time(self) -> float:
+        ...
+    @external_torque_time.setter
+    def external_torque_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def nonfinite_current_axis(self) -> int:
+        ...
+    @nonfinite_current_axis.setter
+    def nonfinite_current_axis(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def nonfinite_current_time(self) -> float:
+        ...
+    @nonfinite_current_time.setter
+    def nonfinite_current_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class SimOptions:
+    """
+    Options of simulate().
+    """
+    faults: FaultInjection
+    def __init__(self) -> None:
+        ...
+    @property
+    def bus_voltage(self) -> float:
+        """
+        [V]
+        """
+    @bus_voltage.setter
+    def bus_voltage(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def log_every(self) -> int:
+        ...
+    @log_every.setter
+    def log_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def settle_band_deg(self) -> float:
+        """
+        [deg]
+        """
+    @settle_band_deg.setter
+    def settle_band_deg(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def settle_time(self) -> float:
+        """
+        simulated after the trajectory [s]
+        """
+    @settle_time.setter
+    def settle_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class SimLog:
+    """
+    Closed-loop log (arrays (n,) or (n, 2), SI units) and metrics.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def copper_loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [J]
+        """
+    @property
+    def current(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [A]
+        """
+    @property
+    def current_ff(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        DFF, eq. (25) [A]
+        """
+    @property
+    def current_ref(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [A]
+        """
+    @property
+    def fault_history(self) -> numpy.typing.NDArray[numpy.uint32]:
+        """
+        servo fault bits per logged tick
+        """
+    @property
+    def fault_names(self) -> list[str]:
+        ...
+    @property
+    def faults(self) -> int:
+        """
+        latched fault bits at the end
+        """
+    @property
+    def final_error_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [deg]
+        """
+    @property
+    def first_fault_time(self) -> float:
+        """
+        [s], nan if none
+        """
+    @property
+    def following_error(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [rad]
+        """
+    @property
+    def mae_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [deg]
+        """
+    @property
+    def mae_link_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [deg]
+        """
+    @property
+    def max_error_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [deg]
+        """
+    @property
+    def peak_current(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [A]
+        """
+    @property
+    def peak_voltage(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [V]
+        """
+    @property
+    def plant_steps(self) -> int:
+        ...
+    @property
+    def posture(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        θ2 of the schedules [rad]
+        """
+    @property
+    def q(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        true motor-side angle [rad]
+        """
+    @property
+    def q_link(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        load-side angle [rad]
+        """
+    @property
+    def q_ref(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [rad]
+        """
+    @property
+    def real_time_factor(self) -> float:
+        ...
+    @property
+    def rms_current(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [A]
+        """
+    @property
+    def settling_time(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        (2,) [s]
+        """
+    @property
+    def status(self) -> SimStatus:
+        ...
+    @property
+    def t(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [s]
+        """
+    @property
+    def ticks(self) -> int:
+        ...
+    @property
+    def v(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        alias of velocity [rad/s]
+        """
+    @property
+    def v_ref(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [rad/s]
+        """
+    @property
+    def velocity(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        motor side [rad/s]
+        """
+    @property
+    def velocity_estimate(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [rad/s]
+        """
+    @property
+    def voltage(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [V]
+        """
+    @property
+    def wall_time(self) -> float:
+        """
+        [s]
+        """
+class FrequencyResponse:
+    """
+    Bode data of one axis at one posture (docs/sim.md).
+    """
+    @property
+    def axis(self) -> int:
+        ...
+    @property
+    def closed_loop(self) -> numpy.typing.NDArray[numpy.complex128]:
+        """
+        q/q_ref
+        """
+    @property
+    def closed_loop_db(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def closed_loop_phase_deg(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def crossover_hz(self) -> float:
+        ...
+    @property
+    def f(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [Hz]
+        """
+    @property
+    def filters(self) -> numpy.typing.NDArray[numpy.complex128]:
+        """
+        F(z) of the axis
+        """
+    @property
+    def frequencies(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [Hz]
+        """
+    @property
+    def gain_margin_db(self) -> float:
+        ...
+    @property
+    def mode_frequencies(self) -> list[float]:
+        """
+        [Hz]
+        """
+    @property
+    def open_loop(self) -> numpy.typing.NDArray[numpy.complex128]:
+        """
+        L(jω), complex
+        """
+    @property
+    def open_loop_db(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def open_loop_phase_deg(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def peak_sensitivity_db(self) -> float:
+        ...
+    @property
+    def peaks(self) -> list:
+        """
+        [(f [Hz], |L| [dB], prominence [dB]), ...]
+        """
+    @property
+    def phase_margin_deg(self) -> float:
+        ...
+    @property
+    def plant(self) -> numpy.typing.NDArray[numpy.complex128]:
+        """
+        velocity / current ref
+        """
+    @property
+    def theta2(self) -> float:
+        ...
+class StabilityResult:
+    """
+    Sampled-data closed-loop stability.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def dominant_frequency(self) -> float:
+        """
+        [Hz]
+        """
+    @property
+    def spectral_radius(self) -> float:
+        ...
+    @property
+    def stable(self) -> bool:
+        ...
+def closed_loop_stability(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex) -> StabilityResult:
+    """
+    Spectral radius of the linearized sampled-data loop (both axes closed) at theta2 [rad].
+    """
 def copper_loss(robot: Robot, trajectory: Trajectory, rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-10) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
     """
     Copper loss per axis [J], eq. (29) times robot.params.copper_loss_phase_factor.
@@ -464,6 +2449,42 @@ def copper_loss_details(robot: Robot, trajectory: Trajectory, rtol: typing.Suppo
     """
     copper_loss with its quadrature error estimate [J] and panel count.
     """
+def discretize_biquad(type: FilterType, params: BiquadParams, fs: typing.SupportsFloat | typing.SupportsIndex) -> tuple[list[float], list[float]]:
+    """
+    Prewarped bilinear transform: (b, a) of H(z) with a[0] = 1.
+    """
+def estimate_min_motion_time(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> float:
+    """
+    Bang-bang estimate of the shortest feasible motion time [s] for the torque limits.
+    """
+def fault_names(bits: typing.SupportsInt | typing.SupportsIndex) -> list:
+    """
+    Names of the ServoFault bits set in `bits`.
+    """
+def frequency_response(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex, axis: typing.SupportsInt | typing.SupportsIndex = 0, frequencies: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, points: typing.SupportsInt | typing.SupportsIndex = 1200, f_min: typing.SupportsFloat | typing.SupportsIndex = 1.0, f_max: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> FrequencyResponse:
+    """
+    Open-loop (velocity loop), closed-loop and plant response of `axis` at elbow angle theta2 [rad].
+    """
+def plan_ptp(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, warm_start: Plan = None, guess: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"] | None = None) -> Plan:
+    """
+    Minimum-copper-loss rest-to-rest move q_start -> q_end [rad] in tm [s] (Section IV, eqs. 26-33).
+    
+    segments overrides options.segments (default 50). warm_start: a previous Plan with the same segment
+    count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
+    Raises ConfigError on bad input; an impossible move returns status Infeasible.
+    """
+def plan_ptp_xy(robot: Robot, p_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], p_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, elbow: typing.SupportsInt | typing.SupportsIndex = 1, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None) -> Plan:
+    """
+    plan_ptp between Cartesian points [m] (inverse kinematics, elbow +1: θ2 >= 0). ConfigError when unreachable.
+    """
+def plan_sequence(robot: Robot, waypoints_q: collections.abc.Sequence[typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]], tm: typing.SupportsFloat | typing.SupportsIndex, rest: typing.SupportsFloat | typing.SupportsIndex = 0.1, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> SequencePlan:
+    """
+    Plans moves between successive joint waypoints [rad], each in tm [s] followed by a rest [s], and the S-curve comparison (alpha, beta of Table 5).
+    """
+def plant_modes(robot: Robot, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    Undamped flexible-mode frequencies [Hz] of the plant at elbow angle theta2 [rad].
+    """
 def scurve(q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> ScurveTrajectory:
     """
     Joint-space S-curve q(t) = q0 + (q1 - q0) s(t) (Fig. 8, Table 5).
@@ -471,5 +2492,34 @@ def scurve(q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFlo
     q_start, q_end [rad]; tm motion time [s]; alpha = share of tm in the four jerk phases;
     beta = share at constant velocity. Requires tm > 0, 0 <= beta < 1, 0 <= alpha <= 1 - beta.
     """
+def simulate(robot: Robot, trajectory: typing.Any, servo: ServoConfig | None = None, plant: PlantConfig | None = None, options: SimOptions | None = None, settle_time: typing.SupportsFloat | typing.SupportsIndex | None = None) -> SimLog:
+    """
+    Closed-loop simulation: the servo (default ServoConfig.paper_default) on the plant (default
+    PlantConfig.paper_default) along `trajectory` — a Trajectory, or a list of moves (Trajectory) and
+    rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Returns a SimLog.
+    """
+def square_task(robot: Robot, tm: typing.SupportsFloat | typing.SupportsIndex, rest: typing.SupportsFloat | typing.SupportsIndex = 0.1, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> TrajectorySequence:
+    """
+    Square task A->B->C->D->A of S-curve moves of tm [s], each followed by `rest` [s] (Table 5).
+    """
+def square_task_corners() -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 2]"]:
+    """
+    Corners A, B, C, D [m] of the 200 mm square of Fig. 15, (4, 2).
+    """
+def square_task_from_moves(moves: collections.abc.Sequence[Trajectory], rest: typing.SupportsFloat | typing.SupportsIndex = 0.1) -> TrajectorySequence:
+    """
+    Square task from four given moves (e.g. planned ones) with rests.
+    """
+def square_task_joint_targets(robot: Robot, elbow: typing.SupportsInt | typing.SupportsIndex = 1) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 2]"]:
+    """
+    Joint angles [rad] of the corners, (4, 2).
+    """
+def tune_filters(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> ServoConfig:
+    """
+    Places notch-shaped (or, with compensate_antiresonance, two-mass compensating) Bi-Quads at the
+    resonance peaks of each axis over a grid of postures theta2_grid [rad] (default: 9 over the elbow
+    range) and returns the servo configuration with the θ2 schedules (PCHIP).
+    """
+MAX_FILTERS: int = 6
 NUM_JOINTS: int = 2
 __version__: str = '0.1.0'
