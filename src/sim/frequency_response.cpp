@@ -102,12 +102,6 @@ Eigen::Matrix<cd, 2, 1> solve_voltage(const LoopAtFrequency& L, const Eigen::Mat
 
 cd closed_axis_gain(const AxisParts& p) { return -p.Ho * p.F * p.Cv * (p.Kpp + p.D); }
 
-double wrap180(double deg) {
-  double d = std::fmod(deg + 180.0, 360.0);
-  if (d < 0) d += 360.0;
-  return d - 180.0;
-}
-
 std::vector<ResonancePeak> find_peaks(const std::vector<double>& f, const std::vector<cd>& P,
                                       const std::vector<cd>& Lv, double min_prom) {
   const std::size_t n = f.size();
@@ -145,7 +139,9 @@ void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyRe
     if ((m0 > 0.0) != (m1 > 0.0)) {
       const double w = m0 / (m0 - m1);
       const cd Lc = L[k] + w * (L[k + 1] - L[k]);
-      const double phm = wrap180(std::arg(Lc) * 180.0 / std::numbers::pi + 180.0);
+      // Angular distance of L from -1 at this crossing, 180° - |∠L| with ∠L the principal value: the
+      // usual 180° + ∠L for a lagging loop, and never the wrapped -175° of a crossing near L = +1.
+      const double phm = 180.0 - std::abs(std::arg(Lc)) * 180.0 / std::numbers::pi;
       pm = std::min(pm, phm);
       r->crossover_frequency = std::pow(10.0, std::log10(f[k]) + w * (std::log10(f[k + 1]) - std::log10(f[k])));
     }

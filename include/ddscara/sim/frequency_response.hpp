@@ -44,7 +44,7 @@ struct FrequencyResponse {
   std::vector<std::complex<double>> plant;          ///< D θa / u (current loops closed) [(rad/s)/A]
   std::vector<std::complex<double>> filters;        ///< F(z) of axis a at this posture, [-]
   double crossover_frequency{0.0};  ///< Highest 0 dB crossing of |L| [Hz] (NaN if none).
-  double phase_margin_deg{0.0};     ///< min over all 0 dB crossings of 180° + arg L [deg].
+  double phase_margin_deg{0.0};     ///< min over all 0 dB crossings of 180° - |arg L| (distance of L from -1) [deg].
   double gain_margin_db{0.0};       ///< min over -180° crossings of -|L| [dB] (+inf if none).
   double peak_sensitivity_db{0.0};  ///< max |1 / (1 + L)| [dB] (robustness; > 6 dB is poor).
   std::vector<ResonancePeak> peaks; ///< Resonance peaks of the plant, by frequency.
