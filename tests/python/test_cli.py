@@ -140,8 +140,14 @@ def test_plan_dcm_infeasible_motion_time(capsys: pytest.CaptureFixture[str]) -> 
     assert_one_line_error(code, err, "infeasible", "shortest feasible tm")
 
 
-@pytest.mark.skipif(HAVE_PLANNER, reason="the planner is built; the missing-component path cannot be exercised")
-def test_plan_dcm_without_planner_fails_loudly(capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_dcm_without_planner_fails_loudly(capsys: pytest.CaptureFixture[str],
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """A build without the planner: simulated by hiding plan_ptp from the package."""
+    import ddscara
+
+    for mod in (ddscara, ddscara._ddscara):
+        if hasattr(mod, "plan_ptp"):
+            monkeypatch.delattr(mod, "plan_ptp")
     code, _, err = run_cli(capsys, "plan", "--from", A, "--to", B, "--tm", "0.4")
     assert code == 3
     assert_one_line_error(code, err, "plan_ptp")
