@@ -380,6 +380,22 @@ struct Planner::Impl {
     }
   }
 
+  //! A result carrying the problem's description (filled by every solve path).
+  PlanResult new_result(const JointVec<>& q0, const JointVec<>& q1, double tm) const {
+    PlanResult r;
+    r.tm = tm;
+    r.segments = opt.segments;
+    r.q_start = q0;
+    r.q_end = q1;
+    r.coulomb_width = opt.coulomb_width;
+    return r;
+  }
+
+  //! Clips z into the variable bounds (Ipopt would push it there anyway).
+  void clip_to_bounds(std::vector<double>* z) const {
+    for (std::size_t i = 0; i < z->size(); ++i) (*z)[i] = std::clamp((*z)[i], nlp->x_l[i], nlp->x_u[i]);
+  }
+
   // eq. (33): linear positions, zero rates and torques.
   std::vector<double> default_guess(const JointVec<>& q0, const JointVec<>& q1) const {
     const HermiteSimpson& tr = *nlp->tr;
@@ -393,16 +409,9 @@ struct Planner::Impl {
 
   PlanResult run(const JointVec<>& q0, const JointVec<>& q1, double tm, std::vector<double> z0, bool warm,
                  const PlanResult* prev, std::chrono::steady_clock::time_point t_start) {
-    PlanResult r;
-    r.tm = tm;
-    r.segments = opt.segments;
-    r.q_start = q0;
-    r.q_end = q1;
-    r.coulomb_width = opt.coulomb_width;
+    PlanResult r = new_result(q0, q1, tm);
     const HermiteSimpson& tr = *nlp->tr;
-
-    // Clip the guess into the bounds (Ipopt would push it anyway).
-    for (std::size_t i = 0; i < z0.size(); ++i) z0[i] = std::clamp(z0[i], nlp->x_l[i], nlp->x_u[i]);
+    clip_to_bounds(&z0);
     nlp->z0 = z0;
     nlp->warm = warm;
     if (warm && prev) {
@@ -721,14 +730,9 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
   if (o.cold_newton && o.derivative_test == "none" &&
       !(o.infeasible_precheck_factor > 0.0 &&
         tm < o.infeasible_precheck_factor * estimate_min_motion_time(impl_->model, q_start, q_end))) {
-    PlanResult r;
-    r.tm = tm;
-    r.segments = o.segments;
-    r.q_start = q_start;
-    r.q_end = q_end;
-    r.coulomb_width = o.coulomb_width;
+    PlanResult r = impl_->new_result(q_start, q_end, tm);
     std::vector<double> zc = z;
-    for (std::size_t i = 0; i < zc.size(); ++i) zc[i] = std::clamp(zc[i], impl_->nlp->x_l[i], impl_->nlp->x_u[i]);
+    impl_->clip_to_bounds(&zc);
     if (impl_->newton(zc, std::vector<double>(static_cast<std::size_t>(impl_->nlp->tr->num_constraints()), 0.0),
                       o.cold_newton_max_iter, true, "cold", r, t0))
       return r;
@@ -767,12 +771,7 @@ PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_en
   const bool have_mult = previous.lambda.size() == static_cast<std::size_t>(tr.num_constraints()) &&
                          previous.z_lower.size() == z.size() && previous.z_upper.size() == z.size();
   if (impl_->opt.warm_newton && have_mult && previous.ok() && previous.tm == tm) {
-    PlanResult r;
-    r.tm = tm;
-    r.segments = n;
-    r.q_start = q_start;
-    r.q_end = q_end;
-    r.coulomb_width = impl_->opt.coulomb_width;
+    PlanResult r = impl_->new_result(q_start, q_end, tm);
     // Only when the previous plan had no active inequality (free variables; fixed ones are parameters).
     bool inactive = true;
     for (std::size_t j = 0; j < z.size() && inactive; ++j)
