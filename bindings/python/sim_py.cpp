@@ -169,6 +169,8 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_readwrite("max_steps_per_tick", &PlantConfig::max_steps_per_tick)
       .def_readwrite("integrator", &PlantConfig::integrator)
       .def_readwrite("reinit_every_tick", &PlantConfig::reinit_every_tick)
+      .def_readwrite("voltage_delay_ticks", &PlantConfig::voltage_delay_ticks,
+                     "ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]")
       .def_readwrite("analytic_jacobian", &PlantConfig::analytic_jacobian)
       .def("validate", [](const PlantConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
       .def("__repr__", [](const PlantConfig& c) {
@@ -348,30 +350,93 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"),
       "Spectral radius of the linearized sampled-data loop (both axes closed) at theta2 [rad].");
 
+  py::class_<TunedFilters>(m, "TunedFilters", "Result of tune_filters_detailed(): the servo and what the tuner found.")
+      .def_readonly("servo", &TunedFilters::servo, "the base servo with the new filter banks")
+      .def_property_readonly("theta2_grid", [](const TunedFilters& t) { return vec(t.theta2_grid); }, "[rad]")
+      .def_property_readonly(
+          "peak_frequencies",
+          [](const TunedFilters& t) {
+            // (axis, posture, slot) -> numpy array [Hz], NaN where no peak was found
+            const std::size_t ng = t.theta2_grid.size();
+            const std::size_t nf = ng && !t.peak_frequencies.empty() ? t.peak_frequencies[0][0].size() : 0;
+            py::array_t<double> a({static_cast<py::ssize_t>(kNumJoints), static_cast<py::ssize_t>(ng), static_cast<py::ssize_t>(nf)});
+            auto w = a.mutable_unchecked<3>();
+            for (std::size_t i = 0; i < t.peak_frequencies.size(); ++i)
+              for (std::size_t g = 0; g < ng; ++g)
+                for (std::size_t k = 0; k < nf; ++k) w(static_cast<py::ssize_t>(i), static_cast<py::ssize_t>(g), static_cast<py::ssize_t>(k)) = t.peak_frequencies[i][g][k];
+            return a;
+          },
+          "peaks found (axis, posture, slot) [Hz], NaN where none")
+      .def_property_readonly("worst_phase_margin_deg", [](const TunedFilters& t) { return vec(std::vector<double>(t.worst_phase_margin_deg.begin(), t.worst_phase_margin_deg.end())); }, "per axis, over the grid [deg]")
+      .def_property_readonly("worst_peak_sensitivity_db", [](const TunedFilters& t) { return vec(std::vector<double>(t.worst_peak_sensitivity_db.begin(), t.worst_peak_sensitivity_db.end())); }, "per axis, over the grid [dB]")
+      .def_readonly("max_spectral_radius", &TunedFilters::max_spectral_radius, "of the sampled-data loop over the grid [-] (NaN if k != 1)")
+      .def_readonly("stable", &TunedFilters::stable, "stable at every grid posture");
+
+  const auto make_options = [](std::optional<std::vector<double>> grid, int max_filters, double depth_db, double min_width,
+                               double min_prominence_db, double min_frequency, bool keep_low_pass, bool optimize_shape,
+                               int passes, int evaluation_points, bool compensate_antiresonance,
+                               double antiresonance_damping) {
+    TuneFiltersOptions o;
+    if (grid) o.theta2_grid = *grid;
+    o.max_filters = max_filters;
+    o.depth_db = depth_db;
+    o.min_width = min_width;
+    o.min_prominence_db = min_prominence_db;
+    o.min_frequency = min_frequency;
+    o.keep_low_pass = keep_low_pass;
+    o.optimize_shape = optimize_shape;
+    o.passes = passes;
+    o.evaluation_points = evaluation_points;
+    o.compensate_antiresonance = compensate_antiresonance;
+    o.antiresonance_damping = antiresonance_damping;
+    return o;
+  };
+  const char* tune_doc = R"doc(Places Bi-Quads (eq. 24) at the resonance peaks of each axis over a grid of postures theta2_grid
+[rad] (default: 9 over the elbow range) and builds their θ2 schedules (PCHIP). optimize_shape
+(default): ωz follows each resonance and the shape (ωp/ωz, ξz, ξp; notch, gain-lowering Bi-Quad or
+none) minimizes the worst-case peak sensitivity of both axes over the grid among candidates that keep
+the sampled-data loop stable; otherwise notches (or, with compensate_antiresonance, two-mass
+compensating Bi-Quads) from the peak widths. See docs/sim.md.)doc";
+  // pybind11 keeps the doc pointer: the strings must outlive the module.
+  static const std::string tune_doc_servo =
+      std::string(tune_doc) + "\nReturns the servo configuration; tune_filters_detailed() also returns the margins.";
+  static const std::string tune_doc_detailed =
+      std::string(tune_doc) + "\nReturns a TunedFilters (servo, peaks found, worst margins over the grid).";
   m.def(
       "tune_filters",
-      [](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
-         int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
-         bool keep_low_pass, bool compensate_antiresonance, double antiresonance_damping) {
-        TuneFiltersOptions o;
-        if (grid) o.theta2_grid = *grid;
-        o.max_filters = max_filters;
-        o.depth_db = depth_db;
-        o.min_width = min_width;
-        o.min_prominence_db = min_prominence_db;
-        o.min_frequency = min_frequency;
-        o.keep_low_pass = keep_low_pass;
-        o.compensate_antiresonance = compensate_antiresonance;
-        o.antiresonance_damping = antiresonance_damping;
-        return tune_filters(r.model(), base, p, o).servo;
+      [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
+                     int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
+                     bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
+                     bool compensate_antiresonance, double antiresonance_damping) {
+        return tune_filters(r.model(), base, p,
+                            make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
+                                         keep_low_pass, optimize_shape, passes, evaluation_points,
+                                         compensate_antiresonance, antiresonance_damping))
+            .servo;
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
       py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
       py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
+      py::arg("optimize_shape") = true, py::arg("passes") = 2, py::arg("evaluation_points") = 300,
       py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
-      R"doc(Places notch-shaped (or, with compensate_antiresonance, two-mass compensating) Bi-Quads at the
-resonance peaks of each axis over a grid of postures theta2_grid [rad] (default: 9 over the elbow
-range) and returns the servo configuration with the θ2 schedules (PCHIP).)doc");
+      tune_doc_servo.c_str());
+  m.def(
+      "tune_filters_detailed",
+      [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
+                     int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
+                     bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
+                     bool compensate_antiresonance, double antiresonance_damping) {
+        return tune_filters(r.model(), base, p,
+                            make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
+                                         keep_low_pass, optimize_shape, passes, evaluation_points,
+                                         compensate_antiresonance, antiresonance_damping));
+      },
+      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
+      py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
+      py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
+      py::arg("optimize_shape") = true, py::arg("passes") = 2, py::arg("evaluation_points") = 300,
+      py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
+      tune_doc_detailed.c_str());
 }
 
 }  // namespace ddscara::python

@@ -116,6 +116,11 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
   const auto wall0 = std::chrono::steady_clock::now();
   long k = 0;
   JointVec<> e_last = JointVec<>::Zero();
+  // Commands waiting for the inverter (PlantConfig::voltage_delay_ticks): pending[k % d] holds the
+  // command of tick k - d until tick k applies it.
+  const int delay = plant_config.voltage_delay_ticks;
+  std::array<JointVec<>, kMaxVoltageDelayTicks> pending{};
+  for (auto& v : pending) v.setZero();
   for (; k <= n_total; ++k) {
     const double t = k * dt;
     if (!torque_applied && t >= fi.external_torque_time) {
@@ -186,7 +191,9 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
     // Integrate over [t_k, t_k+1]: copper loss and RMS by the trapezoid rule on the true current.
     const JointVec<> i0 = i;
     // Safe state: the servo switches the power stage off; model the open-circuit windings.
-    const JointVec<> terminal = out.pwm_enabled ? out.voltage_q : gates_off_voltage(plant, in.bus_voltage, dt);
+    JointVec<> command = out.voltage_q;
+    if (delay > 0) std::swap(command, pending[static_cast<std::size_t>(k % delay)]);
+    const JointVec<> terminal = out.pwm_enabled ? command : gates_off_voltage(plant, in.bus_voltage, dt);
     const SimStatus st = plant.advance(terminal, dt);
     if (st != SimStatus::Ok) {
       log.status = st;

@@ -52,15 +52,27 @@ struct LoopAtFrequency {
   Eigen::Matrix<cd, 2, 2> Hi, Ht;  // plant: v -> i, v -> θ
 };
 
+using PlantFrf = Eigen::Matrix<cd, 4, kNumJoints>;
+
+//! H(jω) = C (jωI - A)^-1 B: voltages to (currents, encoder angles); servo-independent.
+PlantFrf plant_frf(const PlantLinearization& lin, const Eigen::Matrix<double, 4, kPlantStates>& C, double w) {
+  const Eigen::Matrix<cd, kPlantStates, kPlantStates> M =
+      cd(0.0, w) * Eigen::Matrix<cd, kPlantStates, kPlantStates>::Identity() - lin.A.cast<cd>();
+  const Eigen::Matrix<cd, kPlantStates, kNumJoints> X = M.partialPivLu().solve(lin.B.cast<cd>());
+  return C.cast<cd>() * X;
+}
+
 LoopAtFrequency evaluate(const ScaraModel& robot, const ServoConfig& s, const PlantLinearization& lin,
-                         const Eigen::Matrix<double, 4, kPlantStates>& C, double theta2, double w) {
+                         const Eigen::Matrix<double, 4, kPlantStates>& C, double theta2, double w, int delay,
+                         const PlantFrf* cached = nullptr) {
   LoopAtFrequency L;
   const double T = 1.0 / s.current_loop_rate;
   const int k = s.outer_loop_divider;
   const double To = T * k;
   const cd jw(0.0, w);
   const cd z1 = std::exp(-jw * T), zk = std::exp(-jw * To);
-  L.zoh = (1.0 - z1) / (jw * T);
+  // Zero-order hold and the inverter's command delay (PlantConfig::voltage_delay_ticks).
+  L.zoh = (1.0 - z1) / (jw * T) * std::exp(-jw * (T * delay));
   for (int a = 0; a < kNumJoints; ++a) {
     const AxisServoConfig& c = s.axes[static_cast<std::size_t>(a)];
     AxisParts& p = L.ax[static_cast<std::size_t>(a)];
@@ -76,11 +88,7 @@ LoopAtFrequency evaluate(const ScaraModel& robot, const ServoConfig& s, const Pl
     p.Ho = k == 1 ? cd(1.0, 0.0) : (1.0 - zk) / (static_cast<double>(k) * (1.0 - z1));
     p.Kpp = c.position_gain;
   }
-  // H(jω) = C (jωI - A)^-1 B
-  const Eigen::Matrix<cd, kPlantStates, kPlantStates> M =
-      jw * Eigen::Matrix<cd, kPlantStates, kPlantStates>::Identity() - lin.A.cast<cd>();
-  const Eigen::Matrix<cd, kPlantStates, kNumJoints> X = M.partialPivLu().solve(lin.B.cast<cd>());
-  const Eigen::Matrix<cd, 4, kNumJoints> H = C.cast<cd>() * X;
+  const PlantFrf H = cached ? *cached : plant_frf(lin, C, w);
   L.Hi = H.topRows<2>();
   L.Ht = H.bottomRows<2>();
   return L;
@@ -126,6 +134,23 @@ std::vector<ResonancePeak> find_peaks(const std::vector<double>& f, const std::v
   return out;
 }
 
+//! Phase of L unwrapped along the frequency grid [rad], starting on the branch (-2π, 0] at f_min
+//! (a velocity loop with a PI lags there).
+std::vector<double> unwrapped_phase(const std::vector<cd>& L) {
+  std::vector<double> ph(L.size());
+  for (std::size_t k = 0; k < L.size(); ++k) {
+    double a = std::arg(L[k]);
+    if (k == 0) {
+      if (a > 0.0) a -= kTwoPi;
+    } else {
+      while (a - ph[k - 1] > std::numbers::pi) a -= kTwoPi;
+      while (a - ph[k - 1] < -std::numbers::pi) a += kTwoPi;
+    }
+    ph[k] = a;
+  }
+  return ph;
+}
+
 void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyResponse* r) {
   r->crossover_frequency = kNaN;
   r->phase_margin_deg = kNaN;
@@ -134,22 +159,25 @@ void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyRe
   double sens = 0.0;
   for (std::size_t k = 0; k < L.size(); ++k) sens = std::max(sens, 1.0 / std::abs(1.0 + L[k]));
   r->peak_sensitivity_db = 20.0 * std::log10(sens);
+  const std::vector<double> ph = unwrapped_phase(L);
+  constexpr double kDeg = 180.0 / std::numbers::pi;
   for (std::size_t k = 0; k + 1 < L.size(); ++k) {
     const double m0 = std::log10(std::abs(L[k])), m1 = std::log10(std::abs(L[k + 1]));
     if ((m0 > 0.0) != (m1 > 0.0)) {
+      // Phase margin at this 0 dB crossing: 180° + ∠L with the phase unwrapped from f_min, so a loop
+      // that has lagged past -180° (-257°, say) reads -77° (unstable), not the +77° of the principal
+      // value; a crossing near L = +1 on the 0° branch reads +180°.
       const double w = m0 / (m0 - m1);
-      const cd Lc = L[k] + w * (L[k + 1] - L[k]);
-      // Angular distance of L from -1 at this crossing, 180° - |∠L| with ∠L the principal value: the
-      // usual 180° + ∠L for a lagging loop, and never the wrapped -175° of a crossing near L = +1.
-      const double phm = 180.0 - std::abs(std::arg(Lc)) * 180.0 / std::numbers::pi;
-      pm = std::min(pm, phm);
+      pm = std::min(pm, 180.0 + (ph[k] + w * (ph[k + 1] - ph[k])) * kDeg);
       r->crossover_frequency = std::pow(10.0, std::log10(f[k]) + w * (std::log10(f[k + 1]) - std::log10(f[k])));
     }
-    // -180° crossing: Im L changes sign with Re L < 0.
-    if ((L[k].imag() > 0.0) != (L[k + 1].imag() > 0.0)) {
-      const double w = L[k].imag() / (L[k].imag() - L[k + 1].imag());
-      const cd Lc = L[k] + w * (L[k + 1] - L[k]);
-      if (Lc.real() < 0.0 && std::abs(Lc) < 1.0) r->gain_margin_db = std::min(r->gain_margin_db, -20.0 * std::log10(std::abs(Lc)));
+    // Phase crossings of -180° (mod 360°) where |L| < 1: the gain could rise by 1/|L| there.
+    const double c0 = std::floor((ph[k] + std::numbers::pi) / kTwoPi), c1 = std::floor((ph[k + 1] + std::numbers::pi) / kTwoPi);
+    if (c0 != c1) {
+      const double target = std::max(c0, c1) * kTwoPi - std::numbers::pi;
+      const double w = (target - ph[k]) / (ph[k + 1] - ph[k]);
+      const double mag = std::abs(L[k]) + w * (std::abs(L[k + 1]) - std::abs(L[k]));
+      if (mag < 1.0) r->gain_margin_db = std::min(r->gain_margin_db, -20.0 * std::log10(mag));
     }
   }
   if (std::isfinite(pm)) r->phase_margin_deg = pm;
@@ -157,11 +185,13 @@ void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyRe
 
 }  // namespace
 
-FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
-                                     double theta2, int axis, const FrequencyResponseOptions& opt) {
-  check_args(servo, theta2, axis);
-  Plant plant(robot, plant_cfg);
-  const PlantLinearization lin = plant.linearize(JointVec<>(0.0, theta2));
+namespace {
+
+//! frequency_response() on a given linearization (the filter tuner reuses one per posture).
+FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
+                              const PlantLinearization& lin, double theta2, int axis,
+                              const FrequencyResponseOptions& opt, bool closed_loop,
+                              const std::vector<PlantFrf>* cache = nullptr) {
   const auto C = output_matrix(plant_cfg);
   FrequencyResponse r;
   r.theta2 = theta2;
@@ -181,8 +211,11 @@ FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig&
       r.frequency.push_back(opt.f_min * std::pow(fmax / opt.f_min, static_cast<double>(k) / (opt.points - 1)));
   }
   const int b = 1 - axis;
-  for (double f : r.frequency) {
-    const LoopAtFrequency L = evaluate(robot, servo, lin, C, theta2, kTwoPi * f);
+  const bool use_cache = cache != nullptr && cache->size() == r.frequency.size();
+  for (std::size_t kf = 0; kf < r.frequency.size(); ++kf) {
+    const double f = r.frequency[kf];
+    const LoopAtFrequency L = evaluate(robot, servo, lin, C, theta2, kTwoPi * f, plant_cfg.voltage_delay_ticks,
+                                       use_cache ? &(*cache)[kf] : nullptr);
     const AxisParts& pa = L.ax[static_cast<std::size_t>(axis)];
     // Open loop: axis b closed, axis a's velocity loop broken at its current reference.
     Eigen::Matrix<cd, 2, 2> K = Eigen::Matrix<cd, 2, 2>::Zero();
@@ -195,6 +228,7 @@ FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig&
     r.plant.push_back(P);
     r.open_loop.push_back(pa.Ho * pa.F * pa.Cv * P);
     r.filters.push_back(pa.F);
+    if (!closed_loop) continue;
     // Closed loop: both axes closed, reference on axis a.
     K(axis, axis) = closed_axis_gain(pa);
     Eigen::Matrix<cd, 2, 1> gr = Eigen::Matrix<cd, 2, 1>::Zero();
@@ -207,16 +241,23 @@ FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig&
   return r;
 }
 
-// ---- sampled-data stability --------------------------------------------------------------------
+}  // namespace
 
-StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
-                                      double theta2) {
-  check_args(s, theta2, 0);
-  if (s.outer_loop_divider != 1)
-    throw ConfigError("closed_loop_stability: ServoConfig.outer_loop_divider = " + std::to_string(s.outer_loop_divider) +
-                      " is invalid: must be 1 for this analysis");
+FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
+                                     double theta2, int axis, const FrequencyResponseOptions& opt) {
+  check_args(servo, theta2, axis);
   Plant plant(robot, plant_cfg);
   const PlantLinearization lin = plant.linearize(JointVec<>(0.0, theta2));
+  return response_on(robot, servo, plant_cfg, lin, theta2, axis, opt, true);
+}
+
+// ---- sampled-data stability --------------------------------------------------------------------
+
+namespace {
+
+//! closed_loop_stability() on a given linearization.
+StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
+                             const PlantLinearization& lin, double theta2) {
   const double T = 1.0 / s.current_loop_rate;
   // Exact ZOH discretization: exp([[A, B], [0, 0]] T).
   Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2> Mc = Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2>::Zero();
@@ -228,8 +269,11 @@ StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig
   const auto C = output_matrix(plant_cfg);
 
   // Controller state layout per axis: [ci, pprev, vf, vi, (w1, w2) x kMaxFilters].
+  // Then per axis the inverter's delay line [u(k-1), ..., u(k-kMaxVoltageDelayTicks)].
   constexpr int kPerAxis = 4 + 2 * kMaxFilters;
-  constexpr int n = kPlantStates + 2 * kPerAxis;
+  constexpr int kDelayBase = kPlantStates + 2 * kPerAxis;
+  constexpr int n = kDelayBase + 2 * kMaxVoltageDelayTicks;
+  const int delay = plant_cfg.voltage_delay_ticks;
   const double fo = s.current_loop_rate;
   std::array<std::array<DigitalBiquad, kMaxFilters>, kNumJoints> coeffs{};
   std::array<std::array<bool, kMaxFilters>, kNumJoints> on{};
@@ -275,7 +319,16 @@ StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig
       zn(o) = z(o) + c.current_integral_gain * e_i * T;
       u(a) = c.current_gain * e_i + zn(o) + (s.back_emf_decoupling ? c.back_emf_constant * robot.ratio()(a) * v : 0.0);
     }
-    zn.head<kPlantStates>() = Ad * x + Bd * u;
+    Eigen::Vector2d applied = u;
+    if (delay > 0) {
+      for (int a = 0; a < kNumJoints; ++a) {
+        const int dl = kDelayBase + a * kMaxVoltageDelayTicks;
+        applied(a) = z(dl + delay - 1);
+        for (int j = delay - 1; j > 0; --j) zn(dl + j) = z(dl + j - 1);
+        zn(dl) = u(a);
+      }
+    }
+    zn.head<kPlantStates>() = Ad * x + Bd * applied;
     return zn;
   };
   Eigen::Matrix<double, n, n> Phi;
@@ -300,6 +353,8 @@ StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig
         keep.push_back(o + 5 + 2 * j);
       }
   }
+  for (int a = 0; a < kNumJoints; ++a)
+    for (int j = 0; j < delay; ++j) keep.push_back(kDelayBase + a * kMaxVoltageDelayTicks + j);
   Eigen::MatrixXd P(keep.size(), keep.size());
   for (std::size_t r = 0; r < keep.size(); ++r)
     for (std::size_t c = 0; c < keep.size(); ++c) P(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = Phi(keep[r], keep[c]);
@@ -312,11 +367,105 @@ StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig
   return res;
 }
 
+}  // namespace
+
+StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
+                                      double theta2) {
+  check_args(s, theta2, 0);
+  if (s.outer_loop_divider != 1)
+    throw ConfigError("closed_loop_stability: ServoConfig.outer_loop_divider = " + std::to_string(s.outer_loop_divider) +
+                      " is invalid: must be 1 for this analysis");
+  Plant plant(robot, plant_cfg);
+  return stability_on(robot, s, plant_cfg, plant.linearize(JointVec<>(0.0, theta2)), theta2);
+}
+
 // ---- filter placement ----------------------------------------------------------------------------
+
+namespace {
+
+//! One posture of the tuning grid: the plant linearized once.
+struct GridPoint {
+  double theta2{0.0};
+  PlantLinearization lin;
+  std::vector<PlantFrf> frf;  ///< at the evaluation frequencies
+};
+
+//! Worst case over the grid of one candidate servo: peak sensitivity and phase margin per axis, the
+//! largest spectral radius of the sampled-data loop (NaN when outer_loop_divider != 1).
+struct GridScore {
+  std::array<double, kNumJoints> peak_sensitivity_db{{0.0, 0.0}};
+  std::array<double, kNumJoints> phase_margin_deg{{std::numeric_limits<double>::infinity(),
+                                                   std::numeric_limits<double>::infinity()}};
+  double spectral_radius{kNaN};
+  bool stable{true};
+  //! What the shape search minimizes: sum over axes of the worst peak sensitivity [dB], plus a
+  //! penalty that ranks every unstable candidate behind every stable one (and the less unstable first).
+  double cost() const {
+    double c = peak_sensitivity_db[0] + peak_sensitivity_db[1];
+    if (!stable) c += 1e3 * (1.0 + (std::isfinite(spectral_radius) ? spectral_radius : 1.0));
+    return c;
+  }
+};
+
+GridScore score(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
+                const std::vector<GridPoint>& grid, const FrequencyResponseOptions& fo) {
+  GridScore sc;
+  const bool exact = servo.outer_loop_divider == 1;
+  if (exact) sc.spectral_radius = 0.0;
+  for (const GridPoint& g : grid) {
+    if (exact) {
+      const StabilityResult st = stability_on(robot, servo, plant, g.lin, g.theta2);
+      sc.spectral_radius = std::max(sc.spectral_radius, st.spectral_radius);
+      if (!st.stable) sc.stable = false;
+    }
+    for (int a = 0; a < kNumJoints; ++a) {
+      const FrequencyResponse fr = response_on(robot, servo, plant, g.lin, g.theta2, a, fo, false, &g.frf);
+      const auto u = static_cast<std::size_t>(a);
+      sc.peak_sensitivity_db[u] = std::max(sc.peak_sensitivity_db[u], fr.peak_sensitivity_db);
+      const double pm = std::isfinite(fr.phase_margin_deg) ? fr.phase_margin_deg : 180.0;
+      sc.phase_margin_deg[u] = std::min(sc.phase_margin_deg[u], pm);
+      if (!exact && pm <= 0.0) sc.stable = false;
+    }
+  }
+  return sc;
+}
+
+//! A slot shape: ωp = kappa ωz, damping ratios ξz, ξp; kappa = 0 means "no filter".
+struct Shape {
+  double kappa{0.0}, xz{0.0}, xp{0.0};
+};
+
+std::vector<Shape> candidate_shapes(const TuneFiltersOptions& opt) {
+  std::vector<Shape> c{Shape{}};
+  const double depth = std::pow(10.0, -opt.depth_db / 20.0);
+  for (double xp : opt.candidate_pole_damping) {
+    if (!(xp >= opt.min_width)) continue;
+    c.push_back(Shape{1.0, xp * depth, xp});  // notch of depth_db
+    for (double k : opt.candidate_pole_ratio)
+      for (double xz : opt.candidate_zero_damping) c.push_back(Shape{k, xz, xp});
+  }
+  return c;
+}
+
+void set_slot(FilterSlotConfig& slot, const std::vector<double>& theta2, const std::vector<double>& w_res, const Shape& sh) {
+  if (sh.kappa <= 0.0) {
+    slot.enabled = false;
+    return;
+  }
+  std::vector<ScheduleKnot> knots;
+  for (std::size_t g = 0; g < theta2.size(); ++g)
+    knots.push_back(ScheduleKnot{theta2[g], BiquadParams{w_res[g], sh.xz, sh.kappa * w_res[g], sh.xp}});
+  slot.enabled = true;
+  slot.type = FilterType::Biquad;
+  slot.schedule = PostureSchedule::pchip(knots);
+}
+
+}  // namespace
 
 TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, const PlantConfig& plant,
                           const TuneFiltersOptions& opt) {
   base.validate<true>();
+  plant.validate<true>();
   if (opt.max_filters < 1 || opt.max_filters > kMaxFilters - 1)
     throw ConfigError("tune_filters: max_filters = " + std::to_string(opt.max_filters) + " is invalid: must be in [1, " +
                       std::to_string(kMaxFilters - 1) + "]");
@@ -324,6 +473,20 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
     throw ConfigError("tune_filters: depth_db = " + std::to_string(opt.depth_db) + " is invalid: must be > 0 dB");
   if (!(std::isfinite(opt.min_width) && opt.min_width > 0.0))
     throw ConfigError("tune_filters: min_width = " + std::to_string(opt.min_width) + " is invalid: must be > 0");
+  if (opt.passes < 1 || opt.passes > 10)
+    throw ConfigError("tune_filters: passes = " + std::to_string(opt.passes) + " is invalid: must be in [1, 10]");
+  if (opt.evaluation_points < 50)
+    throw ConfigError("tune_filters: evaluation_points = " + std::to_string(opt.evaluation_points) +
+                      " is invalid: must be >= 50");
+  const auto check_list = [](const std::vector<double>& v, const char* name, double lo, double hi) {
+    for (double x : v)
+      if (!(std::isfinite(x) && x > lo && x <= hi))
+        throw ConfigError(std::string("tune_filters: ") + name + " contains " + std::to_string(x) + ": must be in (" +
+                          std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  };
+  check_list(opt.candidate_pole_ratio, "candidate_pole_ratio", 0.0, 1.0);
+  check_list(opt.candidate_pole_damping, "candidate_pole_damping", 0.0, 10.0);
+  check_list(opt.candidate_zero_damping, "candidate_zero_damping", 0.0, 10.0);
   TunedFilters out;
   out.servo = base;
   std::vector<double> grid = opt.theta2_grid;
@@ -346,11 +509,18 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   probe.filters_enabled = false;
   const std::size_t nf = static_cast<std::size_t>(opt.max_filters);
   out.peak_frequencies.assign(kNumJoints, std::vector<std::vector<double>>(grid.size(), std::vector<double>(nf, kNaN)));
+  Plant plant_model(robot, plant);
+  std::vector<GridPoint> points;
+  for (double th : grid) points.push_back(GridPoint{th, plant_model.linearize(JointVec<>(0.0, th)), {}});
+
+  // 1. Resonance peaks of each axis at every posture (filters off), tracked by frequency rank.
+  // par[a][g][slot] = (ωz, ξz, ξp, ωp) of the heuristic shapes; tracks[a][slot][g] = ω_r.
+  std::array<std::vector<std::vector<std::array<double, 4>>>, kNumJoints> par;
   for (int a = 0; a < kNumJoints; ++a) {
-    // params[g][slot] = (ωz, ξz, ξp, ωp)
-    std::vector<std::vector<std::array<double, 4>>> par(grid.size(), std::vector<std::array<double, 4>>(nf, {kNaN, kNaN, kNaN, kNaN}));
+    auto& pa = par[static_cast<std::size_t>(a)];
+    pa.assign(grid.size(), std::vector<std::array<double, 4>>(nf, {kNaN, kNaN, kNaN, kNaN}));
     for (std::size_t g = 0; g < grid.size(); ++g) {
-      const FrequencyResponse fr = frequency_response(robot, probe, plant, grid[g], a, fo);
+      const FrequencyResponse fr = response_on(robot, probe, plant, points[g].lin, grid[g], a, fo, false);
       std::vector<ResonancePeak> pk;
       for (const auto& p : fr.peaks)
         if (p.frequency >= opt.min_frequency && p.frequency < f_cap) pk.push_back(p);
@@ -370,14 +540,14 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
         const double zeta = 0.5 * (fr.frequency[hi] - fr.frequency[lo]) / f0;
         const double xp = std::max(opt.min_width, 3.0 * zeta);
         const double xz = xp * std::pow(10.0, -opt.depth_db / 20.0);
-        par[g][r] = {kTwoPi * f0, xz, xp, kTwoPi * f0};
+        pa[g][r] = {kTwoPi * f0, xz, xp, kTwoPi * f0};
         if (opt.compensate_antiresonance) {
           // Anti-resonance: the minimum of |P| ω within half a decade below the peak.
           std::size_t kmin = k0;
           for (std::size_t j = k0; j-- > 0 && std::log10(f0 / fr.frequency[j]) <= 0.5;)
             if (gdb(j) < gdb(kmin)) kmin = j;
           if (kmin < k0 && top - gdb(kmin) >= 3.0 && fr.frequency[kmin] < f0)
-            par[g][r] = {kTwoPi * f0, std::max(2.0 * zeta, 0.05), opt.antiresonance_damping, kTwoPi * fr.frequency[kmin]};
+            pa[g][r] = {kTwoPi * f0, std::max(2.0 * zeta, 0.05), opt.antiresonance_damping, kTwoPi * fr.frequency[kmin]};
         }
         out.peak_frequencies[static_cast<std::size_t>(a)][g][r] = f0;
       }
@@ -389,50 +559,141 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
           std::size_t best = 0;
           double bd = std::numeric_limits<double>::infinity();
           for (std::size_t q = 0; q < nf; ++q) {
-            const double prev = par[g - 1][q][0];
-            const double d = std::isfinite(prev) ? std::abs(std::log(par[g][r][0] / prev)) : 1e3 + q;
+            const double prev = pa[g - 1][q][0];
+            const double d = std::isfinite(prev) ? std::abs(std::log(pa[g][r][0] / prev)) : 1e3 + q;
             if (!used[q] && d < bd) {
               bd = d;
               best = q;
             }
           }
           used[best] = true;
-          re[best] = par[g][r];
+          re[best] = pa[g][r];
         }
-        par[g] = re;
-        for (std::size_t q = 0; q < nf; ++q) out.peak_frequencies[static_cast<std::size_t>(a)][g][q] = par[g][q][0] / kTwoPi;
+        pa[g] = re;
+        for (std::size_t q = 0; q < nf; ++q) out.peak_frequencies[static_cast<std::size_t>(a)][g][q] = pa[g][q][0] / kTwoPi;
       }
     }
-    FilterBankConfig& bank = out.servo.axes[static_cast<std::size_t>(a)].filters;
+    // Postures where a slot's peak was not found take the nearest posture where it was.
+    for (std::size_t r = 0; r < nf; ++r) {
+      const auto orig = pa;
+      for (std::size_t g = 0; g < grid.size(); ++g) {
+        if (std::isfinite(orig[g][r][0])) continue;
+        double bd = std::numeric_limits<double>::infinity();
+        for (std::size_t h = 0; h < grid.size(); ++h)
+          if (std::isfinite(orig[h][r][0]) && std::abs(grid[h] - grid[g]) < bd) {
+            bd = std::abs(grid[h] - grid[g]);
+            pa[g][r] = orig[h][r];
+          }
+      }
+    }
+  }
+
+  // 2. The banks: the base's low-pass (kept in slot 0), then one slot per tracked peak.
+  std::array<int, kNumJoints> first_slot{};
+  for (int a = 0; a < kNumJoints; ++a) {
+    const auto u = static_cast<std::size_t>(a);
+    FilterBankConfig& bank = out.servo.axes[u].filters;
     FilterBankConfig fresh;
     int slot = 0;
     if (opt.keep_low_pass && bank.slots[0].enabled && bank.slots[0].type == FilterType::LowPass) {
       fresh.slots[0] = bank.slots[0];
       slot = 1;
     }
-    for (std::size_t r = 0; r < nf && slot < kMaxFilters; ++r) {
-      std::vector<ScheduleKnot> knots;
-      for (std::size_t g = 0; g < grid.size(); ++g) {
-        std::array<double, 4> p = par[g][r];
-        if (!std::isfinite(p[0])) {  // not found here: nearest posture where it was
-          double bd = std::numeric_limits<double>::infinity();
-          for (std::size_t h = 0; h < grid.size(); ++h)
-            if (std::isfinite(par[h][r][0]) && std::abs(grid[h] - grid[g]) < bd) {
-              bd = std::abs(grid[h] - grid[g]);
-              p = par[h][r];
-            }
+    first_slot[u] = slot;
+    // Heuristic shapes (optimize_shape = false) or the starting point of the search (no filter).
+    std::size_t used = 0;
+    for (std::size_t r = 0; r < nf && slot + static_cast<int>(used) < kMaxFilters; ++r) {
+      if (!std::isfinite(par[u][0][r][0])) continue;
+      FilterSlotConfig& fs = fresh.slots[static_cast<std::size_t>(slot) + used];
+      if (!opt.optimize_shape) {
+        std::vector<ScheduleKnot> knots;
+        for (std::size_t g = 0; g < grid.size(); ++g) {
+          const auto& p = par[u][g][r];
+          knots.push_back(ScheduleKnot{grid[g], BiquadParams{p[0], p[1], p[3], p[2]}});
         }
-        if (std::isfinite(p[0])) knots.push_back(ScheduleKnot{grid[g], BiquadParams{p[0], p[1], p[3], p[2]}});
+        fs.enabled = true;
+        fs.type = FilterType::Biquad;
+        fs.schedule = PostureSchedule::pchip(knots);
       }
-      if (knots.empty()) continue;
-      fresh.slots[static_cast<std::size_t>(slot)].enabled = true;
-      fresh.slots[static_cast<std::size_t>(slot)].type = FilterType::Biquad;
-      fresh.slots[static_cast<std::size_t>(slot)].schedule = PostureSchedule::pchip(knots);
-      ++slot;
+      ++used;
     }
     bank = fresh;
   }
   out.servo.filters_enabled = true;
+
+  // 3. Shape search: one shape per slot for all postures (ωz follows the resonance, so the schedule
+  // stays smooth), coordinate descent over the slots, the most critical axis first.
+  if (opt.optimize_shape) {
+    fo.points = opt.evaluation_points;
+    fo.f_min = 2.0;
+    // The evaluation frequencies and the plant's response there, once per posture.
+    fo.frequencies.clear();
+    for (int k = 0; k < fo.points; ++k)
+      fo.frequencies.push_back(fo.f_min * std::pow(fo.f_max / fo.f_min, static_cast<double>(k) / (fo.points - 1)));
+    const auto C = output_matrix(plant);
+    for (GridPoint& g : points)
+      for (double f : fo.frequencies) g.frf.push_back(plant_frf(g.lin, C, kTwoPi * f));
+    const std::vector<Shape> shapes = candidate_shapes(opt);
+    struct Slot {
+      std::size_t axis, index;
+      std::vector<double> w_res;
+    };
+    std::vector<Slot> slots;
+    for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u) {
+      std::size_t r_used = 0;
+      for (std::size_t r = 0; r < nf; ++r) {
+        if (!std::isfinite(par[u][0][r][0])) continue;
+        const std::size_t index = static_cast<std::size_t>(first_slot[u]) + r_used++;
+        if (index >= static_cast<std::size_t>(kMaxFilters)) break;
+        Slot sl{u, index, std::vector<double>(grid.size())};
+        for (std::size_t g = 0; g < grid.size(); ++g) sl.w_res[g] = par[u][g][r][0];
+        slots.push_back(sl);
+      }
+    }
+    // Greedy best improvement: each step applies the single (slot, shape) change that lowers the
+    // cost most, so a slot is never shaped while another axis is still unstable for another reason.
+    double cost = score(robot, out.servo, plant, points, fo).cost();
+    const int max_steps = opt.passes * static_cast<int>(slots.size());
+    for (int step = 0; step < max_steps; ++step) {
+      double best_cost = cost;
+      std::size_t best_slot = slots.size();
+      FilterSlotConfig best_config;
+      for (std::size_t q = 0; q < slots.size(); ++q) {
+        FilterSlotConfig& slot = out.servo.axes[slots[q].axis].filters.slots[slots[q].index];
+        const FilterSlotConfig current = slot;
+        for (const Shape& sh : shapes) {
+          set_slot(slot, grid, slots[q].w_res, sh);
+          const double c = score(robot, out.servo, plant, points, fo).cost();
+          if (c < best_cost - 1e-6) {
+            best_cost = c;
+            best_slot = q;
+            best_config = slot;
+          }
+        }
+        slot = current;
+      }
+      if (best_slot == slots.size()) break;
+      out.servo.axes[slots[best_slot].axis].filters.slots[slots[best_slot].index] = best_config;
+      cost = best_cost;
+    }
+    // Compact the banks: enabled slots first, in their order.
+    for (auto& ax : out.servo.axes) {
+      FilterBankConfig compact;
+      std::size_t j = 0;
+      for (const auto& sl : ax.filters.slots)
+        if (sl.enabled) compact.slots[j++] = sl;
+      ax.filters = compact;
+    }
+  }
+  if (!opt.optimize_shape) {
+    fo.points = opt.evaluation_points;
+    fo.f_min = 2.0;
+  }
+  const GridScore fin = score(robot, out.servo, plant, points, fo);
+  out.worst_peak_sensitivity_db = fin.peak_sensitivity_db;
+  out.worst_phase_margin_deg = fin.phase_margin_deg;
+  out.max_spectral_radius = fin.spectral_radius;
+  out.stable = fin.stable;
   out.servo.validate<true>();
   return out;
 }

@@ -42,21 +42,27 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
 PlantConfig PlantConfig::paper_default(const ScaraModel& robot) {
   // Assumptions (docs/sim.md, "Plant preset"): the dominant compliance of each direct-drive axis
-  // is the structure between the motor's hub and the rest of the arm (Fig. 6 with the "reducer"
-  // being hub + flange + proximal link structure): ΔJ = 0.05 kg·m² of axis 0's and 0.005 kg·m² of
-  // axis 1's diagonal inertia sit on the motor side. A flexible mounting (J_B = 1 kg·m²) sits
-  // under the shoulder motor. The three stiffnesses were fitted (scipy least squares on the
-  // undamped eigenproblem of this model, tools in docs/sim.md) so that at θ2 = 47° the flexible
-  // modes are 20 Hz (base), 74 Hz (shoulder) and 272 Hz (elbow), the dominant resonances of
-  // Fig. 13; the elbow mode then moves over 249...314 Hz and the shoulder mode over 71...80 Hz
-  // with θ2. Modal damping ratio 3 % (assumption). Values are for paper_ddscara(); other arms
-  // need their own fit (the preset is still valid, only the frequencies move).
+  // sits between the motor's rotor side and the rest of the arm (Fig. 6, the "reducer" being the
+  // structure on the rotor side of the compliance). Shoulder: ΔJ = 0.05 kg·m² of axis 0's diagonal
+  // inertia is on the motor side (rotor, hub, flange and the proximal link structure up to the
+  // compliance). Elbow: only the rotor's flange, ΔJ = 0.001 kg·m², so the motor side of axis 1 is
+  // 0.0018 kg·m² against 0.072 kg·m² in all: a direct drive's small motor-to-load inertia ratio
+  // (1 : 40), which is what makes it resonance-prone (Section I). Above the elbow resonance the
+  // velocity loop then sees only that motor-side inertia, its gain rises 40-fold and, with the
+  // drive's sampling and current-loop lags, the unfiltered loop is unstable (docs/sim.md). A
+  // flexible mounting (J_B = 1 kg·m²) sits under the shoulder motor. The three stiffnesses were
+  // fitted (scipy least squares on the undamped eigenproblem of this model, docs/sim.md) so that
+  // at θ2 = 47° the flexible modes are 20 Hz (base), 74 Hz (shoulder) and 272 Hz (elbow), the
+  // dominant resonances of Fig. 13; with θ2 the shoulder mode moves over 71...80 Hz and the elbow
+  // mode over 265...281 Hz. Modal damping ratio 3 % (assumption). Values are for paper_ddscara();
+  // other arms need their own fit (the preset is still valid, only the frequencies move).
   PlantConfig c;
   const double zeta = 0.03;
   c.joints[0].transferred_inertia = 0.05;   // [kg·m²]
-  c.joints[1].transferred_inertia = 0.005;  // [kg·m²]
-  c.joints[0].stiffness = 7956.32;          // [N·m/rad] -> 74 Hz at θ2 = 47°
-  c.joints[1].stiffness = 13003.87;         // [N·m/rad] -> 272 Hz
+  c.joints[1].transferred_inertia = 0.001;  // [kg·m²]
+  c.joints[0].stiffness = 7926.96;          // [N·m/rad] -> 74 Hz at θ2 = 47°
+  c.joints[1].stiffness = 4878.26;          // [N·m/rad] -> 272 Hz
+  c.voltage_delay_ticks = 1;
   for (int j = 0; j < 2; ++j) {
     auto& jc = c.joints[static_cast<std::size_t>(j)];
     const double N = robot.ratio()(j);
@@ -113,6 +119,8 @@ bool PlantConfig::validate(std::string* why) const {
   c.require(fin(atol_position) && atol_position > 0.0, "PlantConfig.atol_position", atol_position, "> 0 rad");
   c.require(fin(atol_velocity) && atol_velocity > 0.0, "PlantConfig.atol_velocity", atol_velocity, "> 0 rad/s");
   c.require(fin(atol_current) && atol_current > 0.0, "PlantConfig.atol_current", atol_current, "> 0 A");
+  c.require(voltage_delay_ticks >= 0 && voltage_delay_ticks <= kMaxVoltageDelayTicks, "PlantConfig.voltage_delay_ticks",
+            static_cast<double>(voltage_delay_ticks), "in [0, " + std::to_string(kMaxVoltageDelayTicks) + "] ticks");
   c.require(max_steps_per_tick > 0, "PlantConfig.max_steps_per_tick", static_cast<double>(max_steps_per_tick),
             "> 0");
   return c.ok();

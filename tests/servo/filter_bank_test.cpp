@@ -25,31 +25,40 @@ FilterBankConfig paper_bank(int axis) {
 }
 
 TEST(FilterBank, ResponseIsProductOfSlotsAndFollowsSchedule) {
-  const FilterBankConfig cfg = paper_bank(0);
-  EXPECT_EQ(cfg.active_count(), 4);
-  FilterBank<double> bank(cfg, kFs, 0.82);
-  for (double th : {-2.0, 0.0, 0.82, 2.3}) {
-    bank.update(th);
-    for (double f : {3.0, 20.0, 74.0, 150.0, 272.0, 900.0}) {
-      const double w = 2 * kPi * f;
-      std::complex<double> prod(1.0, 0.0);
-      for (int i = 0; i < kMaxFilters; ++i) {
-        const FilterSlotConfig& s = cfg.slots[static_cast<std::size_t>(i)];
-        if (!s.enabled) continue;
-        const Biquad<double> single(s.type, s.schedule.evaluate(th), kFs);
-        prod *= single.response(w);
+  for (int axis = 0; axis < 2; ++axis) {
+    const FilterBankConfig cfg = paper_bank(axis);
+    ASSERT_GE(cfg.active_count(), 2) << axis;  // the low-pass and at least one scheduled Bi-Quad
+    FilterBank<double> bank(cfg, kFs, 0.82);
+    for (double th : {-2.0, 0.0, 0.82, 2.3}) {
+      bank.update(th);
+      for (double f : {3.0, 20.0, 74.0, 150.0, 272.0, 900.0}) {
+        const double w = 2 * kPi * f;
+        std::complex<double> prod(1.0, 0.0);
+        for (int i = 0; i < kMaxFilters; ++i) {
+          const FilterSlotConfig& s = cfg.slots[static_cast<std::size_t>(i)];
+          if (!s.enabled) continue;
+          const Biquad<double> single(s.type, s.schedule.evaluate(th), kFs);
+          prod *= single.response(w);
+        }
+        EXPECT_NEAR(std::abs(bank.response(w) - prod), 0.0, 1e-12);
+        EXPECT_NEAR(std::abs(bank.response(w, th) - prod), 0.0, 1e-12);
       }
-      EXPECT_NEAR(std::abs(bank.response(w) - prod), 0.0, 1e-12);
-      EXPECT_NEAR(std::abs(bank.response(w, th) - prod), 0.0, 1e-12);
     }
   }
-  // The notch slot's frequency at θ2 = 47° is the seed's 272 Hz (Fig. 13).
+  // The elbow's Bi-Quad (tuned on the compliant plant, paper_filter_schedule.hpp) sits at the
+  // seed's 272 Hz at θ2 = 47° (Fig. 13), attenuates there, and lowers the gain above it: eq. (24)
+  // with ωp < ωz has the high-frequency gain (ωp / ωz)².
+  const FilterBankConfig elbow = paper_bank(1);
   const double th47 = 47.0 * kPi / 180.0;
-  EXPECT_NEAR(cfg.slots[1].schedule.evaluate(th47).wz / (2 * kPi), 272.0, 0.5);
-  EXPECT_NEAR(cfg.slots[2].schedule.evaluate(th47).wz / (2 * kPi), 74.0, 0.2);
-  EXPECT_NEAR(cfg.slots[3].schedule.evaluate(th47).wz / (2 * kPi), 20.0, 0.1);
-  bank.update(th47);
-  EXPECT_LT(std::abs(bank.response(2 * kPi * 272.0)), 1e-6);  // ξz = 0: full notch
+  const BiquadParams p = elbow.slots[1].schedule.evaluate(th47);
+  EXPECT_NEAR(p.wz / (2 * kPi), 272.0, 0.03 * 272.0);
+  EXPECT_LT(p.wp, p.wz);
+  const Biquad<double> bq(FilterType::Biquad, p, kFs);
+  EXPECT_LT(std::abs(bq.response(p.wz)), 0.1);  // below -20 dB at the resonance
+  const double hf = (p.wp / p.wz) * (p.wp / p.wz);
+  EXPECT_NEAR(std::abs(bq.response(2 * kPi * 3000.0)) / hf, 1.0, 0.1);
+  // It follows the posture (the elbow mode moves with θ2).
+  EXPECT_GT(std::abs(elbow.slots[1].schedule.evaluate(0.0).wz - p.wz), 0.01 * p.wz);
 }
 
 struct SweepResult {

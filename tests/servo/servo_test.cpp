@@ -108,7 +108,7 @@ TEST(Servo, ConfigurationErrorsNameFieldValueAndLimit) {
   b.axes[0].following_error_limit = -1.0;
   EXPECT_NE(config_error(m, b).find("axes[0].following_error_limit = -1"), std::string::npos);
   b = c;
-  b.axes[0].filters.slots[1].schedule = PostureSchedule::constant(BiquadParams{2 * kPi * 272.0, 0.0, 0.0, 0.0});
+  b.axes[0].filters.slots[1].schedule = PostureSchedule::constant(BiquadParams{2 * kPi * 272.0, 0.0, 2 * kPi * 272.0, 0.0});
   const std::string msg = config_error(m, b);
   EXPECT_NE(msg.find("axes[0].filters.slots[1]"), std::string::npos) << msg;
   EXPECT_NE(msg.find("xp = 0"), std::string::npos) << msg;
@@ -268,6 +268,8 @@ TEST(Servo, BackEmfDecouplingAddsKeOmega) {
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
   c.dff_enabled = false;
+  // Small loop gains keep both voltages inside the clamp, so the difference is the decoupling term.
+  for (auto& ax : c.axes) ax.velocity_gain = 0.01;
   ServoConfig nd = c;
   nd.back_emf_decoupling = false;
   Servo a(m, c), b(m, nd);

@@ -162,14 +162,9 @@ TEST(ClosedLoop, PayloadMismatchPlusMinus50PercentStaysStable) {
   const ScurveTrajectory tr(JointVec<>(0.0, 0.6), JointVec<>(0.3, 0.9), 0.25);
   SimOptions opt;
   opt.settle_time = 0.05;
-  // Servo: paper_default gains with the filter schedule placed on the nominal plant by
-  // tune_filters (notches above 60 Hz). With paper_default's own filter bank the ~10 Hz loop mode
-  // is left with ζ ≈ 0.01 at +50 % payload (closed_loop_stability) and the error does not decay
-  // within this window (reported in docs/sim.md).
-  ddscara::sim::TuneFiltersOptions topt;
-  topt.min_frequency = 60.0;
-  const ServoConfig servo =
-      ddscara::sim::tune_filters(m, ServoConfig::paper_default(m), PlantConfig::paper_default(m), topt).servo;
+  // Servo: paper_default, whose filter schedules tune_filters placed on the NOMINAL plant; the
+  // plant's payload is off by ±50 %.
+  const ServoConfig servo = ServoConfig::paper_default(m);
   for (double scale : {0.5, 1.5}) {
     PlantConfig plant = PlantConfig::paper_default(m);
     plant.payload_mass_scale = scale;

@@ -34,7 +34,9 @@ TEST(FrequencyResponse, RigidPlantResponseIsTheCoupledInertia) {
   const ServoConfig servo = ServoConfig::paper_default(m);
   FrequencyResponseOptions opt;
   opt.frequencies = {2.0, 3.0, 1500.0, 2500.0};
-  const auto fr = ddscara::sim::frequency_response(m, servo, PlantConfig::rigid(), kTheta47, 0, opt);
+  PlantConfig rigid = PlantConfig::rigid();
+  rigid.voltage_delay_ticks = 0;  // the reference below has no inverter delay
+  const auto fr = ddscara::sim::frequency_response(m, servo, rigid, kTheta47, 0, opt);
   const auto M = ddscara::mass_matrix<double>(m, JointVec<>(0.0, kTheta47));
   // J_locked / J_free differ by ~2x here, so the bounds below do tell them apart.
   const double J0 = m.rotor_inertia()(0), J1 = m.rotor_inertia()(1);
@@ -72,11 +74,13 @@ TEST(FrequencyResponse, PeaksSitAtTheEigenModesAndMoveWithPosture) {
   ASSERT_EQ(a0.mode_frequencies.size(), 3u);
   // FRF peaks (search on |P| ω) against the undamped eigenvalues (Plant::linearize): 20, 74, 272 Hz.
   EXPECT_LT(find(a0, a0.mode_frequencies[0]), 0.05);
-  EXPECT_LT(find(a0, a0.mode_frequencies[1]), 0.05);
   EXPECT_LT(find(a1, a1.mode_frequencies[2]), 0.05);
+  // The shoulder mode is an eigenvalue of the uncontrolled arm; axis 0's response has the elbow
+  // loop closed, whose stiffness (light elbow rotor, high gain) shifts and splits that peak.
+  EXPECT_LT(find(a0, a0.mode_frequencies[1]), 0.20);
   // The elbow mode moves with θ2 (M(θ2) enters the eigenproblem) and the FRF peak follows it.
   const auto b1 = ddscara::sim::frequency_response(m, servo, plant, 0.0, 1);
-  EXPECT_GT(b1.mode_frequencies[2], a1.mode_frequencies[2] + 20.0);
+  EXPECT_GT(b1.mode_frequencies[2], a1.mode_frequencies[2] + 5.0);
   EXPECT_LT(find(b1, b1.mode_frequencies[2]), 0.05);
   std::printf("[ modes ] theta2 = 47 deg: %.1f %.1f %.1f Hz; theta2 = 0: elbow %.1f Hz\n", a0.mode_frequencies[0],
               a0.mode_frequencies[1], a0.mode_frequencies[2], b1.mode_frequencies[2]);
@@ -87,6 +91,14 @@ double max_current(const ddscara::sim::SimLog& log, double t0, double t1) {
   double v = 0.0;
   for (std::size_t k = 0; k < log.t.size(); ++k)
     if (log.t[k] >= t0 && log.t[k] < t1) v = std::max(v, log.current[k].cwiseAbs().maxCoeff());
+  return v;
+}
+
+//! Max |current| of axis `axis` in [t0, t1) of a log [A].
+double axis_current(const ddscara::sim::SimLog& log, int axis, double t0, double t1) {
+  double v = 0.0;
+  for (std::size_t k = 0; k < log.t.size(); ++k)
+    if (log.t[k] >= t0 && log.t[k] < t1) v = std::max(v, std::abs(log.current[k](axis)));
   return v;
 }
 
@@ -144,42 +156,176 @@ TEST(ClosedLoopStability, PredictionMatchesNonlinearSimulation) {
   }
 }
 
-TEST(TuneFilters, ScheduledBiquadsRestoreTheDesignCrossover) {
-  // The compliance leaves only the motor-side inertia above the 74 Hz shoulder resonance, so the
-  // unfiltered velocity loop of axis 0 crosses 0 dB on that plateau (~300 Hz, 7x the 40 Hz design
-  // bandwidth). The scheduled two-mass Bi-Quads (eq. 24, ωz at the resonance, ωp at the
-  // anti-resonance) cancel the plateau: the crossover returns near the design value with a phase
-  // margin, and the sampled-data loop is stable at every posture of the grid.
+//! The paper servo with the filter banks of both axes reduced to slot 0 (the low-pass).
+ServoConfig low_pass_only(const ServoConfig& s) {
+  ServoConfig b = s;
+  for (auto& ax : b.axes)
+    for (std::size_t k = 1; k < ax.filters.slots.size(); ++k) ax.filters.slots[k].enabled = false;
+  return b;
+}
+
+TEST(FrequencyResponse, PhaseMarginSignAgreesWithExactStability) {
+  // The margin is read on the unwrapped phase: a loop that lags past -180° with |L| > 1 must read
+  // negative, not the positive principal value. Reference: the exact sampled-data spectral radius,
+  // on the compliant preset plant, for elbow banks that are stable and unstable (low-passes whose
+  // lag is too much above the resonance, with and without the preset Bi-Quad).
   const ScaraModel m = paper();
   const PlantConfig plant = PlantConfig::paper_default(m);
-  ServoConfig base = ServoConfig::paper_default(m);
-  base.filters_enabled = false;
-  ddscara::sim::TuneFiltersOptions opt;
-  opt.min_frequency = 60.0;
-  opt.compensate_antiresonance = true;
-  opt.keep_low_pass = false;
-  const auto tuned = ddscara::sim::tune_filters(m, base, plant, opt);
-  const auto off = ddscara::sim::frequency_response(m, base, plant, kTheta47, 0);
-  const auto on = ddscara::sim::frequency_response(m, tuned.servo, plant, kTheta47, 0);
-  std::printf("[ filters ] axis 0, theta2 = 47 deg: unfiltered crossover %.0f Hz (PM %.1f deg), scheduled filters "
-              "crossover %.1f Hz, PM %.1f deg, GM %.1f dB\n",
-              off.crossover_frequency, off.phase_margin_deg, on.crossover_frequency, on.phase_margin_deg,
-              on.gain_margin_db);
-  EXPECT_GT(off.crossover_frequency, 200.0);
-  EXPECT_LT(on.crossover_frequency, 100.0);
-  EXPECT_GT(on.phase_margin_deg, 30.0);
-  EXPECT_GT(on.gain_margin_db, 10.0);
-  for (double th2 : tuned.theta2_grid) {
-    const auto st = ddscara::sim::closed_loop_stability(m, tuned.servo, plant, th2);
-    EXPECT_TRUE(st.stable) << th2;
+  const ServoConfig preset = ServoConfig::paper_default(m);
+  std::vector<ServoConfig> variants{preset, low_pass_only(preset)};
+  ServoConfig off = preset;
+  off.filters_enabled = false;
+  variants.push_back(off);
+  for (double fc : {150.0, 250.0, 700.0}) {
+    for (bool with_biquad : {false, true}) {
+      ServoConfig v = with_biquad ? preset : low_pass_only(preset);
+      v.axes[1].filters.slots[0].schedule =
+          ddscara::PostureSchedule::constant(ddscara::BiquadParams{2 * kPi * fc, 0.0, 2 * kPi * fc, 0.7});
+      variants.push_back(v);
+    }
   }
-  // The schedule follows the posture: the zero frequency of axis 1's filter tracks the elbow mode.
-  const auto& slot = tuned.servo.axes[1].filters.slots[0];
+  int stable = 0, unstable = 0;
+  for (const ServoConfig& v : variants) {
+    const auto fr = ddscara::sim::frequency_response(m, v, plant, kTheta47, 1);
+    const auto st = ddscara::sim::closed_loop_stability(m, v, plant, kTheta47);
+    EXPECT_EQ(fr.phase_margin_deg > 0.0, st.stable)
+        << "PM " << fr.phase_margin_deg << " deg, spectral radius " << st.spectral_radius;
+    (st.stable ? stable : unstable) += 1;
+  }
+  EXPECT_GE(stable, 2);
+  EXPECT_GE(unstable, 2);
+}
+
+TEST(PaperPreset, UnfilteredElbowLoopIsUnstableAndTheScheduledFiltersStabilizeIt) {
+  // Issue 3's proof on the seed's platform. The elbow's motor side is 1/40 of its inertia
+  // (PlantConfig::paper_default): above the 272 Hz resonance the velocity loop's gain is 40x the
+  // rigid one, it crosses 0 dB near 1.4 kHz where the sampling, the inverter's one-tick delay and
+  // the current loop lag by more than 90°, and the unfiltered loop is unstable at every posture.
+  // The preset's scheduled Bi-Quads (eq. 24, tuned by tune_filters) lower that gain and give the
+  // loop its phase margin back.
+  const ScaraModel m = paper();
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  const ServoConfig preset = ServoConfig::paper_default(m);
+  ServoConfig off = preset;
+  off.filters_enabled = false;
+  double min_pm = 1e9, max_radius = 0.0, pm47[2] = {0, 0};
+  for (int deg = -150; deg <= 150; deg += 25) {
+    const double th = deg * kPi / 180.0;
+    const auto su = ddscara::sim::closed_loop_stability(m, off, plant, th);
+    const auto ss = ddscara::sim::closed_loop_stability(m, preset, plant, th);
+    EXPECT_FALSE(su.stable) << deg << " deg";
+    EXPECT_TRUE(ss.stable) << deg << " deg";
+    EXPECT_LT(ddscara::sim::frequency_response(m, off, plant, th, 1).phase_margin_deg, 0.0) << deg << " deg";
+    max_radius = std::max(max_radius, ss.spectral_radius);
+    for (int a = 0; a < 2; ++a) min_pm = std::min(min_pm, ddscara::sim::frequency_response(m, preset, plant, th, a).phase_margin_deg);
+  }
+  const auto u47 = ddscara::sim::frequency_response(m, off, plant, kTheta47, 1);
+  const auto su47 = ddscara::sim::closed_loop_stability(m, off, plant, kTheta47);
+  for (int a = 0; a < 2; ++a) pm47[a] = ddscara::sim::frequency_response(m, preset, plant, kTheta47, a).phase_margin_deg;
+  std::printf("[ proof ] theta2 = 47 deg, elbow: unfiltered PM %.1f deg at %.0f Hz, spectral radius %.5f (%.0f Hz); "
+              "scheduled filters PM %.1f deg (shoulder %.1f deg); worst PM over -150..150 deg %.1f deg, "
+              "largest spectral radius %.6f\n",
+              u47.phase_margin_deg, u47.crossover_frequency, su47.spectral_radius, su47.dominant_frequency, pm47[1],
+              pm47[0], min_pm, max_radius);
+  EXPECT_GT(min_pm, 30.0);
+  // Time domain. (a) Friction-free plant, 30-bit encoders (what the linear analysis assumes), a
+  // 0.1 µrad step at 47°: unfiltered, the elbow current oscillates at the predicted frequency with
+  // an envelope growing at the predicted rate ln(radius) · f_cur until the voltage clamp holds it;
+  // with the preset it decays.
+  const JointVec<> q0(0.0, kTheta47);
+  ddscara::sim::SimOptions opt;
+  opt.settle_time = 0.04;
+  PlantConfig ideal = plant;
+  ideal.friction_scale = 0.0;
+  ServoConfig off_fine = off, preset_fine = preset;
+  for (std::size_t a = 0; a < 2; ++a) {
+    ideal.encoder_counts_per_rev[a] = std::int64_t{1} << 30;
+    off_fine.axes[a].encoder_counts_per_rev = preset_fine.axes[a].encoder_counts_per_rev = std::int64_t{1} << 30;
+  }
+  const ddscara::ScurveTrajectory tiny(q0, q0 + JointVec<>(1e-7, 1e-7), 0.002);
+  const auto lu = ddscara::sim::simulate(m, tiny, off_fine, ideal, opt);
+  const auto lf = ddscara::sim::simulate(m, tiny, preset_fine, ideal, opt);
+  const double a1 = axis_current(lu, 1, 0.004, 0.006), a2 = axis_current(lu, 1, 0.012, 0.014);
+  const double rate_sim = std::log(a2 / a1) / 0.008;
+  const double rate_pred = std::log(su47.spectral_radius) * preset.current_loop_rate;
+  EXPECT_NEAR(rate_sim / rate_pred, 1.0, 0.2);
+  EXPECT_LT(axis_current(lf, 1, 0.03, 0.04), 0.1 * axis_current(lf, 1, 0.0, 0.002));
+  int crossings = 0;
+  double t_first = -1.0, t_last = 0.0;
+  for (std::size_t k = 1; k < lu.t.size(); ++k) {
+    if (lu.t[k] < 0.002 || lu.t[k] > 0.014) continue;
+    if ((lu.current_ref[k - 1](1) < 0.0) != (lu.current_ref[k](1) < 0.0)) {
+      if (t_first < 0.0) t_first = lu.t[k];
+      t_last = lu.t[k];
+      ++crossings;
+    }
+  }
+  ASSERT_GT(crossings, 10);
+  const double f_sim = 0.5 * (crossings - 1) / (t_last - t_first);
+  EXPECT_NEAR(f_sim / su47.dominant_frequency, 1.0, 0.05);
+  // (b) The full preset plant (Coulomb friction, 23-bit encoders), a 10 µrad step: friction's steep
+  // slope at small speeds damps the smallest oscillations, so the unfiltered elbow settles into a
+  // sustained ringing at the encoder-count level instead of growing; with the preset it dies out.
+  const ddscara::ScurveTrajectory step(q0, q0 + JointVec<>(1e-5, 1e-5), 0.002);
+  opt.settle_time = 0.06;
+  const auto nu = ddscara::sim::simulate(m, step, off, plant, opt);
+  const auto nf = ddscara::sim::simulate(m, step, preset, plant, opt);
+  const double ring_u = axis_current(nu, 1, 0.04, 0.06), ring_f = axis_current(nf, 1, 0.04, 0.06);
+  EXPECT_GT(ring_u, 3.0 * ring_f);
+  std::printf("[ proof ] time domain, ideal plant: unfiltered grows at %.0f 1/s (predicted %.0f 1/s) at %.0f Hz "
+              "(predicted %.0f Hz); full plant: elbow ringing after 40 ms %.3f A unfiltered vs %.3f A preset\n",
+              rate_sim, rate_pred, f_sim, su47.dominant_frequency, ring_u, ring_f);
+}
+
+TEST(PaperPreset, FilterScheduleIsTheTunersOutput) {
+  // ServoConfig::paper_default's Bi-Quads are tune_filters' output (include/ddscara/core/
+  // paper_filter_schedule.hpp, written by tools/gen_paper_filters): rerun the tuner on the same
+  // base and compare knot by knot.
+  const ScaraModel m = paper();
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  const ServoConfig preset = ServoConfig::paper_default(m);
+  const auto tuned = ddscara::sim::tune_filters(m, low_pass_only(preset), plant);
+  EXPECT_TRUE(tuned.stable);
+  std::printf("[ tuner ] worst PM %.1f / %.1f deg, worst peak sensitivity %.2f / %.2f dB, radius %.6f\n",
+              tuned.worst_phase_margin_deg[0], tuned.worst_phase_margin_deg[1], tuned.worst_peak_sensitivity_db[0],
+              tuned.worst_peak_sensitivity_db[1], tuned.max_spectral_radius);
+  for (int a = 0; a < 2; ++a)
+    for (std::size_t k = 0; k < preset.axes[0].filters.slots.size(); ++k) {
+      const auto& want = preset.axes[static_cast<std::size_t>(a)].filters.slots[k];
+      const auto& got = tuned.servo.axes[static_cast<std::size_t>(a)].filters.slots[k];
+      ASSERT_EQ(want.enabled, got.enabled) << "axis " << a << " slot " << k << ": run tools/gen_paper_filters";
+      if (!want.enabled) continue;
+      EXPECT_EQ(want.type, got.type);
+      const auto kw = want.schedule.knots(), kg = got.schedule.knots();
+      ASSERT_EQ(kw.size(), kg.size());
+      for (std::size_t j = 0; j < kw.size(); ++j) {
+        EXPECT_NEAR(kw[j].theta2, kg[j].theta2, 1e-12);
+        EXPECT_NEAR(kw[j].params.wz / kg[j].params.wz, 1.0, 1e-6) << "axis " << a << " slot " << k;
+        EXPECT_NEAR(kw[j].params.wp / kg[j].params.wp, 1.0, 1e-6);
+        EXPECT_NEAR(kw[j].params.xz, kg[j].params.xz, 1e-9);
+        EXPECT_NEAR(kw[j].params.xp, kg[j].params.xp, 1e-9);
+      }
+    }
+}
+
+TEST(TuneFilters, HeuristicNotchesFollowTheElbowMode) {
+  // optimize_shape = false: notch-shaped Bi-Quads at the peaks, widths from the peaks; the elbow
+  // slot's zero frequency tracks the plant's elbow mode over θ2.
+  const ScaraModel m = paper();
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  ddscara::sim::TuneFiltersOptions opt;
+  opt.optimize_shape = false;
+  opt.min_frequency = 150.0;
+  const auto tuned = ddscara::sim::tune_filters(m, low_pass_only(ServoConfig::paper_default(m)), plant, opt);
+  const auto& slot = tuned.servo.axes[1].filters.slots[1];
   ASSERT_TRUE(slot.enabled);
-  const double f0 = slot.schedule.evaluate(0.0).wz / (2.0 * kPi), f47 = slot.schedule.evaluate(kTheta47).wz / (2.0 * kPi);
+  const auto p47 = slot.schedule.evaluate(kTheta47);
+  EXPECT_DOUBLE_EQ(p47.wz, p47.wp);
   Plant p0(m, plant);
-  EXPECT_NEAR(f0, p0.linearize(JointVec<>(0.0, 0.0)).mode_frequencies(2), 0.05 * f0);
-  EXPECT_NEAR(f47, p0.linearize(JointVec<>(0.0, kTheta47)).mode_frequencies(2), 0.05 * f47);
+  for (double th : {0.0, kTheta47, 2.5}) {
+    const double f = slot.schedule.evaluate(th).wz / (2.0 * kPi);
+    EXPECT_NEAR(f, p0.linearize(JointVec<>(0.0, th)).mode_frequencies(2), 0.03 * f) << th;
+  }
 }
 
 TEST(FrequencyResponse, RejectsBadArguments) {

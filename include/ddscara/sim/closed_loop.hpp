@@ -6,7 +6,10 @@
 //!
 //! Timing of one tick k (t_k = k / f_cur): the plant is sampled at t_k (encoder counts, measured
 //! currents), the setpoint is the trajectory at t_k, Servo::step() computes the voltage, and the
-//! plant integrates over [t_k, t_k+1] with that voltage held (zero-order hold, no extra delay).
+//! inverter applies it over [t_k+d, t_k+d+1] (zero-order hold; d = PlantConfig::voltage_delay_ticks,
+//! 1 by default as in a drive with double-buffered PWM registers). A latched fault switches the
+//! gates off at once (the open-circuit windings are modelled, not a zero voltage). SimLog::voltage
+//! logs the command of each tick, not the voltage applied during it.
 
 #include <ddscara/core/scara_model.hpp>
 #include <ddscara/core/servo.hpp>

@@ -12,8 +12,9 @@
 //!   velocity PI Cv(z) = Kvp + Kvi T_o / (1 - z^-k)
 //!   filters     F(z)  = FilterBankConfig::response(ω, θ2, f_outer)  (the servo's own discretization)
 //!   position P  Kpp
-//! and the plant input is the voltage through a zero-order hold, ZOH(jω) = (1 - e^-jωT) / (jωT)
-//! (sampling aliases are neglected, valid well below f_cur / 2).
+//! and the plant input is the voltage through the inverter's command delay and a zero-order hold,
+//! e^-jωdT (1 - e^-jωT) / (jωT), d = PlantConfig::voltage_delay_ticks (sampling aliases are
+//! neglected, valid well below f_cur / 2).
 //! Open loop of axis a: the velocity loop broken at the current reference of axis a (after the
 //! filters), position loop of axis a open, every other loop closed (current loops of both axes,
 //! position + velocity loop of the other axis): L(jω) = F Cv D θa / u. Closed loop: q_ref,a -> q_a
@@ -44,8 +45,11 @@ struct FrequencyResponse {
   std::vector<std::complex<double>> plant;          ///< D θa / u (current loops closed) [(rad/s)/A]
   std::vector<std::complex<double>> filters;        ///< F(z) of axis a at this posture, [-]
   double crossover_frequency{0.0};  ///< Highest 0 dB crossing of |L| [Hz] (NaN if none).
-  double phase_margin_deg{0.0};     ///< min over all 0 dB crossings of 180° - |arg L| (distance of L from -1) [deg].
-  double gain_margin_db{0.0};       ///< min over -180° crossings of -|L| [dB] (+inf if none).
+  //! min over all 0 dB crossings of 180° + ∠L, the phase unwrapped along the grid from f_min
+  //! (branch (-360°, 0] there); negative: L has lagged past -180° with |L| > 1 and the loop is
+  //! unstable (Nyquist, for an open loop without unstable poles; closed_loop_stability() is exact) [deg].
+  double phase_margin_deg{0.0};
+  double gain_margin_db{0.0};       ///< min over -180° (mod 360°) crossings with |L| < 1 of -20 log10 |L| [dB] (+inf if none).
   double peak_sensitivity_db{0.0};  ///< max |1 / (1 + L)| [dB] (robustness; > 6 dB is poor).
   std::vector<ResonancePeak> peaks; ///< Resonance peaks of the plant, by frequency.
   std::vector<double> mode_frequencies;  ///< Undamped flexible modes of the plant [Hz].
@@ -70,7 +74,7 @@ FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig&
 //! spectral radius of the closed-loop discrete-time system, plant discretized exactly under the
 //! zero-order hold (matrix exponential), servo as its linear difference equations (current PI,
 //! encoder differentiator, velocity PI, filter banks in direct form, position P, back-EMF
-//! decoupling); outer_loop_divider must be 1. Saturations, quantization and friction are left out.
+//! decoupling, the inverter's delay line); outer_loop_divider must be 1. Saturations, quantization and friction are left out.
 struct StabilityResult {
   double spectral_radius{0.0};  ///< max |eigenvalue|; < 1 = stable [-].
   bool stable{false};
@@ -83,16 +87,31 @@ StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig
 struct TuneFiltersOptions {
   std::vector<double> theta2_grid{};  ///< Postures [rad]; empty = 9 points over the elbow range.
   int max_filters{3};                 ///< Resonances treated per axis (slots after the low-pass).
-  double depth_db{20.0};              ///< Attenuation at the peak (ξz / ξp = 10^(-depth/20)) [dB].
+  double depth_db{20.0};              ///< Notch attenuation at the peak (ξz / ξp = 10^(-depth/20)) [dB].
   double min_width{0.15};             ///< Lower bound of ξp [-].
   double min_prominence_db{3.0};      ///< Peaks below this are ignored [dB].
   double min_frequency{0.0};          ///< Ignore peaks below this [Hz] (0 = none).
   bool keep_low_pass{true};           ///< Keep slot 0 of the base configuration (the low-pass).
-  //! true: a two-mass compensating Bi-Quad per peak — zeros at the resonance (ωz = ω_r,
-  //! ξz = max(2 ζ_r, 0.05)), poles at the anti-resonance below it (ωp = ω_a, ξp = antiresonance_damping),
-  //! so the filter's high-frequency gain (ωa/ωr)² cancels the gain the compliance adds above the
-  //! resonance (eq. 24 with ωz != ωp). Falls back to the notch shape when no dip is found.
-  //! false: notch-shaped Bi-Quads (ωz = ωp) of depth depth_db.
+  //! true (default): the model chooses each slot's shape. ωz(θ2) follows the slot's resonance,
+  //! ωp = κ ωz, and one (κ, ξz, ξp) per slot for all postures (so the schedule stays smooth) is
+  //! picked from the candidates below — notches (κ = 1, depth depth_db), eq.-24 Bi-Quads with
+  //! ωp < ωz (high-frequency gain κ² < 1, which takes back the gain a compliance adds above its
+  //! resonance) and "no filter" — to minimize the sum over both axes of the worst peak sensitivity
+  //! max |1/(1+L)| over the grid, any candidate that leaves the sampled-data loop unstable at some
+  //! grid posture (closed_loop_stability; with outer_loop_divider != 1, a negative phase margin)
+  //! ranking behind every stable one. Coordinate descent over the slots, the axis with the smaller
+  //! phase margin first, up to `passes` sweeps.
+  //! false: the heuristic shapes below, from each peak's width.
+  bool optimize_shape{true};
+  std::vector<double> candidate_pole_ratio{0.7, 0.5, 0.35};   ///< κ = ωp / ωz of the Bi-Quads [-].
+  std::vector<double> candidate_pole_damping{0.3, 0.5, 0.7};  ///< ξp (notches and Bi-Quads) [-].
+  std::vector<double> candidate_zero_damping{0.03, 0.1};      ///< ξz of the Bi-Quads [-].
+  int passes{2};                      ///< Sweeps of the coordinate descent [-].
+  int evaluation_points{300};         ///< Log-spaced frequencies (2 Hz ... 0.45 f_cur) of each margin evaluation.
+  //! optimize_shape = false only. true: a two-mass compensating Bi-Quad per peak — zeros at the
+  //! resonance (ωz = ω_r, ξz = max(2 ζ_r, 0.05)), poles at the anti-resonance below it (ωp = ω_a,
+  //! ξp = antiresonance_damping). false: notch-shaped Bi-Quads (ωz = ωp) of depth depth_db, width
+  //! 3 ζ_r (at least min_width).
   bool compensate_antiresonance{false};
   double antiresonance_damping{0.5};  ///< ξp of the compensating Bi-Quad [-].
 };
@@ -100,16 +119,24 @@ struct TuneFiltersOptions {
 //! Result of tune_filters(): the servo configuration with the new schedules and what was found.
 struct TunedFilters {
   ServoConfig servo{};
-  //! Per axis, per grid posture: the peaks used [Hz] (slot order), NaN where none was found.
+  //! Per axis, per grid posture: the peaks found [Hz] (slot order), NaN where none was found.
   std::vector<std::vector<std::vector<double>>> peak_frequencies{};
   std::vector<double> theta2_grid{};  ///< [rad]
+  //! Of the result, over the grid (evaluation_points frequencies): worst peak sensitivity [dB] and
+  //! worst phase margin [deg] per axis, largest spectral radius of the sampled-data loop (NaN when
+  //! outer_loop_divider != 1) and whether every grid posture is stable.
+  std::array<double, kNumJoints> worst_peak_sensitivity_db{};
+  std::array<double, kNumJoints> worst_phase_margin_deg{};
+  double max_spectral_radius{0.0};
+  bool stable{false};
 };
 
-//! Places one notch-shaped Bi-Quad (eq. 24 with ωz = ωp) per resonance peak of each axis — the
-//! strongest peaks, at most max_filters — at every posture of the grid, with depth depth_db and
-//! width from the peak's half-power bandwidth, and interpolates the physical parameters over θ2
-//! (PCHIP). Peaks are found on the plant response with the base configuration's other axis closed
-//! and filters off; slot assignment is by frequency rank so each schedule follows one mode.
+//! Places notch / Bi-Quad filters (eq. 24) at the resonance peaks of each axis — the strongest
+//! peaks, at most max_filters, found on the plant response (base configuration's other axis closed,
+//! filters off) at every posture of the grid, slot assignment by frequency rank so each schedule
+//! follows one mode — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
+//! The shapes are chosen by the model (optimize_shape, default) or by the peak-width heuristics.
+//! Throws ConfigError for invalid options.
 TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, const PlantConfig& plant,
                           const TuneFiltersOptions& options = {});
 

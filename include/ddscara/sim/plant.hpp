@@ -88,6 +88,9 @@ struct BaseFlexibility {
   double damping{4.0};      ///< D_B to ground [N·m·s/rad].
 };
 
+//! Largest PlantConfig::voltage_delay_ticks [ticks].
+constexpr int kMaxVoltageDelayTicks = 4;
+
 //! Configuration of the simulated plant. Validated by Plant's constructor.
 struct PlantConfig {
   std::array<JointCompliance, kNumJoints> joints{};
@@ -107,6 +110,12 @@ struct PlantConfig {
   Integrator integrator{Integrator::ArkodeDirk};  ///< See Integrator.
   bool reinit_every_tick{false};     ///< true: reinitialize the integrator at every advance().
   bool analytic_jacobian{true};      ///< false: CVODE difference-quotient Jacobian.
+  //! Inverter timing: the voltage computed from the samples of tick k is applied during tick k + d
+  //! (d = voltage_delay_ticks). 1 = the usual digital drive (currents and encoder sampled at the
+  //! start of the PWM period, the new duty cycle loaded into double-buffered compare registers at
+  //! the start of the next one); 0 = applied at once, an idealization. Gate shut-off (a latched
+  //! fault) acts at once. In [0, kMaxVoltageDelayTicks] [ticks].
+  int voltage_delay_ticks{1};
 
   //! The documented preset for paper_ddscara() (see docs/sim.md, "Assumptions"): compliant hubs
   //! on both joints and a flexible base, tuned so that the undamped modes at θ2 = 47° are 20 Hz
