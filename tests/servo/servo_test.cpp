@@ -1,6 +1,7 @@
 // Two-axis servo: configuration errors, current-loop bandwidth against an exactly discretized R-L
 // plant, closed-loop tracking on a rigid coupled arm integrated in the test (DFF on/off),
-// encoder velocity, outer-loop divider, back-EMF decoupling, voltage limit, every protection
+// encoder velocity, outer-loop divider, back-EMF decoupling, voltage limit, phase-current input and
+// dq cross-coupling decoupling against a dq machine model integrated in the test, every protection
 // (latched, safe output, never NaN), random-garbage robustness and "never allocates".
 #include <support/alloc_counter.hpp>  // the one TU of servo_tests with the counting allocator
 #include <support/random_states.hpp>
@@ -12,11 +13,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
+#include <vector>
 
 namespace ddscara {
 namespace {
@@ -369,6 +374,9 @@ TEST(Servo, PhaseCurrentModeEqualsQAxisModeWhenIdIsZero) {
   ServoConfig cp = cq;
   cp.current_input = CurrentInput::PhaseCurrents;
   cp.axes[0].pole_pairs = cp.axes[1].pole_pairs = 20;
+  // The q-axis plant has no d axis (no ωe L coupling to cancel); dq decoupling is tested on the dq
+  // machine model below (Servo.DqDecoupling*).
+  cp.dq_decoupling = false;
   Servo sq(m, cq), sp(m, cp);
   RigidPlant plant{m};
   const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(0.5, 1.0), 0.4);
@@ -394,6 +402,269 @@ TEST(Servo, PhaseCurrentModeEqualsQAxisModeWhenIdIsZero) {
   }
   EXPECT_LT(max_dq, 1e-6);
   EXPECT_LT(max_d, 1e-6);
+}
+
+// Surface-PM machine in the rotor (dq) frame, from its voltage equations (written here, not taken from
+// the servo; Harnefors & Nee 1998, the model the servo's class comment quotes):
+//   L di_d/dt = v_d − R i_d + ωe L i_q,   L di_q/dt = v_q − R i_q − ωe L i_d − ωe ψm,   ψm = Ke / p.
+// The servo's (u_d, u_q) is held over the tick in the rotor frame (a modulator that follows the rotor
+// angle over the tick), ωe frozen over the tick; classical RK4 with `sub` substeps. peak_id is the
+// largest |i_d − id_origin| seen at any substep since it was last cleared.
+struct DqMotor {
+  double R{1.0}, L{1e-3}, psi{1.0};
+  double id{0.0}, iq{0.0}, peak_id{0.0}, id_origin{0.0};
+  void advance(double ud, double uq, double we, double T, int sub = 20) {
+    const double h = T / sub;
+    const auto f = [&](double d, double q, double* dd, double* dq) {
+      *dd = (ud - R * d + we * L * q) / L;
+      *dq = (uq - R * q - we * L * d - we * psi) / L;
+    };
+    for (int k = 0; k < sub; ++k) {
+      double k1d, k1q, k2d, k2q, k3d, k3q, k4d, k4q;
+      f(id, iq, &k1d, &k1q);
+      f(id + 0.5 * h * k1d, iq + 0.5 * h * k1q, &k2d, &k2q);
+      f(id + 0.5 * h * k2d, iq + 0.5 * h * k2q, &k3d, &k3q);
+      f(id + h * k3d, iq + h * k3q, &k4d, &k4q);
+      id += h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d);
+      iq += h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q);
+      peak_id = std::max(peak_id, std::abs(id - id_origin));
+    }
+  }
+};
+
+DqMotor dq_motor(const ScaraModel& m, int axis, int pole_pairs) {
+  const JointParams& jp = m.params().joints[static_cast<std::size_t>(axis)];
+  DqMotor mot;
+  mot.R = jp.resistance;
+  mot.L = jp.inductance;
+  mot.psi = jp.torque_constant / pole_pairs;  // Ke = Kt (SI), ωe ψm = Ke ω_motor
+  return mot;
+}
+
+// A DFF current step on a spinning rotor: axis 0 turns at the constant link speed w (imposed, the
+// mechanics are not simulated), axis 1 stands at θ2 = 47°. Velocity and position loops off
+// (Kvp = Kvi = 0, filters off), so i_ref is the DFF alone: a step of a_ref at tick k_step is a clean
+// step of i_q,ref. The phase currents come from the dq model by inverse Park (true θe = p N q + offset)
+// and inverse Clarke (phase_currents() above).
+struct SpinStep {
+  double id_before{0.0};   // axis 0 i_d just before the step [A]
+  double id_peak{0.0};     // max |i_d − id_before| over the 30 ms after the step, every substep [A]
+  double iq_step{0.0};     // i_q,ref after − before [A]
+  double iq_end{0.0};      // axis 0 i_q 30 ms after the step [A]
+  double iref_end{0.0};    // axis 0 i_q,ref then [A]
+  double we{0.0};          // electrical speed of axis 0 [rad/s]
+  std::uint32_t faults{0};
+  bool saturated{false};
+  std::vector<ServoOutput> outputs;
+};
+
+ServoConfig spin_step_config(const ScaraModel& m, bool dq_decoupling) {
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.current_input = CurrentInput::PhaseCurrents;
+  c.dq_decoupling = dq_decoupling;
+  c.filters_enabled = false;
+  c.axes[0].pole_pairs = 20;
+  c.axes[1].pole_pairs = 16;
+  c.axes[0].electrical_offset = 0.4;
+  for (auto& a : c.axes) a.velocity_gain = a.velocity_integral_gain = 0.0;
+  return c;
+}
+
+SpinStep run_spin_step(const ScaraModel& m, const ServoConfig& c, double w, double a_step, bool record = false,
+                       double id0 = 0.0) {
+  Servo servo(m, c);
+  const double T = servo.dt();
+  std::array<DqMotor, 2> mot{dq_motor(m, 0, c.axes[0].pole_pairs), dq_motor(m, 1, c.axes[1].pole_pairs)};
+  mot[0].id = mot[1].id = id0;
+  const double q1 = 0.82030474843733492;
+  const int k_step = 3000, n = k_step + 600;  // 150 ms to settle, 30 ms after the step
+  servo.reset(JointVec<>(0.0, q1));
+  SpinStep r;
+  r.we = c.axes[0].pole_pairs * m.ratio()(0) * w;
+  double iref_before = 0.0;
+  for (int k = 0; k < n; ++k) {
+    const JointVec<> q(w * k * T, q1);
+    ServoInput in;
+    in.setpoint.q = q;
+    in.setpoint.v = JointVec<>(w, 0.0);
+    in.setpoint.a = JointVec<>(k >= k_step ? a_step : 0.0, 0.0);
+    for (int a = 0; a < 2; ++a) {
+      const auto u = static_cast<std::size_t>(a);
+      in.encoder_counts[u] = counts(m, c, a, q(a));
+      const double th_e = c.axes[u].pole_pairs * m.ratio()(a) * q(a) + c.axes[u].electrical_offset;
+      in.phase_currents[u] = phase_currents(mot[u].id, mot[u].iq, th_e);
+    }
+    if (k == k_step) {
+      r.id_before = mot[0].id_origin = mot[0].id;
+      mot[0].peak_id = 0.0;
+    }
+    const ServoOutput out = servo.step(in);
+    if (k == k_step - 1) iref_before = out.current_ref(0);
+    if (k == n - 1) {
+      r.iref_end = out.current_ref(0);
+      r.iq_step = r.iref_end - iref_before;
+    }
+    r.faults |= out.faults;
+    if (k >= k_step) r.saturated = r.saturated || out.saturated;
+    if (record) r.outputs.push_back(out);
+    for (int a = 0; a < 2; ++a) {
+      const auto u = static_cast<std::size_t>(a);
+      mot[u].advance(out.voltage_d(a), out.voltage_q(a), a == 0 ? r.we : 0.0, T);
+    }
+  }
+  r.id_peak = mot[0].peak_id;
+  r.iq_end = mot[0].iq;
+  return r;
+}
+
+TEST(Servo, DqDecouplingCutsTheIdExcursionOfAQCurrentStepAtSpeed) {
+  // Without decoupling the step of i_q drives the d circuit with −ωe L Δi_q; the d PI (zero on the
+  // R/L pole) rejects it only with the slow L/R time constant: peak ≈ Δi_q ωe / ωc. With it the
+  // measured-current feedforward leaves only the one-tick hold of the coupling.
+  const ScaraModel m = paper_model();
+  const double w = 15.0, a_step = 16.0;  // link speed [rad/s], DFF acceleration step [rad/s²]
+  const SpinStep off = run_spin_step(m, spin_step_config(m, false), w, a_step);
+  const SpinStep on = run_spin_step(m, spin_step_config(m, true), w, a_step);
+  const double wc = spin_step_config(m, true).axes[0].current_gain / m.params().joints[0].inductance;
+  const double ratio = off.id_peak / on.id_peak;
+  std::printf("dq decoupling, axis 0 at %.0f rad/s link (we = %.0f rad/s, we L = %.2f Ohm), i_q step %.3f A: "
+              "peak |i_d| excursion without %.4f A, with %.4f A (ratio %.1f; Δi_q we/wc = %.4f A); i_d before "
+              "the step %.1e / %.1e A; i_q 30 ms later %.4f / %.4f A (ref %.4f A)\n",
+              w, off.we, off.we * m.params().joints[0].inductance, off.iq_step, off.id_peak, on.id_peak, ratio,
+              off.iq_step * off.we / wc, off.id_before, on.id_before, off.iq_end, on.iq_end, on.iref_end);
+  RecordProperty("id_peak_without_dq_decoupling", std::to_string(off.id_peak));
+  RecordProperty("id_peak_with_dq_decoupling", std::to_string(on.id_peak));
+  EXPECT_EQ(off.faults | on.faults, 0u);
+  EXPECT_FALSE(off.saturated || on.saturated);  // linear range: no clamp shapes either response
+  EXPECT_GT(off.iq_step, 2.0);
+  EXPECT_EQ(on.iq_step, off.iq_step);  // the same reference step
+  EXPECT_NEAR(on.iq_end, on.iref_end, 0.01 * on.iq_step);
+  EXPECT_NEAR(off.iq_end, off.iref_end, 0.01 * off.iq_step);
+  EXPECT_LT(std::abs(off.id_before), 1e-3);
+  EXPECT_LT(std::abs(on.id_before), 1e-3);
+  EXPECT_GT(off.id_peak, 0.5 * off.iq_step * off.we / wc);  // the coupling is there to cancel
+  EXPECT_GT(ratio, 4.0);
+}
+
+TEST(Servo, DqDecouplingChangesNothingAtStandstill) {
+  // ωe = 0: both feedforward terms vanish, so with and without decoupling every output of every tick
+  // is the same, also with a d current flowing (initial i_d = 2 A on both axes) and a q step.
+  const ScaraModel m = paper_model();
+  const SpinStep off = run_spin_step(m, spin_step_config(m, false), 0.0, 16.0, true, 2.0);
+  const SpinStep on = run_spin_step(m, spin_step_config(m, true), 0.0, 16.0, true, 2.0);
+  ASSERT_EQ(off.outputs.size(), on.outputs.size());
+  EXPECT_EQ(off.faults | on.faults, 0u);
+  EXPECT_GT(off.iq_step, 2.0);
+  EXPECT_GT(std::abs(off.outputs.front().voltage_d(0)), 10.0);  // the d PI is working on the 2 A
+  for (std::size_t k = 0; k < on.outputs.size(); ++k) {
+    const ServoOutput &a = off.outputs[k], &b = on.outputs[k];
+    ASSERT_TRUE(a.voltage_q == b.voltage_q) << "tick " << k;
+    ASSERT_TRUE(a.voltage_d == b.voltage_d) << "tick " << k;
+    ASSERT_TRUE(a.current_ref == b.current_ref) << "tick " << k;
+    ASSERT_TRUE(a.current_q_measured == b.current_q_measured) << "tick " << k;
+    ASSERT_TRUE(a.current_d_measured == b.current_d_measured) << "tick " << k;
+    ASSERT_EQ(a.saturated, b.saturated) << "tick " << k;
+  }
+}
+
+// The rigid arm of RigidPlant driven by two dq machines: torque Kt i_q (the servo's DFF model, eq. 25),
+// ωe = p N v frozen over the tick, mechanics by 4 semi-implicit Euler substeps.
+struct DqArmPlant {
+  const ScaraModel& m;
+  std::array<int, 2> p;
+  std::array<DqMotor, 2> mot{dq_motor(m, 0, p[0]), dq_motor(m, 1, p[1])};
+  JointVec<> q{JointVec<>::Zero()}, v{JointVec<>::Zero()};
+  void advance(const JointVec<>& ud, const JointVec<>& uq, double T) {
+    for (int a = 0; a < 2; ++a)
+      mot[static_cast<std::size_t>(a)].advance(ud(a), uq(a), p[static_cast<std::size_t>(a)] * m.ratio()(a) * v(a), T);
+    const JointVec<> tau = m.torque_constant().cwiseProduct(JointVec<>(mot[0].iq, mot[1].iq));
+    const int sub = 4;
+    for (int s = 0; s < sub; ++s) {
+      v += forward_dynamics<double>(m, q, v, tau, 1e-3) * (T / sub);
+      q += v * (T / sub);
+    }
+  }
+};
+
+TEST(Servo, DqDecouplingStepNeverAllocatesInClosedLoop) {
+  // 1e5 ticks (5 s) of the full servo (DFF, filters, posture updates) in PhaseCurrents mode with dq
+  // decoupling on, on the arm driven by dq machines: four fast moves there and back, under the counting
+  // allocator. Decoupling off is run too (outside the guard) for the i_d figure.
+  const ScaraModel m = paper_model();
+  const ScurveTrajectory fwd(JointVec<>(0.0, 0.5), JointVec<>(2.0, 2.0), 0.8), back(JointVec<>(2.0, 2.0), JointVec<>(0.0, 0.5), 0.8);
+  constexpr int kTicks = 100000, kLeg = 25000;
+  struct Run {
+    long allocs{0};
+    std::uint32_t faults{0};
+    double max_id{0.0}, max_err{0.0}, max_speed{0.0};
+  };
+  const auto run = [&](bool dq, bool guarded) {
+    ServoConfig c = ServoConfig::paper_default(m);
+    c.current_input = CurrentInput::PhaseCurrents;
+    c.dq_decoupling = dq;
+    c.axes[0].pole_pairs = 20;
+    c.axes[1].pole_pairs = 16;
+    Servo servo(m, c);
+    DqArmPlant plant{m, {20, 16}};
+    plant.q = fwd.sample(0.0).q;
+    servo.reset(plant.q);
+    ServoInput in;
+    Run r;
+    std::optional<test::AllocationGuard> guard;
+    if (guarded) guard.emplace();
+    for (int k = 0; k < kTicks; ++k) {
+      const ScurveTrajectory& tr = (k / kLeg) % 2 == 0 ? fwd : back;
+      in.setpoint = tr.sample((k % kLeg) * servo.dt());
+      for (int a = 0; a < kNumJoints; ++a) {
+        const auto u = static_cast<std::size_t>(a);
+        in.encoder_counts[u] = counts(m, c, a, plant.q(a));
+        const double th_e = c.axes[u].pole_pairs * m.ratio()(a) * plant.q(a) + c.axes[u].electrical_offset;
+        in.phase_currents[u] = phase_currents(plant.mot[u].id, plant.mot[u].iq, th_e);
+      }
+      const ServoOutput out = servo.step(in);
+      r.faults |= out.faults;
+      r.max_id = std::max({r.max_id, std::abs(plant.mot[0].id), std::abs(plant.mot[1].id)});
+      r.max_err = std::max(r.max_err, (in.setpoint.q - plant.q).cwiseAbs().maxCoeff());
+      r.max_speed = std::max(r.max_speed, plant.v.cwiseAbs().maxCoeff());
+      plant.advance(out.voltage_d, out.voltage_q, servo.dt());
+    }
+    if (guard) r.allocs = guard->count();
+    return r;
+  };
+  const Run on = run(true, true);
+  const Run off = run(false, false);
+  std::printf("dq arm, 4 moves of (2.0, 1.5) rad in 0.8 s, peak link speed %.2f rad/s: max |i_d| with dq "
+              "decoupling %.4f A, without %.4f A; max following error %.5f / %.5f deg; allocations %ld\n",
+              on.max_speed, on.max_id, off.max_id, on.max_err * 180 / kPi, off.max_err * 180 / kPi, on.allocs);
+  EXPECT_EQ(on.allocs, 0);
+  EXPECT_EQ(on.faults | off.faults, 0u);
+  EXPECT_LT(on.max_id, off.max_id);
+}
+
+TEST(Servo, DqDecouplingInductanceIsValidatedWhenUsed) {
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  EXPECT_EQ(c.axes[0].inductance, m.params().joints[0].inductance);  // from JointParams
+  EXPECT_EQ(c.axes[1].inductance, m.params().joints[1].inductance);
+  c.current_input = CurrentInput::PhaseCurrents;
+  EXPECT_TRUE(c.dq_decoupling);
+  EXPECT_EQ(config_error(m, c), "");
+  c.axes[1].inductance = 0.0;
+  std::string msg = config_error(m, c);
+  EXPECT_NE(msg.find("ServoConfig.axes[1].inductance = 0 is invalid: must be > 0 H"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("dq_decoupling"), std::string::npos) << msg;
+  c.axes[1].inductance = std::nan("");
+  EXPECT_NE(config_error(m, c).find("axes[1].inductance = nan"), std::string::npos) << config_error(m, c);
+  // Not used: 0 is accepted (decoupling off, or the q-axis input), a negative or NaN value is not.
+  c.axes[1].inductance = 0.0;
+  c.dq_decoupling = false;
+  EXPECT_EQ(config_error(m, c), "");
+  c.dq_decoupling = true;
+  c.current_input = CurrentInput::QAxis;
+  EXPECT_EQ(config_error(m, c), "");
+  c.axes[0].inductance = -1e-3;
+  msg = config_error(m, c);
+  EXPECT_NE(msg.find("ServoConfig.axes[0].inductance = -0.001 is invalid: must be >= 0 H"), std::string::npos) << msg;
 }
 
 TEST(Servo, VelocityGainSchedulingScalesWithAxisInertia) {

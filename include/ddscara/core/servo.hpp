@@ -7,8 +7,8 @@
 //!   filter bank      i_fb  = F(θ2)[i_pi]  (low-pass, notch, 2 Bi-Quads, eq. 24, scheduled on θ2)
 //!   + DFF            i_ref = i_fb + [DFF] I_FF,  I_FF = τ(q_ref, v_ref, a_ref) / Kt (eq. 25),
 //!                                                                               clamped to ±current_limit
-//!   current PI (q)   u     = Kcp (i_ref − i) + ∫ Kci (i_ref − i) dt + [decoupling] Ke ω_motor,
-//!                                                                               clamped to ±Vdc/√3 (SVPWM)
+//!   current PI (q)   u     = Kcp (i_ref − i) + ∫ Kci (i_ref − i) dt + [decoupling] Ke ω_motor
+//!                            + [dq decoupling, phase currents] ωe L i_d,       clamped to ±Vdc/√3 (SVPWM)
 //! The current loop runs every tick at f_cur; the position/velocity loops, the filter bank, its
 //! posture update and the DFF every k-th tick (f_cur / k), holding i_ref in between. q and v are
 //! the link-side angle and rate measured by the motor encoder: q = counts · 2π / (cpr · N), v the
@@ -19,6 +19,16 @@
 //! θe = p θ_motor + offset: i_d = iα cos θe + iβ sin θe, i_q = −iα sin θe + iβ cos θe; a d-axis PI (same
 //! gains, surface PM: L_d = L_q) then drives i_d to 0 and has priority on the voltage vector,
 //! |u_q| <= sqrt((Vdc/√3)² − u_d²).
+//!
+//! dq cross-coupling decoupling (phase currents, dq_decoupling): with that Park transform the rotor-frame
+//! voltage equations of a surface PM machine (the synchronous-frame model of Harnefors & Nee, "Model-based
+//! current control of AC machines using the internal model control method", IEEE Trans. Ind. Appl. 34(1), 1998,
+//! complex form written out per axis) are
+//!   v_d = R i_d + L di_d/dt − ωe L i_q,   v_q = R i_q + L di_q/dt + ωe L i_d + ωe ψm,   ωe = p ω_motor,
+//! where p ψm = Ke (so ωe ψm is the back-EMF term Ke ω_motor above). The servo adds the feedforward
+//! u_d,ff = −ωe L i_q and u_q,ff = +ωe L i_d with the measured currents of this tick, ωe = p N v from the
+//! velocity estimate, so each PI sees an R-L circuit. Both terms sit inside the voltage clamps and the
+//! anti-windup tests.
 //!
 //! Anti-windup (both PIs): the integrator is clamped to the output limit and does not integrate
 //! while the output is saturated in the direction of the error (conditional integration). For the
@@ -76,6 +86,9 @@ struct AxisServoConfig {
   double current_gain{30.0};              ///< Kcp [V/A]
   double current_integral_gain{4000.0};   ///< Kci [V/(A·s)]
   double back_emf_constant{1.0};          ///< Ke, motor side [V·s/rad] (= Kt in SI)
+  //! L = L_d = L_q of the dq cross-coupling feedforward ωe L i [H]; used (and required > 0) only with
+  //! current_input = PhaseCurrents and dq_decoupling, otherwise >= 0.
+  double inductance{1e-3};
   int pole_pairs{1};                      ///< p: electrical angle θe = p · θ_motor + offset (phase-current input)
   double electrical_offset{0.0};          ///< θe at motor angle 0 [rad] (phase-current input)
   // --- encoder
@@ -114,6 +127,10 @@ struct ServoConfig {
   bool dff_enabled{true};                 ///< dynamics feedforward, eq. (25)
   bool velocity_ff_enabled{true};         ///< v_ref added to the velocity command
   bool back_emf_decoupling{true};         ///< Ke ω added to the voltage
+  //! dq cross-coupling feedforward u_d += −ωe L i_q, u_q += ωe L i_d (measured currents); acts only with
+  //! current_input = PhaseCurrents (the q-axis input has no d axis). On by default, like back_emf_decoupling:
+  //! a PMSM current loop without it lets each q-current change push the d current off zero (docs/servo.md).
+  bool dq_decoupling{true};
   bool filters_enabled{true};             ///< master switch of the filter banks
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
   CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
@@ -342,6 +359,12 @@ bool ServoConfig::validate(std::string* why) const {
     nonneg(a.current_gain, "current_gain", "V/A");
     nonneg(a.current_integral_gain, "current_integral_gain", "V/(A·s)");
     nonneg(a.back_emf_constant, "back_emf_constant", "V·s/rad");
+    if (current_input == CurrentInput::PhaseCurrents && dq_decoupling) {
+      c.require(fin(a.inductance) && a.inductance > 0.0, p + "inductance", a.inductance,
+                "> 0 H (used by dq_decoupling with current_input = PhaseCurrents)");
+    } else {
+      nonneg(a.inductance, "inductance", "H");
+    }
     constexpr std::int64_t kMaxCount = std::int64_t{1} << 62;
     c.require(a.encoder_counts_per_rev >= 4 && a.encoder_counts_per_rev <= kMaxCount, p + "encoder_counts_per_rev",
               static_cast<double>(a.encoder_counts_per_rev), "in [4, 2^62] counts/rev");
@@ -419,6 +442,7 @@ inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
     a.current_gain = jp.inductance * wc;
     a.current_integral_gain = jp.resistance * wc;
     a.back_emf_constant = Kt;
+    a.inductance = jp.inductance;
     a.velocity_gain = J * wv / (N * Kt);
     a.velocity_integral_gain = a.velocity_gain * wv / 8.0;  // PI zero at ωv/8, an octave below Kpp
     a.position_gain = wv / 4.0;
@@ -730,22 +754,38 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     s.i2t = std::max(0.0, s.i2t + (i_mag2 - Ic2) * dt_);
     out.i2t_level(i) = s.i2t / E_max;
     if (s.i2t > E_max) trip(i, ServoFault::I2t);
-    // d-axis PI to i_d = 0 (phase-current input only); it has priority on the voltage vector.
+    const double omega_motor = s.velocity * model_.ratio()(i);
+    // dq cross-coupling feedforward (class comment): u_d,ff = −ωe L i_q, u_q,ff = +ωe L i_d. Measured
+    // currents rather than the references (i_d,ref = 0, i_ref): the coupling voltage the machine produces is
+    // ωe L times the current that actually flows, so the measured form cancels it also while i_q lags a step
+    // of i_ref (the reference form would inject −ωe L i_ref at once, an i_d pulse of the opposite sign) and
+    // while the voltage clamp keeps i_q off i_ref. What is left is the one-tick hold, ≈ ωe L Δi_q / 2 per
+    // tick. Measured on a 3 A q step at ωe = 300 rad/s (Servo.DqDecouplingCutsTheIdExcursionOfAQCurrentStepAtSpeed):
+    // peak i_d 0.010 A with this form, 0.053 A with the reference form, 0.132 A without decoupling. Noise
+    // gain ωe L (1.8 Ω at ωe = 300 rad/s, 6 mH) stays small beside Kcp (37.7 V/A).
+    double u_dff = 0.0, u_qff = 0.0;
+    if (phase && c.dq_decoupling) {
+      const double wL = a.pole_pairs * omega_motor * a.inductance;  // ωe L [Ω]
+      u_dff = -wL * i_q;
+      u_qff = wL * i_d;
+    }
+    // d-axis PI to i_d = 0 (phase-current input only); it has priority on the voltage vector. The
+    // feedforward is inside the clamp and the conditional-integration test.
     double u_d = 0.0;
     if (phase) {
       const double e_d = -i_d;
       const double pd = a.current_gain * e_d;
-      const double ud_un = pd + s.cur_integral_d;
+      const double ud_un = pd + s.cur_integral_d + u_dff;
       if (!((ud_un >= v_max && e_d > 0.0) || (ud_un <= -v_max && e_d < 0.0))) {
         s.cur_integral_d = std::clamp(s.cur_integral_d + a.current_integral_gain * e_d * dt_, -v_max, v_max);
       }
-      u_d = std::clamp(pd + s.cur_integral_d, -v_max, v_max);
-      if (u_d != pd + s.cur_integral_d) out.saturated = true;
+      const double ud = pd + s.cur_integral_d + u_dff;
+      u_d = std::clamp(ud, -v_max, v_max);
+      if (u_d != ud) out.saturated = true;
     }
     const double vq_max = std::sqrt(std::max(0.0, v_max * v_max - u_d * u_d));
     const double e_i = s.current_ref - i_q;
-    const double omega_motor = s.velocity * model_.ratio()(i);
-    const double u_dec = c.back_emf_decoupling ? a.back_emf_constant * omega_motor : 0.0;
+    const double u_dec = (c.back_emf_decoupling ? a.back_emf_constant * omega_motor : 0.0) + u_qff;
     const double p_term = a.current_gain * e_i;
     const double u_unclamped = p_term + s.cur_integral + u_dec;
     const bool sat_hi = u_unclamped >= vq_max, sat_lo = u_unclamped <= -vq_max;
