@@ -359,6 +359,8 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("current_gain", &AxisServoConfig::current_gain, "Kcp [V/A]")
       .def_readwrite("current_integral_gain", &AxisServoConfig::current_integral_gain, "Kci [V/(A·s)]")
       .def_readwrite("back_emf_constant", &AxisServoConfig::back_emf_constant, "Ke, motor side [V·s/rad]")
+      .def_readwrite("inductance", &AxisServoConfig::inductance,
+                     "L of the dq decoupling ωe L i [H] (> 0 when used: PhaseCurrents and dq_decoupling)")
       .def_readwrite("pole_pairs", &AxisServoConfig::pole_pairs, "p, for the Park transform")
       .def_readwrite("electrical_offset", &AxisServoConfig::electrical_offset, "θe at motor angle 0 [rad]")
       .def_readwrite("encoder_counts_per_rev", &AxisServoConfig::encoder_counts_per_rev, "motor side")
@@ -409,6 +411,8 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readwrite("dff_enabled", &ServoConfig::dff_enabled, "dynamics feedforward, eq. (25)")
       .def_readwrite("velocity_ff_enabled", &ServoConfig::velocity_ff_enabled)
       .def_readwrite("back_emf_decoupling", &ServoConfig::back_emf_decoupling)
+      .def_readwrite("dq_decoupling", &ServoConfig::dq_decoupling,
+                     "u_d -= ωe L i_q, u_q += ωe L i_d (measured currents) [bool]; PhaseCurrents only")
       .def_readwrite("filters_enabled", &ServoConfig::filters_enabled)
       .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
       .def_readwrite("current_input", &ServoConfig::current_input, "CurrentInput.QAxis or PhaseCurrents")

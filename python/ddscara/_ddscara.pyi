@@ -1018,6 +1018,14 @@ class AxisServoConfig:
     def i2t_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def inductance(self) -> float:
+        """
+        L of the dq decoupling ωe L i [H] (> 0 when used: PhaseCurrents and dq_decoupling)
+        """
+    @inductance.setter
+    def inductance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def overcurrent_limit(self) -> float:
         """
         [A]
@@ -1171,6 +1179,14 @@ class ServoConfig:
         """
     @dff_enabled.setter
     def dff_enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def dq_decoupling(self) -> bool:
+        """
+        u_d -= ωe L i_q, u_q += ωe L i_d (measured currents) [bool]; PhaseCurrents only
+        """
+    @dq_decoupling.setter
+    def dq_decoupling(self, arg0: bool) -> None:
         ...
     @property
     def outer_loop_divider(self) -> int:

@@ -181,6 +181,21 @@ def test_servo_phase_current_input():
     assert out.voltage_d[0] > 0  # drives i_d = -1 A back to 0
 
 
+def test_servo_dq_decoupling_fields():
+    """dq_decoupling (on by default) and the per-axis inductance it uses, taken from the robot's joints."""
+    robot = dd.Robot.paper_ddscara()
+    cfg = dd.ServoConfig.paper_default(robot)
+    assert cfg.dq_decoupling
+    for i in (0, 1):
+        assert cfg.axes[i].inductance == robot.params.joints[i].inductance
+    cfg.current_input = dd.CurrentInput.PhaseCurrents
+    cfg.axes[1].inductance = 0.0
+    with pytest.raises(dd.ConfigError, match=r"axes\[1\]\.inductance = 0 is invalid: must be > 0 H"):
+        dd.Servo(robot, cfg)
+    cfg.dq_decoupling = False  # not used: accepted
+    dd.Servo(robot, cfg)
+
+
 def test_fitted_polynomial_schedule_matches_numpy_polyfit():
     rng = np.random.default_rng(3)
     th = np.linspace(-2.5, 2.5, 15)

@@ -634,11 +634,11 @@ TEST(Servo, DqDecouplingStepNeverAllocatesInClosedLoop) {
   const Run on = run(true, true);
   const Run off = run(false, false);
   std::printf("dq arm, 4 moves of (2.0, 1.5) rad in 0.8 s, peak link speed %.2f rad/s: max |i_d| with dq "
-              "decoupling %.4f A, without %.4f A; max following error %.5f / %.5f deg; allocations %ld\n",
+              "decoupling %.2g A, without %.3g A; max following error %.5f / %.5f deg; allocations %ld\n",
               on.max_speed, on.max_id, off.max_id, on.max_err * 180 / kPi, off.max_err * 180 / kPi, on.allocs);
   EXPECT_EQ(on.allocs, 0);
   EXPECT_EQ(on.faults | off.faults, 0u);
-  EXPECT_LT(on.max_id, off.max_id);
+  EXPECT_LT(on.max_id, 0.1 * off.max_id);
 }
 
 TEST(Servo, DqDecouplingInductanceIsValidatedWhenUsed) {
