@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -2124,6 +2124,14 @@ class PlantConfig:
     @rtol.setter
     def rtol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    @property
+    def voltage_delay_ticks(self) -> int:
+        """
+        ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]
+        """
+    @voltage_delay_ticks.setter
+    def voltage_delay_ticks(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
 class FaultInjection:
     """
     Faults injected into the loop (times [s], inf = never).
@@ -2453,6 +2461,45 @@ class StabilityResult:
     @property
     def stable(self) -> bool:
         ...
+class TunedFilters:
+    """
+    Result of tune_filters_detailed(): the servo and what the tuner found.
+    """
+    @property
+    def max_spectral_radius(self) -> float:
+        """
+        of the sampled-data loop over the grid [-] (NaN if k != 1)
+        """
+    @property
+    def peak_frequencies(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        peaks found (axis, posture, slot) [Hz], NaN where none
+        """
+    @property
+    def servo(self) -> ServoConfig:
+        """
+        the base servo with the new filter banks
+        """
+    @property
+    def stable(self) -> bool:
+        """
+        stable at every grid posture
+        """
+    @property
+    def theta2_grid(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        [rad]
+        """
+    @property
+    def worst_peak_sensitivity_db(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        per axis, over the grid [dB]
+        """
+    @property
+    def worst_phase_margin_deg(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        per axis, over the grid [deg]
+        """
 def closed_loop_stability(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex) -> StabilityResult:
     """
     Spectral radius of the linearized sampled-data loop (both axes closed) at theta2 [rad].
@@ -2530,11 +2577,25 @@ def square_task_joint_targets(robot: Robot, elbow: typing.SupportsInt | typing.S
     """
     Joint angles [rad] of the corners, (4, 2).
     """
-def tune_filters(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> ServoConfig:
+def tune_filters(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, optimize_shape: bool = True, passes: typing.SupportsInt | typing.SupportsIndex = 2, evaluation_points: typing.SupportsInt | typing.SupportsIndex = 300, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> ServoConfig:
     """
-    Places notch-shaped (or, with compensate_antiresonance, two-mass compensating) Bi-Quads at the
-    resonance peaks of each axis over a grid of postures theta2_grid [rad] (default: 9 over the elbow
-    range) and returns the servo configuration with the θ2 schedules (PCHIP).
+    Places Bi-Quads (eq. 24) at the resonance peaks of each axis over a grid of postures theta2_grid
+    [rad] (default: 9 over the elbow range) and builds their θ2 schedules (PCHIP). optimize_shape
+    (default): ωz follows each resonance and the shape (ωp/ωz, ξz, ξp; notch, gain-lowering Bi-Quad or
+    none) minimizes the worst-case peak sensitivity of both axes over the grid among candidates that keep
+    the sampled-data loop stable; otherwise notches (or, with compensate_antiresonance, two-mass
+    compensating Bi-Quads) from the peak widths. See docs/sim.md.
+    Returns the servo configuration; tune_filters_detailed() also returns the margins.
+    """
+def tune_filters_detailed(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, optimize_shape: bool = True, passes: typing.SupportsInt | typing.SupportsIndex = 2, evaluation_points: typing.SupportsInt | typing.SupportsIndex = 300, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> TunedFilters:
+    """
+    Places Bi-Quads (eq. 24) at the resonance peaks of each axis over a grid of postures theta2_grid
+    [rad] (default: 9 over the elbow range) and builds their θ2 schedules (PCHIP). optimize_shape
+    (default): ωz follows each resonance and the shape (ωp/ωz, ξz, ξp; notch, gain-lowering Bi-Quad or
+    none) minimizes the worst-case peak sensitivity of both axes over the grid among candidates that keep
+    the sampled-data loop stable; otherwise notches (or, with compensate_antiresonance, two-mass
+    compensating Bi-Quads) from the peak widths. See docs/sim.md.
+    Returns a TunedFilters (servo, peaks found, worst margins over the grid).
     """
 MAX_FILTERS: int = 6
 NUM_JOINTS: int = 2

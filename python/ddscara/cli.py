@@ -373,14 +373,15 @@ def build_parser() -> argparse.ArgumentParser:
              without and with the servo's scheduled filters, its resonance peaks and margins, and writes
              a CSV and a PNG Bode plot into --out.
              """,
-             ["ddscara bode --theta2 47 --out bode47/", "ddscara bode --theta2 90 --axis 1 --fmax 2000"])
+             ["ddscara bode --theta2 47 --out bode47/", "ddscara bode --theta2 90 --axis 0 --fmax 2000"])
     bd.add_argument("--theta2", type=float, default=47.0, metavar="DEG", help="elbow angle θ2 [deg] (default 47)")
-    bd.add_argument("--axis", type=int, choices=(0, 1), default=0, help="axis (default 0)")
+    bd.add_argument("--axis", type=int, choices=(0, 1), default=1, help="axis (default 1, the elbow)")
     bd.add_argument("--robot", metavar="FILE", help=robot_help)
     bd.add_argument("--servo", metavar="FILE", help="servo configuration (TOML); default: the paper's")
     bd.add_argument("--plant", metavar="FILE", help="plant configuration (TOML); default: the paper's")
     bd.add_argument("--fmin", type=positive("--fmin"), default=1.0, metavar="HZ", help="lowest frequency [Hz]")
-    bd.add_argument("--fmax", type=positive("--fmax"), default=1000.0, metavar="HZ", help="highest frequency [Hz]")
+    bd.add_argument("--fmax", type=positive("--fmax"), default=3000.0, metavar="HZ",
+                    help="highest frequency [Hz] (default 3000)")
     bd.add_argument("--points", type=pos_int, default=600, metavar="N", help="frequency points (log spaced)")
     bd.add_argument("--out", metavar="DIR", default="bode_out", help="output directory (default bode_out)")
     bd.set_defaults(func=cmd_bode)
@@ -390,23 +391,28 @@ def build_parser() -> argparse.ArgumentParser:
              """
              Finds the resonance peaks of each axis over a grid of postures θ2 (filters off), places
              Bi-Quad filters (eq. 24) on them and writes the resulting θ2 schedules into the servo
-             configuration file (--servo, updated in place atomically, or --output).
+             configuration file (--servo, updated in place atomically, or --output). By default the
+             model chooses each filter's shape (notch, gain-lowering Bi-Quad or none) for the smallest
+             worst-case peak sensitivity of both axes over the grid, keeping the sampled-data loop
+             stable at every grid posture; --heuristic uses shapes from the peak widths instead.
              """,
              ["ddscara tune-filters --servo servo.toml", "ddscara tune-filters --servo servo.toml --output tuned.toml"
-              " --theta2 0:145:16", "ddscara bode --servo servo.toml --theta2 47"])
+              " --theta2 -150:150:13", "ddscara bode --servo servo.toml --theta2 47"])
     tf.add_argument("--servo", metavar="FILE", required=True,
                     help="servo configuration (TOML) to update; created from the paper's defaults if absent")
     tf.add_argument("--output", metavar="FILE", help="write the tuned configuration here instead of --servo")
     tf.add_argument("--robot", metavar="FILE", help=robot_help)
     tf.add_argument("--plant", metavar="FILE", help="plant configuration (TOML); default: the paper's")
-    tf.add_argument("--theta2", metavar="A:B:N", default="0:145:9",
-                    help="posture grid: N points from A to B degrees (default 0:145:9)")
-    tf.add_argument("--min-frequency", type=float, default=60.0, metavar="HZ",
-                    help="ignore resonance peaks below this frequency [Hz] (default 60)")
-    tf.add_argument("--notch", action="store_true",
-                    help="notch-shaped Bi-Quads (default: two-mass compensating Bi-Quads, zero at the resonance, "
-                         "pole at the anti-resonance)")
-    tf.add_argument("--keep-low-pass", action="store_true", help="keep the low-pass of slot 0")
+    tf.add_argument("--theta2", metavar="A:B:N", default=None,
+                    help="posture grid: N points from A to B degrees (default: 9 over the elbow's joint range)")
+    tf.add_argument("--min-frequency", type=float, default=0.0, metavar="HZ",
+                    help="ignore resonance peaks below this frequency [Hz] (default 0: none)")
+    tf.add_argument("--max-filters", type=int, choices=(1, 2, 3, 4, 5), default=3, metavar="N",
+                    help="resonances treated per axis (default 3)")
+    tf.add_argument("--heuristic", choices=("notch", "compensate"), default=None,
+                    help="shapes from the peak widths instead of the model-based search: notches, or two-mass "
+                         "compensating Bi-Quads (zero at the resonance, pole at the anti-resonance)")
+    tf.add_argument("--no-low-pass", action="store_true", help="drop the low-pass of slot 0 (default: keep it)")
     tf.set_defaults(func=cmd_tune_filters)
 
     # defaults

@@ -294,21 +294,28 @@ def bode(args: argparse.Namespace) -> int:
     write_csv(out / "bode.csv", ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_filters_dB",
                                  "phase_filters_deg"],
               [off.f, off.mag_db, off.phase_deg, np.interp(off.f, on.f, on.mag_db), np.interp(off.f, on.f, on.phase_deg)])
-    m = {"theta2_deg": args.theta2, "axis": args.axis,
-         "without_filters": {"crossover_Hz": off.crossover_hz, "phase_margin_deg": off.phase_margin_deg,
-                             "gain_margin_dB": off.gain_margin_db},
-         "with_filters": {"crossover_Hz": on.crossover_hz, "phase_margin_deg": on.phase_margin_deg,
-                          "gain_margin_dB": on.gain_margin_db},
-         "resonance_peaks_Hz_dB": peaks}
+    def entry(b: Any, servo: Any) -> dict[str, Any]:
+        e = {"crossover_Hz": b.crossover_hz, "phase_margin_deg": b.phase_margin_deg, "gain_margin_dB": b.gain_margin_db}
+        if hasattr(dd, "closed_loop_stability") and servo.outer_loop_divider == 1:
+            sr = dd.closed_loop_stability(robot, servo, plant, th2)  # exact, both axes closed
+            e.update(stable=bool(sr.stable), spectral_radius=float(sr.spectral_radius),
+                     dominant_Hz=float(sr.dominant_frequency))
+        return e
+
+    m = {"theta2_deg": args.theta2, "axis": args.axis, "without_filters": entry(off, servo_off),
+         "with_filters": entry(on, servo_on), "resonance_peaks_Hz_dB": peaks}
     write_json(out / "margins.json", m)
     pl.bode(out / "bode.png", f"Open loop of axis {args.axis} at θ2 = {args.theta2:g}°",
             [("without filters", off.f, off.mag_db, off.phase_deg, "off"),
              ("with filters", on.f, on.mag_db, on.phase_deg, "on")],
             margins={"without filters": (off.crossover_hz, off.phase_margin_deg),
                      "with filters": (on.crossover_hz, on.phase_margin_deg)})
-    for name, b in (("without filters", off), ("with filters", on)):
+    for name, b, key in (("without filters", off, "without_filters"), ("with filters", on, "with_filters")):
+        e = m[key]
+        stab = (f"; sampled-data loop {'stable' if e['stable'] else 'UNSTABLE'} (spectral radius "
+                f"{e['spectral_radius']:.5f}, {e['dominant_Hz']:.0f} Hz)") if "stable" in e else ""
         out_print(f"{name}: crossover {b.crossover_hz:.4g} Hz, phase margin {b.phase_margin_deg:.3g}°, "
-                  f"gain margin {b.gain_margin_db:.3g} dB")
+                  f"gain margin {b.gain_margin_db:.3g} dB{stab}")
     out_print("resonance peaks (no filters): " + (", ".join(f"{fp:.4g} Hz ({mp:+.1f} dB)" for fp, mp in peaks) or "none"))
     out_print(f"wrote {out / 'bode.csv'}, {out / 'margins.json'}, {out / 'bode.png'}")
     return EXIT_OK
@@ -335,27 +342,38 @@ def tune_filters(args: argparse.Namespace) -> int:
 
     dd = _dd()
     robot, _, _ = load_robot(args.robot)
-    grid = parse_grid(args.theta2)
     j1 = robot.params.joints[1]
-    if grid[0] < j1.position_min or grid[-1] > j1.position_max:
+    grid = (parse_grid(args.theta2) if args.theta2 is not None
+            else np.linspace(j1.position_min, j1.position_max, 9))
+    if grid[0] < j1.position_min - 1e-12 or grid[-1] > j1.position_max + 1e-12:
         raise UserError(f"--theta2 {args.theta2}: the grid leaves the elbow's joint limits "
                         f"[{j1.position_min / DEG:.1f}°, {j1.position_max / DEG:.1f}°]")
+    if args.min_frequency < 0:
+        raise UserError(f"--min-frequency {args.min_frequency:g} Hz must be >= 0")
     if args.plant is not None and not Path(args.plant).is_file():
         raise UserError(f"--plant: no such file: {args.plant}")
-    require("tune_filters", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    require("tune_filters_detailed", "ServoConfig.paper_default", "PlantConfig.paper_default")
     plant = cfgmod.load_plant(robot, args.plant)
     from . import simtools as st  # noqa: PLC0415
 
     base = cfgmod.load_servo(robot, args.servo if Path(args.servo).is_file() else None)
     st.set_switch(base, False, "filters_enabled")
-    res = dd.tune_filters(robot, base, plant, theta2_grid=[float(x) for x in grid], min_frequency=args.min_frequency,
-                          compensate_antiresonance=not args.notch, keep_low_pass=args.keep_low_pass)
-    tuned = getattr(res, "servo", getattr(res, "config", res))
+    res = dd.tune_filters_detailed(robot, base, plant, theta2_grid=[float(x) for x in grid],
+                                   max_filters=args.max_filters, min_frequency=args.min_frequency,
+                                   keep_low_pass=not args.no_low_pass, optimize_shape=args.heuristic is None,
+                                   compensate_antiresonance=args.heuristic == "compensate")
+    tuned = res.servo
     st.set_switch(tuned, True, "filters_enabled")
     target = Path(args.output or args.servo)
+    how = "model-based shape search" if args.heuristic is None else f"{args.heuristic} heuristic"
     cfgmod.dump_config(tuned, target, header=(
         "ddscara servo configuration (SI units; field reference: docs/config.md).\n"
-        f"Filters placed by `ddscara tune-filters` on the θ2 grid {args.theta2} deg."))
-    out_print(f"tuned filter schedules on {len(grid)} postures from {np.degrees(grid[0]):g}° to "
-              f"{np.degrees(grid[-1]):g}°; wrote {target}")
+        f"Filters placed by `ddscara tune-filters` ({how}) on {len(grid)} postures θ2 from "
+        f"{np.degrees(grid[0]):g} to {np.degrees(grid[-1]):g} deg."))
+    pm, ms = res.worst_phase_margin_deg, res.worst_peak_sensitivity_db
+    stable = "stable" if res.stable else "NOT stable"
+    out_print(f"tuned filter schedules ({how}) on {len(grid)} postures from {np.degrees(grid[0]):g}° to "
+              f"{np.degrees(grid[-1]):g}°: loop {stable} at every grid posture, worst phase margin "
+              f"{pm[0]:.1f}° / {pm[1]:.1f}°, worst peak sensitivity {ms[0]:.2f} / {ms[1]:.2f} dB (axis 0 / 1); "
+              f"wrote {target}")
     return EXIT_OK

@@ -83,7 +83,7 @@ class Settings:
     tm_list: tuple[float, ...] = SEED["square_tm"]  #: motion times of the square task [s]
     bode_points: int = 600  #: frequency points of the Bode sweep
     bode_fmin: float = 1.0  #: [Hz]
-    bode_fmax: float = 1000.0  #: [Hz]
+    bode_fmax: float = 3000.0  #: [Hz]
     coupling_samples: int = 801
     reducer_ratio: float = 100.0
     sections: Optional[tuple[str, ...]] = None  #: run only these section keys (None = all)
@@ -494,135 +494,172 @@ def _check_faults(log: st.SimLog, what: str) -> None:
 
 
 # ----------------------------------------------------------------------------- section 4
-def tuned_servo(ctx: Context) -> Any:
-    """The paper-default servo with its filter schedules placed by ``tune_filters`` from the plant's
-    resonance peaks (two-mass compensating Bi-Quads above 60 Hz, the simulator's documented recipe)."""
-    dd = ctx.dd
-    if "tuned_servo" not in ctx.cache:
-        ctx.require("tune_filters")
-        base, plant = servo_plant(ctx, filters=False)
-        grid = np.radians(np.linspace(0.0, 145.0, 9))
-        tuned = dd.tune_filters(ctx.robot, base, plant, theta2_grid=list(grid), min_frequency=60.0,
-                                compensate_antiresonance=True, keep_low_pass=False)
-        st.set_switch(tuned, True, "filters_enabled")
-        ctx.cache["tuned_servo"] = tuned
-    return ctx.cache["tuned_servo"]
+def _low_pass_only(servo: Any) -> Any:
+    """A copy of ``servo`` with every filter bank reduced to slot 0 (the low-pass)."""
+    s = servo.copy()
+    for ax in range(2):
+        bank = s.axes[ax].filters
+        for k in range(1, len(bank)):
+            bank[k].enabled = False
+    return s
+
+
+def _frozen_filters(servo: Any, theta2: float) -> Any:
+    """A copy of ``servo`` whose filter schedules are frozen at the posture ``theta2`` [rad]."""
+    s = servo.copy()
+    for ax in range(2):
+        bank = s.axes[ax].filters
+        for k in range(len(bank)):
+            if bank[k].enabled:
+                bank[k].schedule = type(bank[k].schedule).constant(bank[k].schedule.evaluate(theta2))
+    return s
 
 
 def section_bode(ctx: Context, rep: Report) -> None:
-    """Fig. 13: open-loop Bode of axis 0 at θ2 = 47°, without and with the scheduled filters."""
+    """Fig. 13: open loop of the elbow at θ2 = 47° without filters, with the low-pass only and with the
+    preset's scheduled filters; stability over the postures; the tuner rerun."""
     dd, s = ctx.dd, ctx.settings
-    rep.add(Heading("4. Resonances and filters: Bode plot of axis 0 at θ2 = 47° (Fig. 13)"))
-    ctx.require("frequency_response", "tune_filters", "ServoConfig.paper_default", "PlantConfig.paper_default")
+    axis = 1
+    rep.add(Heading("4. Resonances and filters: Bode plot of the elbow at θ2 = 47° (Fig. 13)"))
+    ctx.require("frequency_response", "closed_loop_stability", "tune_filters_detailed", "ServoConfig.paper_default",
+                "PlantConfig.paper_default")
     th2 = SEED["bode_theta2_deg"] * DEG
     f = np.logspace(np.log10(s.bode_fmin), np.log10(s.bode_fmax), s.bode_points)
     servo_off, plant = servo_plant(ctx, filters=False)
-    servo_preset, _ = servo_plant(ctx, filters=True)
-    ctx.status("tuning the filter schedules (tune_filters)")
-    servo_tuned = tuned_servo(ctx)
-    loops = {"without filters": servo_off, "preset filter bank": servo_preset, "tuned filters": servo_tuned}
-    bodes = {k: st.frequency_response(dd, ctx.robot, v, plant, th2, 0, f) for k, v in loops.items()}
-    off, pre, on = bodes["without filters"], bodes["preset filter bank"], bodes["tuned filters"]
-    peaks = st.peaks_of(off)
-    peak_src = "the simulator's peak search on the plant response"
-    if peaks is None:
-        peaks = st.resonance_peaks(off.f, off.mag_db)
-        peak_src = "local maxima of the unfiltered loop magnitude (≥ 3 dB prominence)"
+    preset, _ = servo_plant(ctx, filters=True)
+    loops = {"without filters": servo_off, "low-pass only": _low_pass_only(preset), "scheduled filters": preset}
+    bodes = {k: st.frequency_response(dd, ctx.robot, v, plant, th2, axis, f) for k, v in loops.items()}
+    stab = {k: dd.closed_loop_stability(ctx.robot, v, plant, th2) for k, v in loops.items()}
+    off, lp, on = bodes["without filters"], bodes["low-pass only"], bodes["scheduled filters"]
+    shoulder = st.frequency_response(dd, ctx.robot, preset, plant, th2, 0, f)
+    shoulder_off = st.frequency_response(dd, ctx.robot, servo_off, plant, th2, 0, f)
     ms = {k: float(getattr(b.raw, "peak_sensitivity_db", float("nan"))) for k, b in bodes.items()}
     write_csv(ctx.path("fig13_bode.csv"),
-              ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_preset_filters_dB", "phase_preset_filters_deg",
+              ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_low_pass_only_dB", "phase_low_pass_only_deg",
                "mag_filters_dB", "phase_filters_deg"],
-              [off.f, off.mag_db, off.phase_deg, pre.mag_db, pre.phase_deg, on.mag_db, on.phase_deg])
-    above = on.f > (on.crossover_hz * 1.5 if np.isfinite(on.crossover_hz) else 0.0)
-    hf = {"max_mag_above_1p5_crossover_dB": float(on.mag_db[above].max()) if above.any() else float("nan"),
-          "max_mag_above_300Hz_dB": float(on.mag_db[on.f > 300].max()) if (on.f > 300).any() else float("nan")}
+              [off.f, off.mag_db, off.phase_deg, lp.mag_db, lp.phase_deg, on.mag_db, on.phase_deg])
 
-    def entry(b: st.Bode, k: str) -> dict[str, float]:
+    # Stability and margins over the postures: unfiltered, scheduled, and the schedule frozen at 47°.
+    ctx.status("filters over the posture range")
+    frozen = _frozen_filters(preset, th2)
+    j1 = ctx.robot.params.joints[1]
+    sweep = np.radians(np.arange(-150.0, 150.0 + 1e-9, 25.0))
+    sweep = sweep[(sweep >= j1.position_min - 1e-12) & (sweep <= j1.position_max + 1e-12)]
+    over: dict[str, dict[str, Any]] = {}
+    for name, sv in (("without filters", servo_off), ("scheduled filters", preset), ("frozen at 47°", frozen)):
+        pms = [[dd.frequency_response(ctx.robot, sv, plant, theta2=float(t), axis=a).phase_margin_deg for t in sweep]
+               for a in (0, 1)]
+        rad = [dd.closed_loop_stability(ctx.robot, sv, plant, float(t)).spectral_radius for t in sweep]
+        over[name] = {"worst_phase_margin_deg": [float(np.min(p)) for p in pms],
+                      "max_spectral_radius": float(np.max(rad)), "stable_everywhere": bool(np.max(rad) < 1.0)}
+    ctx.status("rerunning tune_filters")
+    tuned = dd.tune_filters_detailed(ctx.robot, _low_pass_only(preset), plant)
+
+    def entry(b: st.Bode, k: str) -> dict[str, Any]:
+        sr = stab[k]
         return {"crossover_Hz": b.crossover_hz, "phase_margin_deg": b.phase_margin_deg, "gain_margin_dB": b.gain_margin_db,
-                "peak_sensitivity_dB": ms[k]}
+                "peak_sensitivity_dB": ms[k], "stable": bool(sr.stable), "spectral_radius": float(sr.spectral_radius),
+                "dominant_Hz": float(sr.dominant_frequency)}
 
-    res = {"theta2_deg": SEED["bode_theta2_deg"], "axis": 0, "without_filters": entry(off, "without filters"),
-           "preset_filters": entry(pre, "preset filter bank"), "with_filters": {**entry(on, "tuned filters"), **hf},
-           "resonance_peaks_Hz_dB": [list(p[:2]) for p in peaks]}
+    peaks = {"axis0": st.peaks_of(shoulder_off) or [], "axis1": st.peaks_of(off) or []}
+    res = {"theta2_deg": SEED["bode_theta2_deg"], "axis": axis, "without_filters": entry(off, "without filters"),
+           "low_pass_only": entry(lp, "low-pass only"), "with_filters": entry(on, "scheduled filters"),
+           "axis0_with_filters": {"crossover_Hz": shoulder.crossover_hz, "phase_margin_deg": shoulder.phase_margin_deg},
+           "over_postures": {"theta2_deg": [float(x) for x in np.degrees(sweep)], **over},
+           "tune_filters_rerun": {"worst_phase_margin_deg": [float(x) for x in tuned.worst_phase_margin_deg],
+                                  "stable": bool(tuned.stable)},
+           "resonance_peaks_Hz_dB": {k: [list(p[:2]) for p in v] for k, v in peaks.items()}}
     ctx.summary["bode"] = res
     write_json(ctx.path("fig13_margins.json"), res)
-    pl.bode(ctx.path("fig13_bode.png"), "Fig. 13: open loop of axis 0 at θ2 = 47°",
+    pl.bode(ctx.path("fig13_bode.png"), "Fig. 13: open loop of the elbow (axis 1) at θ2 = 47°",
             [("without filters", off.f, off.mag_db, off.phase_deg, "off"),
-             ("preset filter bank", pre.f, pre.mag_db, pre.phase_deg, "#b8860b"),
-             ("tuned filters", on.f, on.mag_db, on.phase_deg, "on")],
+             ("low-pass only", lp.f, lp.mag_db, lp.phase_deg, "#b8860b"),
+             ("scheduled filters", on.f, on.mag_db, on.phase_deg, "on")],
             seed_freqs=SEED["bode_resonances_hz"],
             margins={k: (b.crossover_hz, b.phase_margin_deg) for k, b in bodes.items()},
             mag_lines=[(-20.0, "−20 dB (seed: resonances after filtering)")])
     rep.add(Paragraph(
-        "Open-loop frequency response of the axis-0 velocity loop (velocity PI, filter bank, closed current loops, "
-        "compliant-joint plant linearized at θ2 = 47°, the other axis closed) from `frequency_response`, for three "
-        "servos: the filter banks switched off (`filters_enabled = False`); the preset bank of "
-        "`ServoConfig.paper_default` (notch and Bi-Quads at the seed's 272 / 74 / 20 Hz, scheduled on θ2); and the "
-        "schedules placed by `tune_filters` from the plant's resonance peaks on a 9-posture θ2 grid (two-mass "
-        "compensating Bi-Quads above 60 Hz — the simulator's documented recipe, the model-based counterpart of the "
-        f"seed's measured placement). {len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz. "
-        "Phase margin = smallest angular distance of L from −1 over the 0 dB crossings; peak sensitivity "
-        f"max |1/(1+L)|; resonance peaks from {peak_src}."))
-    rows = [[k, fmt(b.crossover_hz), fmt(b.phase_margin_deg), "∞" if math.isinf(b.gain_margin_db) else fmt(b.gain_margin_db),
-             fmt(ms[k]),
-             fmt(SEED["bode_phase_margin_deg"]) if k == "tuned filters" else "–"] for k, b in bodes.items()]
-    rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "peak sensitivity [dB]",
-                   "seed phase margin [deg]"], rows, "Margins of the axis-0 loop at θ2 = 47° (design bandwidth 40 Hz)"))
-    seed_f = SEED["bode_resonances_hz"]
+        "Open-loop frequency response of the elbow's velocity loop (velocity PI, filter bank, closed current loops, "
+        "the inverter's one-tick delay, compliant-joint plant linearized at θ2 = 47°, the shoulder's loops closed) "
+        "from `frequency_response`, for three servos: the filter banks switched off; the 2 kHz low-pass alone; and "
+        "`ServoConfig.paper_default`'s scheduled Bi-Quads, which `tune_filters` placed on this plant (eq. 24 with "
+        "ωz on the resonance and the shape chosen for the smallest worst-case peak sensitivity; docs/sim.md). "
+        "Stability is the exact one of the sampled-data loop, both axes closed (`closed_loop_stability`: spectral "
+        "radius < 1). In the plant preset the elbow's motor side carries 1/40 of the axis inertia, as in a direct "
+        "drive: above the 272 Hz resonance the loop gain is 40× the rigid one. "
+        f"{len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz; phase margin = the smallest "
+        "180° + ∠L over the 0 dB crossings, phase unwrapped from the lowest frequency (negative = unstable)."))
+    rows = []
+    for k, b in bodes.items():
+        e = res[{"without filters": "without_filters", "low-pass only": "low_pass_only",
+                 "scheduled filters": "with_filters"}[k]]
+        rows.append([k, fmt(b.crossover_hz), fmt(b.phase_margin_deg), "∞" if math.isinf(b.gain_margin_db) else fmt(b.gain_margin_db),
+                     f"{e['spectral_radius']:.5f} ({'stable' if e['stable'] else 'unstable'}, {e['dominant_Hz']:.0f} Hz)",
+                     fmt(SEED["bode_phase_margin_deg"]) if k == "scheduled filters" else "–"])
+    rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "spectral radius",
+                   "seed phase margin [deg]"], rows, "The elbow's loop at θ2 = 47°"))
     prow = []
-    for fs in seed_f:
-        near = [(p[0], p[1]) for p in peaks if abs(math.log10(p[0] / fs)) < math.log10(1.3)]
-        if near:
-            fp, mp = min(near, key=lambda p: abs(math.log10(p[0] / fs)))
-            prow.append([f"{fs:g}", fmt(fp), f"{pct_change(fp, fs):+.0f} %", fmt(mp)])
-        else:
-            prow.append([f"{fs:g}", "none within ±30 %", "–", "–"])
-    modes = getattr(off.raw, "mode_frequencies", None)
-    rep.add(Table(["seed resonance [Hz]", "nearest computed peak [Hz]", "difference", "|L| at the peak [dB]"], prow,
-                  "Resonance peaks of the unfiltered loop"
-                  + (f" (plant modes: {', '.join(f'{m:.1f}' for m in modes)} Hz)" if modes is not None and len(modes) else "")))
-    rep.add(Figure("fig13_bode.png", "Fig. 13 reproduced: magnitude and phase without filters, with the preset bank "
-                   "and with the tuned schedules; dashed lines mark the seed's resonances (20, 73.7, 271.7 Hz), "
-                   "bars the phase margins."))
+    for name, o in over.items():
+        pm = o["worst_phase_margin_deg"]
+        prow.append([name, fmt(pm[0]), fmt(pm[1]), f"{o['max_spectral_radius']:.5f}",
+                     "yes" if o["stable_everywhere"] else "no"])
+    rep.add(Table(["servo", "worst PM, shoulder [deg]", "worst PM, elbow [deg]", "largest spectral radius",
+                   "stable at every posture"], prow,
+                  f"Over θ2 = {np.degrees(sweep[0]):.0f}° … {np.degrees(sweep[-1]):.0f}° in steps of 25°"))
+    rep.add(Figure("fig13_bode.png", "Fig. 13 reproduced for the elbow: magnitude and phase without filters, with the "
+                   "low-pass only and with the scheduled filters; dashed lines mark the seed's resonances (20, 73.7, "
+                   "271.7 Hz), bars the phase margins."))
     rep.add(DataLinks(["fig13_bode.csv", "fig13_margins.json"]))
-    pm_on, pm_off, pm_pre = on.phase_margin_deg, off.phase_margin_deg, pre.phase_margin_deg
+    e_off, e_lp, e_on = res["without_filters"], res["low_pass_only"], res["with_filters"]
     rep.add(compare_direction(
-        "adding the filters eliminates the resonances and gives a phase margin of about 35° (Fig. 13).",
-        bool(np.isfinite(pm_on) and pm_on > 0 and (not np.isfinite(pm_off) or pm_on > pm_off)),
-        f"phase margin {pm_off:.1f}° without filters (crossover {off.crossover_hz:.0f} Hz), {pm_pre:.1f}° with the "
-        f"preset bank, {pm_on:.1f}° with the tuned filters (crossover {on.crossover_hz:.0f} Hz)"
-        + ("; in this plant model the unfiltered loop is not unstable: above the 74 Hz shoulder mode only the "
-           "motor-side inertia is left, so it crosses 0 dB far above the 40 Hz design bandwidth, and what the "
-           "filters restore is the bandwidth" if np.isfinite(pm_off) and pm_off >= pm_on else "")))
+        "the direct drive is prone to resonance, and the real-time filters eliminate it with a phase margin of about "
+        "35° (Section V-B, Fig. 13).",
+        bool(not e_off["stable"] and e_on["stable"] and over["scheduled filters"]["stable_everywhere"]),
+        f"without filters the elbow's loop is unstable at θ2 = 47° (phase margin {e_off['phase_margin_deg']:.1f}° at "
+        f"{e_off['crossover_Hz']:.0f} Hz, spectral radius {e_off['spectral_radius']:.4f}, oscillation at "
+        f"{e_off['dominant_Hz']:.0f} Hz) and at every posture of the sweep; with the scheduled filters it is stable "
+        f"everywhere, {e_on['phase_margin_deg']:.1f}° at 47° (crossover {e_on['crossover_Hz']:.0f} Hz; shoulder "
+        f"{shoulder.phase_margin_deg:.1f}°) and at worst {min(over['scheduled filters']['worst_phase_margin_deg']):.1f}° "
+        "over the postures"))
+    rep.add(compare_value("Worst phase margin with the filters over the postures",
+                          min(over["scheduled filters"]["worst_phase_margin_deg"]), SEED["bode_phase_margin_deg"], "°",
+                          rel_tol=0.3))
     rep.add(compare_direction(
-        "the filters keep the loop near its design bandwidth instead of letting resonances lift it.",
-        bool(on.crossover_hz < off.crossover_hz),
-        f"crossover {off.crossover_hz:.0f} Hz without filters, {on.crossover_hz:.0f} Hz with the tuned filters "
-        f"(design 40 Hz); peak sensitivity {ms['without filters']:.1f} dB → {ms['tuned filters']:.1f} dB, gain margin "
-        f"{_db(off.gain_margin_db)} → {_db(on.gain_margin_db)}"))
+        "a second-order low-pass alone cuts bandwidth and phase margin and can make the system unstable (Section I).",
+        bool(not e_lp["stable"]),
+        f"the 2 kHz low-pass alone leaves the loop {'unstable' if not e_lp['stable'] else 'stable'} "
+        f"(phase margin {e_lp['phase_margin_deg']:.1f}°, spectral radius {e_lp['spectral_radius']:.4f})"))
+    pm_s, pm_f = min(over["scheduled filters"]["worst_phase_margin_deg"]), min(over["frozen at 47°"]["worst_phase_margin_deg"])
     rep.add(compare_direction(
-        "placing the filters from the resonances (as the seed does from measurements) gives a usable margin.",
-        bool(pm_on > pm_pre),
-        f"tuned schedules {pm_on:.1f}° vs the preset bank at the seed's frequencies {pm_pre:.1f}°"))
-    if np.isfinite(pm_on):
-        rep.add(compare_value("Phase margin with the tuned filters", pm_on, SEED["bode_phase_margin_deg"], "°", rel_tol=0.3))
-    if np.isfinite(hf["max_mag_above_1p5_crossover_dB"]):
-        lvl = hf["max_mag_above_1p5_crossover_dB"]
-        rep.add(compare_direction(
-            "after filtering, the resonances lie below −20 dB (and everything above 300 Hz below −10 dB).",
-            lvl < -20.0 + 1e-9 or (np.isfinite(hf["max_mag_above_300Hz_dB"]) and hf["max_mag_above_300Hz_dB"] < -10.0
-                                   and lvl < -10.0),
-            f"the tuned loop peaks at {lvl:.1f} dB above 1.5× its crossover and at "
-            f"{hf['max_mag_above_300Hz_dB']:.1f} dB above 300 Hz"))
-    for fs, r in zip(seed_f, prow):
-        if r[2] != "–":
-            rep.add(compare_value(f"Resonance near {fs:g} Hz", float(r[1]), fs, "Hz", rel_tol=0.1))
+        "the filter parameters must follow the posture θ2 (Section V-B).",
+        bool(pm_s > pm_f + 1.0),
+        f"worst phase margin over the postures {pm_s:.1f}° scheduled against {pm_f:.1f}° with the filters frozen at "
+        "their 47° values; in this plant the elbow mode moves only 265–281 Hz with θ2 and the chosen Bi-Quads are "
+        "wide, so scheduling buys little here"))
+    hf = float(on.mag_db[on.f > 300.0].max()) if (on.f > 300.0).any() else float("nan")
+    rep.add(compare_direction(
+        "after filtering, the resonances lie below −20 dB and everything above 300 Hz below −10 dB.",
+        bool(np.isfinite(hf) and hf < -10.0),
+        f"the filtered elbow loop still crosses 0 dB at {e_on['crossover_Hz']:.0f} Hz on the motor-side plateau and "
+        f"peaks at {hf:.1f} dB above 300 Hz: the tuner keeps the bandwidth the margins allow instead of pushing "
+        "every resonance below −20 dB"))
+    seed_f = SEED["bode_resonances_hz"]
+    allp = [(p[0], p[1]) for v in peaks.values() for p in v]
+    for fs in seed_f:
+        near = [p for p in allp if abs(math.log10(p[0] / fs)) < math.log10(1.3)]
+        if near:
+            fp = min(near, key=lambda p: abs(math.log10(p[0] / fs)))[0]
+            rep.add(compare_value(f"Resonance near {fs:g} Hz (either axis, unfiltered)", float(fp), fs, "Hz", rel_tol=0.1))
         else:
-            rep.add(Note(f"Resonance near {fs:g} Hz: axis 0's loop shows no peak within ±30 % of it in this model "
-                         "(the plant preset places that mode on the elbow, docs/sim.md).", "differ"))
-    rep.add(Paragraph("The plant preset is tuned so that its modes sit at the seed's frequencies at θ2 = 47° "
-                      "(`PlantConfig.paper_default`, docs/sim.md): agreement of the frequencies is by construction; "
-                      "the levels, the margins and the effect of the filters are what this section measures."))
+            rep.add(Note(f"Resonance near {fs:g} Hz: neither axis's unfiltered loop shows a peak within ±30 % of it.",
+                         "differ"))
+    tw = res["tune_filters_rerun"]["worst_phase_margin_deg"]
+    rep.add(Paragraph(
+        "The plant preset is fitted so that its modes sit at the seed's frequencies at θ2 = 47° "
+        "(`PlantConfig.paper_default`, docs/sim.md): agreement of the frequencies is by construction; the stability, "
+        f"the margins and the effect of the filters are what this section measures. Rerun here from the filter-less "
+        f"servo, `tune_filters` gives worst phase margins {tw[0]:.1f}° / {tw[1]:.1f}° (shoulder / elbow) on its "
+        "9-posture grid, the preset's."))
 
 
 # ----------------------------------------------------------------------------- section 5
@@ -882,10 +919,12 @@ def headline_rows(summary: dict[str, Any]) -> list[list[str]]:
                      f"{d['DDSCARA']['saving_pct']:.1f} / {d['Reducer']['saving_pct']:.1f} %", "47.3 / 34.9 %"])
     b = summary.get("bode")
     if b:
-        rows.append(["Axis 0 at θ2 = 47°: crossover and phase margin without / with tuned filters (Fig. 13)",
-                     f"{b['without_filters']['crossover_Hz']:.0f} Hz, {b['without_filters']['phase_margin_deg']:.1f}° / "
-                     f"{b['with_filters']['crossover_Hz']:.0f} Hz, {b['with_filters']['phase_margin_deg']:.1f}°",
-                     "– / about 35°"])
+        w = min(b["over_postures"]["scheduled filters"]["worst_phase_margin_deg"])
+        rows.append(["Elbow at θ2 = 47°: phase margin without / with the scheduled filters; worst over θ2 (Fig. 13)",
+                     f"{b['without_filters']['phase_margin_deg']:.1f}° "
+                     f"({'unstable' if not b['without_filters']['stable'] else 'stable'}) / "
+                     f"{b['with_filters']['phase_margin_deg']:.1f}°; {w:.1f}°",
+                     "resonance / about 35°"])
     f = summary.get("dff")
     if f:
         r = f["mae_ratio_off_over_on"]

@@ -212,17 +212,27 @@ class Bode:
     raw: Any
 
 
+def unwrapped_phase(L: np.ndarray) -> np.ndarray:
+    """Phase of L [rad] unwrapped along the grid, on the branch (-2π, 0] at the first point (a
+    velocity loop with a PI lags there) — the convention of the simulator's own margins."""
+    ph = np.unwrap(np.angle(L))
+    if ph[0] > 0.0:
+        ph = ph - 2.0 * math.pi
+    return ph
+
+
 def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
     """(gain crossover [Hz], phase margin [deg], gain margin [dB]) of a loop response L(f).
 
-    The crossover is the highest 0 dB crossing; the phase margin is the smallest angular distance
-    of L from -1 over all 0 dB crossings, 180° - |arg L| with arg L wrapped to [-180°, 180°) (so a
-    crossing at -354.7° counts as 174.7°, not -174.7°), each crossing located by linear
-    interpolation in log f. The
-    gain margin is the smallest -|L| [dB] where the phase crosses -180° (mod 360); inf if none.
+    The crossover is the highest 0 dB crossing. The phase margin is the smallest 180° + ∠L over all
+    0 dB crossings, with ∠L unwrapped along the grid from the first point (branch (-360°, 0] there):
+    a loop that has lagged past -180° with |L| > 1 (to -257°, say) reads negative (-77°), i.e.
+    unstable, where the principal value would read +77°. Crossings are located by linear
+    interpolation in log f. The gain margin is the smallest -20 log10 |L| [dB] where the phase
+    crosses -180° (mod 360°) with |L| < 1; inf if none.
     """
     mag = 20 * np.log10(np.abs(L))
-    ph = np.unwrap(np.angle(L))
+    ph = unwrapped_phase(L)
     above = mag > 0
     idx = np.nonzero(above[:-1] != above[1:])[0]
     if len(idx) == 0:
@@ -234,17 +244,16 @@ def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
             lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
             fcs.append(10**lf)
             phc = ph[k] + w * (ph[k + 1] - ph[k])
-            wrapped = (math.degrees(phc) + 180.0) % 360.0 - 180.0  # arg L in [-180, 180)
-            pms.append(180.0 - abs(wrapped))  # angular distance of L from -1
+            pms.append(180.0 + math.degrees(phc))
         fc, pm = fcs[-1], min(pms)
-    # Gain margin: smallest -|L| [dB] where the phase crosses -180° (mod 360).
     gm = float("inf")
-    wrapped = (np.degrees(ph) + 180.0) % 360.0 - 180.0  # ∈ [-180, 180)
-    for j in range(len(f) - 1):
-        a, b = wrapped[j], wrapped[j + 1]
-        if abs(a - b) > 180.0:  # a jump through ±180° means the phase crossed -180°
-            m = 0.5 * (mag[j] + mag[j + 1])
-            gm = min(gm, -m) if m > -200 else gm
+    branch = np.floor((ph + math.pi) / (2 * math.pi))  # changes where the phase crosses -180° (mod 360°)
+    for j in np.nonzero(branch[:-1] != branch[1:])[0]:
+        target = max(branch[j], branch[j + 1]) * 2 * math.pi - math.pi
+        w = (target - ph[j]) / (ph[j + 1] - ph[j])
+        m = mag[j] + w * (mag[j + 1] - mag[j])
+        if m < 0.0:
+            gm = min(gm, -m)
     return float(fc), float(pm), float(gm)
 
 
@@ -272,8 +281,7 @@ def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: floa
     fc, pm, gm = margins(fo, L)
     # The margins are computed here from the complex response (one definition for every build);
     # the simulator's own figures stay available in Bode.raw.
-    ph = np.degrees(np.unwrap(np.angle(L)))
-    ph -= 360.0 * np.round(ph[0] / 360.0)  # start in (-180, 180]
+    ph = np.degrees(unwrapped_phase(L))
     return Bode(fo, 20 * np.log10(np.abs(L)), ph, fc, pm, gm, res)
 
 

@@ -293,22 +293,28 @@ def test_simulate_bad_trajectory_file(tmp_path: Path, capsys: pytest.CaptureFixt
 
 
 @pytest.mark.skipif(not HAVE_SIM or not hasattr(dd, "tune_filters"), reason="extension lacks ddscara.tune_filters")
-def test_tuned_filters_raise_phase_margin(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """bode with the preset bank vs bode with the schedules tune-filters writes: the tuned filters
-    raise the phase margin and bring the crossover back from the resonance plateau."""
-    code, _, err = run_cli(capsys, "bode", "--theta2", "47", "--points", "300", "--out", str(tmp_path / "b0"))
+def test_bode_shows_the_unstable_unfiltered_elbow_and_tune_filters_reproduces_the_preset(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """bode (default: the elbow at 47°): unfiltered the loop is unstable (negative phase margin,
+    spectral radius > 1), with the preset's scheduled filters it is stable with > 30° of margin;
+    tune-filters from the defaults writes schedules with the same margins."""
+    code, out, err = run_cli(capsys, "bode", "--points", "400", "--out", str(tmp_path / "b0"))
     assert code == 0, err
+    assert "UNSTABLE" in out
     preset = json.loads((tmp_path / "b0" / "margins.json").read_text())
+    assert preset["axis"] == 1
+    assert preset["without_filters"]["phase_margin_deg"] < 0 and not preset["without_filters"]["stable"]
+    assert preset["without_filters"]["spectral_radius"] > 1.0
+    assert preset["with_filters"]["phase_margin_deg"] > 30 and preset["with_filters"]["stable"]
     servo = tmp_path / "servo.toml"
-    code, _, err = run_cli(capsys, "tune-filters", "--servo", str(servo))
+    code, out, err = run_cli(capsys, "tune-filters", "--servo", str(servo))
     assert code == 0, err
-    code, _, err = run_cli(capsys, "bode", "--theta2", "47", "--points", "300", "--servo", str(servo),
-                           "--out", str(tmp_path / "b1"))
+    assert "stable at every grid posture" in out
+    code, _, err = run_cli(capsys, "bode", "--points", "400", "--servo", str(servo), "--out", str(tmp_path / "b1"))
     assert code == 0, err
     tuned = json.loads((tmp_path / "b1" / "margins.json").read_text())
-    assert tuned["with_filters"]["phase_margin_deg"] > preset["with_filters"]["phase_margin_deg"]
-    assert tuned["with_filters"]["phase_margin_deg"] > 30.0
-    assert tuned["with_filters"]["crossover_Hz"] < 0.5 * tuned["without_filters"]["crossover_Hz"]
+    assert tuned["with_filters"]["phase_margin_deg"] == pytest.approx(preset["with_filters"]["phase_margin_deg"],
+                                                                      abs=0.5)
     d = np.genfromtxt(tmp_path / "b1" / "bode.csv", delimiter=",", names=True)
     assert np.all(np.diff(d["f_Hz"]) > 0)
 

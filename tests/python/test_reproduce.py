@@ -12,6 +12,7 @@ formulas written here, rather than trusting the summary the code under test prod
 from __future__ import annotations
 
 import csv
+import json
 import math
 import re
 import time
@@ -129,39 +130,36 @@ def test_dff_lowers_mae(run: tuple[int, Path, float]) -> None:
 
 
 def _phase_margin(f: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray) -> float:
-    """Smallest angular distance of L from -1 over the 0 dB crossings (written here)."""
+    """Smallest 180° + phase over the 0 dB crossings, phase as written (unwrapped) — recomputed here."""
     ks = np.nonzero((mag_db[:-1] > 0) != (mag_db[1:] > 0))[0]
     assert len(ks), "no gain crossover"
+    assert np.all(np.abs(np.diff(phase_deg)) < 180.0), "phase is not unwrapped"
     pms = []
     for k in ks:
         w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
-        ph = phase_deg[k] + w * (phase_deg[k + 1] - phase_deg[k])
-        pms.append(180.0 - abs((ph + 180.0) % 360.0 - 180.0))  # distance of L from -1
+        pms.append(180.0 + phase_deg[k] + w * (phase_deg[k + 1] - phase_deg[k]))
     return min(pms)
 
 
-def _crossover(f: np.ndarray, mag_db: np.ndarray) -> float:
-    k = np.nonzero((mag_db[:-1] > 0) != (mag_db[1:] > 0))[0][-1]
-    w = mag_db[k] / (mag_db[k] - mag_db[k + 1])
-    return float(10 ** (np.log10(f[k]) + w * (np.log10(f[k + 1]) - np.log10(f[k]))))
-
-
-def test_filters_raise_phase_margin(run: tuple[int, Path, float]) -> None:
-    """Filters placed at the resonances raise the phase margin above the preset bank's and give a
-    usable margin (> 30°); they bring the crossover back from the plateau the resonances create
-    above the shoulder mode to the design bandwidth. (In this plant the unfiltered loop is not
-    unstable; its higher margin sits at 7x the design bandwidth — the report says so.)"""
+def test_filters_stabilize_the_elbow(run: tuple[int, Path, float]) -> None:
+    """Fig. 13 on the elbow at 47°: unfiltered the loop is unstable (negative phase margin, recomputed
+    from the written Bode data, and spectral radius > 1), the low-pass alone does not cure it, the
+    scheduled filters do (> 30°, stable at every posture of the sweep)."""
     _, out, _ = run
     d = load(out / "fig13_bode.csv")
     f = d["f_Hz"]
     pm_off = _phase_margin(f, d["mag_no_filters_dB"], d["phase_no_filters_deg"])
-    pm_pre = _phase_margin(f, d["mag_preset_filters_dB"], d["phase_preset_filters_deg"])
+    pm_lp = _phase_margin(f, d["mag_low_pass_only_dB"], d["phase_low_pass_only_deg"])
     pm_on = _phase_margin(f, d["mag_filters_dB"], d["phase_filters_deg"])
-    assert pm_on > pm_pre and pm_on > 30.0, (pm_off, pm_pre, pm_on)
-    fc_off, fc_on = _crossover(f, d["mag_no_filters_dB"]), _crossover(f, d["mag_filters_dB"])
-    assert fc_on < 0.5 * fc_off and 20.0 < fc_on < 100.0, (fc_off, fc_on)
-    # The filters lower the loop gain at the shoulder resonance (74 Hz) by more than 10 dB.
-    k = np.argmin(np.abs(f - 74.0))
+    assert pm_off < 0 and pm_lp < 0 and pm_on > 30.0, (pm_off, pm_lp, pm_on)
+    m = json.loads((out / "fig13_margins.json").read_text())
+    assert not m["without_filters"]["stable"] and m["without_filters"]["spectral_radius"] > 1.0
+    assert m["with_filters"]["stable"] and m["with_filters"]["phase_margin_deg"] == pytest.approx(pm_on, abs=0.5)
+    sweep = m["over_postures"]
+    assert sweep["scheduled filters"]["stable_everywhere"] and not sweep["without filters"]["stable_everywhere"]
+    assert min(sweep["scheduled filters"]["worst_phase_margin_deg"]) > 30.0
+    # The filters lower the elbow's loop gain at its 272 Hz resonance by more than 10 dB.
+    k = np.argmin(np.abs(f - 272.0))
     assert d["mag_filters_dB"][k] < d["mag_no_filters_dB"][k] - 10.0
 
 

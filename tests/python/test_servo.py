@@ -113,19 +113,21 @@ def test_servo_config_fields_are_live_and_validated():
     assert cfg.axes[0].velocity_gain == 12.5
     cfg.axis(1).following_error_limit = 0.05
     assert cfg.axes[1].following_error_limit == 0.05
-    slots = cfg.axes[0].filters.slots
-    assert [s.type for s in slots[:4]] == [dd.FilterType.LowPass, dd.FilterType.Notch, dd.FilterType.Biquad,
-                                         dd.FilterType.Biquad]
-    assert cfg.axes[0].filters.active_count() == 4
-    # Seed's resonances at θ2 = 47° (Fig. 13).
+    # Filter banks (Section III-B): the 2 kHz low-pass, then the Bi-Quads tune_filters placed on the paper
+    # plant (paper_filter_schedule.hpp). The elbow's sits at the seed's 272 Hz at θ2 = 47° (Fig. 13).
+    slots = cfg.axes[1].filters.slots
+    assert slots[0].type == dd.FilterType.LowPass and slots[1].type == dd.FilterType.Biquad
+    assert cfg.axes[1].filters.active_count() >= 2
     th47 = math.radians(47.0)
-    fz = [slots[i].schedule.evaluate(th47).wz / TWO_PI for i in (1, 2, 3)]
-    np.testing.assert_allclose(fz, [272.0, 74.0, 20.0], rtol=1e-9)
+    p = slots[1].schedule.evaluate(th47)
+    assert p.wz / TWO_PI == pytest.approx(272.0, rel=0.03) and p.wp < p.wz
     # Editing a schedule in place.
     cfg.axes[0].filters[1].schedule = dd.PostureSchedule.constant(dd.BiquadParams(TWO_PI * 300, 0.0, TWO_PI * 300, 0.2))
     assert cfg.axes[0].filters.slots[1].schedule.evaluate(0.3).wz == pytest.approx(TWO_PI * 300)
-    cfg.axes[0].filters[3].enabled = False
-    assert cfg.axes[0].filters.active_count() == 3
+    n = cfg.axes[0].filters.active_count()
+    cfg.axes[0].filters[1].enabled = False
+    assert cfg.axes[0].filters.active_count() == n - 1
+    cfg.axes[0].filters[1].enabled = True
     h = cfg.axes[0].filters.response(np.array([TWO_PI * 300.0]), 0.3, cfg.current_loop_rate)
     assert abs(h[0]) < 1e-6
     cfg.validate()

@@ -110,19 +110,29 @@ def test_frequency_response_paper_plant_and_tuning(robot):
     plant = dd.PlantConfig.paper_default(robot)
     modes = dd.plant_modes(robot, plant, 47 * np.pi / 180)
     np.testing.assert_allclose(modes, [20.0, 74.0, 272.0], rtol=0.01)
-    servo = dd.ServoConfig.paper_default(robot)
+    preset = dd.ServoConfig.paper_default(robot)
+    servo = preset.copy()
     servo.filters_enabled = False
-    off = dd.frequency_response(robot, servo, plant, theta2=0.82, axis=0)
+    off = dd.frequency_response(robot, servo, plant, theta2=0.82, axis=1)
     assert off.f.shape == off.open_loop.shape
-    # The shoulder peak of the loop response (axis 1 under its own closed loop) sits near the 74 Hz
-    # open-loop mode; how near depends on the servo tuning of axis 1.
-    assert any(abs(f / 74.0 - 1) < 0.15 for f, _, _ in off.peaks)
-    tuned = dd.tune_filters(robot, servo, plant, min_frequency=60.0, compensate_antiresonance=True,
-                            keep_low_pass=False)
-    on = dd.frequency_response(robot, tuned, plant, theta2=0.82, axis=0)
-    assert off.crossover_hz > 200 and on.crossover_hz < 100
-    assert on.phase_margin_deg > 30
-    assert dd.closed_loop_stability(robot, tuned, plant, 0.82).stable
+    # The elbow resonance in the loop response, and the unfiltered loop unstable (issue 3's proof,
+    # tests/sim/frequency_response_test.cpp has the full version).
+    assert any(abs(f / 272.0 - 1) < 0.05 for f, _, _ in off.peaks)
+    assert off.phase_margin_deg < 0 and not dd.closed_loop_stability(robot, servo, plant, 0.82).stable
+    on = dd.frequency_response(robot, preset, plant, theta2=0.82, axis=1)
+    assert on.phase_margin_deg > 30 and dd.closed_loop_stability(robot, preset, plant, 0.82).stable
+    # tune_filters from the filter-less base (low-pass kept) gives the preset's margins back.
+    base = preset.copy()
+    for ax in range(2):
+        for k in range(1, len(base.axes[ax].filters)):
+            base.axes[ax].filters[k].enabled = False
+    res = dd.tune_filters_detailed(robot, base, plant)
+    assert res.stable and res.max_spectral_radius < 1.0
+    assert res.worst_phase_margin_deg.min() > 30
+    assert res.peak_frequencies.shape == (2, 9, 3)
+    tuned = res.servo
+    np.testing.assert_allclose(dd.frequency_response(robot, tuned, plant, theta2=0.82, axis=1).phase_margin_deg,
+                               on.phase_margin_deg, rtol=1e-6)
 
 
 def test_faults_and_errors(robot):
