@@ -16,6 +16,9 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <array>
+#include <span>
+#include <utility>
 #include <chrono>
 #include <cmath>
 #include <vector>
@@ -51,6 +54,34 @@ std::vector<ServoInput> record_inputs() {
     q += v * T;
   }
   return rec;
+}
+
+// paper_default with every axis's bank filled to the default: one low-pass, one notch and
+// two Bi-Quads, all posture-scheduled (the preset itself uses fewer slots: the tuner placed two per axis).
+ServoConfig full_banks(const ScaraModel& m) {
+  ServoConfig c = ServoConfig::paper_default(m);
+  for (auto& ax : c.axes) {
+    const PostureSchedule& sched = ax.filters.slots[1].schedule;  // the tuned, scheduled Bi-Quad
+    std::array<ScheduleKnot, kMaxScheduleKnots> knots{};
+    const auto src = sched.knots();
+    const std::array<std::pair<FilterType, double>, 3> shapes{
+        {{FilterType::Notch, 1.0}, {FilterType::Biquad, 0.6}, {FilterType::Biquad, 1.4}}};
+    for (std::size_t s = 0; s < shapes.size(); ++s) {
+      for (std::size_t k = 0; k < src.size(); ++k) {
+        BiquadParams p = src[k].params;
+        p.wz *= shapes[s].second;
+        p.wp = shapes[s].first == FilterType::Notch ? p.wz : p.wp * shapes[s].second;
+        if (shapes[s].first == FilterType::Notch) p.xz = 0.0;
+        knots[k] = ScheduleKnot{src[k].theta2, p};
+      }
+      FilterSlotConfig& slot = ax.filters.slots[s + 1];
+      slot.enabled = true;
+      slot.type = shapes[s].first;
+      slot.schedule = PostureSchedule::pchip(std::span<const ScheduleKnot>(knots.data(), src.size()));
+    }
+  }
+  c.validate<true>();
+  return c;
 }
 
 const std::vector<ServoInput>& inputs() {
@@ -94,7 +125,7 @@ BENCHMARK(BM_ClockOverhead);
 
 void BM_ServoStep_DffFullBanks(benchmark::State& state) {
   const ScaraModel m(paper_ddscara());
-  ServoConfig c = ServoConfig::paper_default(m);
+  ServoConfig c = full_banks(m);
   c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;  // replay must not trip
   Servo servo(m, c);
   const auto& rec = inputs();
@@ -128,7 +159,7 @@ BENCHMARK(BM_ServoStep_NoDffNoFilters);
 template <typename T>
 void BM_FilterBankTwoAxes(benchmark::State& state) {
   const ScaraModel m(paper_ddscara());
-  const ServoConfig c = ServoConfig::paper_default(m);
+  const ServoConfig c = full_banks(m);
   FilterBank<T> b0(c.axes[0].filters, c.current_loop_rate), b1(c.axes[1].filters, c.current_loop_rate);
   const auto& rec = inputs();
   timed_ticks(state, [&](std::size_t k) {
