@@ -387,7 +387,8 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
   py::class_<ServoConfig>(m, "ServoConfig", R"doc(Configuration of the two-axis servo (validated by Servo()).
 
 ServoConfig.paper_default(robot): the design rule of docs/servo.md (current loop 1 kHz, velocity loop
-40 Hz, position loop 10 Hz, low-pass + notch + two Bi-Quads scheduled on θ2). cfg.axes[i] are live
+40 Hz, position loop 10 Hz; per axis a 2 kHz low-pass and the θ2-scheduled Bi-Quad tune_filters placed
+on the paper plant). cfg.axes[i] are live
 references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def(py::init<>())
       .def_static("paper_default", [](const Robot& r) { return ServoConfig::paper_default(r.model()); },

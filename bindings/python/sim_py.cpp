@@ -375,8 +375,13 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
   const auto make_options = [](std::optional<std::vector<double>> grid, int max_filters, double depth_db, double min_width,
                                double min_prominence_db, double min_frequency, bool keep_low_pass, bool optimize_shape,
                                int passes, int evaluation_points, bool compensate_antiresonance,
-                               double antiresonance_damping) {
+                               double antiresonance_damping, std::optional<std::vector<double>> pole_ratio,
+                               std::optional<std::vector<double>> pole_damping,
+                               std::optional<std::vector<double>> zero_damping) {
     TuneFiltersOptions o;
+    if (pole_ratio) o.candidate_pole_ratio = *pole_ratio;
+    if (pole_damping) o.candidate_pole_damping = *pole_damping;
+    if (zero_damping) o.candidate_zero_damping = *zero_damping;
     if (grid) o.theta2_grid = *grid;
     o.max_filters = max_filters;
     o.depth_db = depth_db;
@@ -396,7 +401,8 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
 (default): ωz follows each resonance and the shape (ωp/ωz, ξz, ξp; notch, gain-lowering Bi-Quad or
 none) minimizes the worst-case peak sensitivity of both axes over the grid among candidates that keep
 the sampled-data loop stable; otherwise notches (or, with compensate_antiresonance, two-mass
-compensating Bi-Quads) from the peak widths. See docs/sim.md.)doc";
+compensating Bi-Quads) from the peak widths. candidate_* (None: the C++ defaults) are the shape search's
+ωp/ωz ratios, pole and zero damping ratios. See docs/sim.md.)doc";
   // pybind11 keeps the doc pointer: the strings must outlive the module.
   static const std::string tune_doc_servo =
       std::string(tune_doc) + "\nReturns the servo configuration; tune_filters_detailed() also returns the margins.";
@@ -407,11 +413,14 @@ compensating Bi-Quads) from the peak widths. See docs/sim.md.)doc";
       [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
                      int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
                      bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
-                     bool compensate_antiresonance, double antiresonance_damping) {
+                     bool compensate_antiresonance, double antiresonance_damping,
+                     std::optional<std::vector<double>> pole_ratio, std::optional<std::vector<double>> pole_damping,
+                     std::optional<std::vector<double>> zero_damping) {
         return tune_filters(r.model(), base, p,
                             make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
                                          keep_low_pass, optimize_shape, passes, evaluation_points,
-                                         compensate_antiresonance, antiresonance_damping))
+                                         compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
+                                         zero_damping))
             .servo;
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
@@ -419,24 +428,29 @@ compensating Bi-Quads) from the peak widths. See docs/sim.md.)doc";
       py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
       py::arg("optimize_shape") = true, py::arg("passes") = 2, py::arg("evaluation_points") = 300,
       py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
-      tune_doc_servo.c_str());
+      py::arg("candidate_pole_ratio") = py::none(), py::arg("candidate_pole_damping") = py::none(),
+      py::arg("candidate_zero_damping") = py::none(), tune_doc_servo.c_str());
   m.def(
       "tune_filters_detailed",
       [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
                      int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
                      bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
-                     bool compensate_antiresonance, double antiresonance_damping) {
+                     bool compensate_antiresonance, double antiresonance_damping,
+                     std::optional<std::vector<double>> pole_ratio, std::optional<std::vector<double>> pole_damping,
+                     std::optional<std::vector<double>> zero_damping) {
         return tune_filters(r.model(), base, p,
                             make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
                                          keep_low_pass, optimize_shape, passes, evaluation_points,
-                                         compensate_antiresonance, antiresonance_damping));
+                                         compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
+                                         zero_damping));
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
       py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
       py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
       py::arg("optimize_shape") = true, py::arg("passes") = 2, py::arg("evaluation_points") = 300,
       py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
-      tune_doc_detailed.c_str());
+      py::arg("candidate_pole_ratio") = py::none(), py::arg("candidate_pole_damping") = py::none(),
+      py::arg("candidate_zero_damping") = py::none(), tune_doc_detailed.c_str());
 }
 
 }  // namespace ddscara::python

@@ -1094,7 +1094,8 @@ class ServoConfig:
     Configuration of the two-axis servo (validated by Servo()).
     
     ServoConfig.paper_default(robot): the design rule of docs/servo.md (current loop 1 kHz, velocity loop
-    40 Hz, position loop 10 Hz, low-pass + notch + two Bi-Quads scheduled on θ2). cfg.axes[i] are live
+    40 Hz, position loop 10 Hz; per axis a 2 kHz low-pass and the θ2-scheduled Bi-Quad tune_filters placed
+    on the paper plant). cfg.axes[i] are live
     references: cfg.axes[0].velocity_gain = 20 changes the configuration.
     """
     back_emf_decoupling: bool
@@ -2577,24 +2578,26 @@ def square_task_joint_targets(robot: Robot, elbow: typing.SupportsInt | typing.S
     """
     Joint angles [rad] of the corners, (4, 2).
     """
-def tune_filters(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, optimize_shape: bool = True, passes: typing.SupportsInt | typing.SupportsIndex = 2, evaluation_points: typing.SupportsInt | typing.SupportsIndex = 300, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> ServoConfig:
+def tune_filters(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, optimize_shape: bool = True, passes: typing.SupportsInt | typing.SupportsIndex = 2, evaluation_points: typing.SupportsInt | typing.SupportsIndex = 300, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5, candidate_pole_ratio: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, candidate_pole_damping: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, candidate_zero_damping: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None) -> ServoConfig:
     """
     Places Bi-Quads (eq. 24) at the resonance peaks of each axis over a grid of postures theta2_grid
     [rad] (default: 9 over the elbow range) and builds their θ2 schedules (PCHIP). optimize_shape
     (default): ωz follows each resonance and the shape (ωp/ωz, ξz, ξp; notch, gain-lowering Bi-Quad or
     none) minimizes the worst-case peak sensitivity of both axes over the grid among candidates that keep
     the sampled-data loop stable; otherwise notches (or, with compensate_antiresonance, two-mass
-    compensating Bi-Quads) from the peak widths. See docs/sim.md.
+    compensating Bi-Quads) from the peak widths. candidate_* (None: the C++ defaults) are the shape search's
+    ωp/ωz ratios, pole and zero damping ratios. See docs/sim.md.
     Returns the servo configuration; tune_filters_detailed() also returns the margins.
     """
-def tune_filters_detailed(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, optimize_shape: bool = True, passes: typing.SupportsInt | typing.SupportsIndex = 2, evaluation_points: typing.SupportsInt | typing.SupportsIndex = 300, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> TunedFilters:
+def tune_filters_detailed(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2_grid: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, max_filters: typing.SupportsInt | typing.SupportsIndex = 3, depth_db: typing.SupportsFloat | typing.SupportsIndex = 20.0, min_width: typing.SupportsFloat | typing.SupportsIndex = 0.15, min_prominence_db: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0, keep_low_pass: bool = True, optimize_shape: bool = True, passes: typing.SupportsInt | typing.SupportsIndex = 2, evaluation_points: typing.SupportsInt | typing.SupportsIndex = 300, compensate_antiresonance: bool = False, antiresonance_damping: typing.SupportsFloat | typing.SupportsIndex = 0.5, candidate_pole_ratio: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, candidate_pole_damping: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, candidate_zero_damping: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None) -> TunedFilters:
     """
     Places Bi-Quads (eq. 24) at the resonance peaks of each axis over a grid of postures theta2_grid
     [rad] (default: 9 over the elbow range) and builds their θ2 schedules (PCHIP). optimize_shape
     (default): ωz follows each resonance and the shape (ωp/ωz, ξz, ξp; notch, gain-lowering Bi-Quad or
     none) minimizes the worst-case peak sensitivity of both axes over the grid among candidates that keep
     the sampled-data loop stable; otherwise notches (or, with compensate_antiresonance, two-mass
-    compensating Bi-Quads) from the peak widths. See docs/sim.md.
+    compensating Bi-Quads) from the peak widths. candidate_* (None: the C++ defaults) are the shape search's
+    ωp/ωz ratios, pole and zero damping ratios. See docs/sim.md.
     Returns a TunedFilters (servo, peaks found, worst margins over the grid).
     """
 MAX_FILTERS: int = 6

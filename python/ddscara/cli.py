@@ -407,12 +407,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help="posture grid: N points from A to B degrees (default: 9 over the elbow's joint range)")
     tf.add_argument("--min-frequency", type=float, default=0.0, metavar="HZ",
                     help="ignore resonance peaks below this frequency [Hz] (default 0: none)")
-    tf.add_argument("--max-filters", type=int, choices=(1, 2, 3, 4, 5), default=3, metavar="N",
-                    help="resonances treated per axis (default 3)")
+    try:  # the bank's capacity is a build option (DDSCARA_MAX_FILTERS); slot 0 is the low-pass
+        max_filters = int(getattr(_dd(), "MAX_FILTERS", 6)) - 1
+    except Exception:  # noqa: BLE001 (--help must work without the extension)
+        max_filters = 5
+    tf.add_argument("--max-filters", type=int, choices=range(1, max_filters + 1), default=3, metavar="N",
+                    help=f"resonances treated per axis, 1 … {max_filters} (default 3)")
     tf.add_argument("--heuristic", choices=("notch", "compensate"), default=None,
                     help="shapes from the peak widths instead of the model-based search: notches, or two-mass "
                          "compensating Bi-Quads (zero at the resonance, pole at the anti-resonance)")
     tf.add_argument("--no-low-pass", action="store_true", help="drop the low-pass of slot 0 (default: keep it)")
+    tf.add_argument("--force", action="store_true",
+                    help="write the configuration even if the tuned loop is not stable at every grid posture")
     tf.set_defaults(func=cmd_tune_filters)
 
     # defaults

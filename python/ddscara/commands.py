@@ -365,6 +365,9 @@ def tune_filters(args: argparse.Namespace) -> int:
     tuned = res.servo
     st.set_switch(tuned, True, "filters_enabled")
     target = Path(args.output or args.servo)
+    if not res.stable and not args.force:
+        raise UserError(f"the tuned loop is NOT stable at every grid posture (largest spectral radius "
+                        f"{res.max_spectral_radius:.5f}); not writing {target} (--force writes it anyway)")
     how = "model-based shape search" if args.heuristic is None else f"{args.heuristic} heuristic"
     cfgmod.dump_config(tuned, target, header=(
         "ddscara servo configuration (SI units; field reference: docs/config.md).\n"

@@ -551,9 +551,16 @@ def section_bode(ctx: Context, rep: Report) -> None:
                for a in (0, 1)]
         rad = [dd.closed_loop_stability(ctx.robot, sv, plant, float(t)).spectral_radius for t in sweep]
         over[name] = {"worst_phase_margin_deg": [float(np.min(p)) for p in pms],
-                      "max_spectral_radius": float(np.max(rad)), "stable_everywhere": bool(np.max(rad) < 1.0)}
+                      "max_spectral_radius": float(np.max(rad)), "min_spectral_radius": float(np.min(rad)),
+                      "stable_everywhere": bool(np.max(rad) < 1.0), "unstable_everywhere": bool(np.min(rad) >= 1.0)}
     ctx.status("rerunning tune_filters")
     tuned = dd.tune_filters_detailed(ctx.robot, _low_pass_only(preset), plant)
+    same_as_preset = True
+    for ax in range(2):
+        for k in range(len(preset.axes[ax].filters)):
+            a, b = preset.axes[ax].filters[k], tuned.servo.axes[ax].filters[k]
+            if a.enabled != b.enabled or (a.enabled and not np.allclose(a.schedule.knots, b.schedule.knots, rtol=1e-6)):
+                same_as_preset = False
 
     def entry(b: st.Bode, k: str) -> dict[str, Any]:
         sr = stab[k]
@@ -567,7 +574,7 @@ def section_bode(ctx: Context, rep: Report) -> None:
            "axis0_with_filters": {"crossover_Hz": shoulder.crossover_hz, "phase_margin_deg": shoulder.phase_margin_deg},
            "over_postures": {"theta2_deg": [float(x) for x in np.degrees(sweep)], **over},
            "tune_filters_rerun": {"worst_phase_margin_deg": [float(x) for x in tuned.worst_phase_margin_deg],
-                                  "stable": bool(tuned.stable)},
+                                  "stable": bool(tuned.stable), "same_schedules_as_preset": same_as_preset},
            "resonance_peaks_Hz_dB": {k: [list(p[:2]) for p in v] for k, v in peaks.items()}}
     ctx.summary["bode"] = res
     write_json(ctx.path("fig13_margins.json"), res)
@@ -617,10 +624,16 @@ def section_bode(ctx: Context, rep: Report) -> None:
         bool(not e_off["stable"] and e_on["stable"] and over["scheduled filters"]["stable_everywhere"]),
         f"without filters the elbow's loop is unstable at θ2 = 47° (phase margin {e_off['phase_margin_deg']:.1f}° at "
         f"{e_off['crossover_Hz']:.0f} Hz, spectral radius {e_off['spectral_radius']:.4f}, oscillation at "
-        f"{e_off['dominant_Hz']:.0f} Hz) and at every posture of the sweep; with the scheduled filters it is stable "
-        f"everywhere, {e_on['phase_margin_deg']:.1f}° at 47° (crossover {e_on['crossover_Hz']:.0f} Hz; shoulder "
+        f"{e_off['dominant_Hz']:.0f} Hz) and "
+        + ("at every posture of the sweep" if over["without filters"]["unstable_everywhere"]
+           else f"at some postures of the sweep (smallest spectral radius {over['without filters']['min_spectral_radius']:.4f})")
+        + "; with the scheduled filters it is "
+        + ("stable everywhere" if over["scheduled filters"]["stable_everywhere"] else "NOT stable everywhere")
+        + f", {e_on['phase_margin_deg']:.1f}° at 47° (crossover {e_on['crossover_Hz']:.0f} Hz; shoulder "
         f"{shoulder.phase_margin_deg:.1f}°) and at worst {min(over['scheduled filters']['worst_phase_margin_deg']):.1f}° "
-        "over the postures"))
+        "over the postures. The instability is the plant preset's by construction: its elbow motor side (1/40 of "
+        "the axis inertia, a direct drive's ratio) and the inverter's one-tick delay are assumptions (docs/sim.md), "
+        "chosen as a direct drive has them; what the section measures is that the filters cure it and by how much"))
     rep.add(compare_value("Worst phase margin with the filters over the postures",
                           min(over["scheduled filters"]["worst_phase_margin_deg"]), SEED["bode_phase_margin_deg"], "°",
                           rel_tol=0.3))
@@ -630,12 +643,22 @@ def section_bode(ctx: Context, rep: Report) -> None:
         f"the 2 kHz low-pass alone leaves the loop {'unstable' if not e_lp['stable'] else 'stable'} "
         f"(phase margin {e_lp['phase_margin_deg']:.1f}°, spectral radius {e_lp['spectral_radius']:.4f})"))
     pm_s, pm_f = min(over["scheduled filters"]["worst_phase_margin_deg"]), min(over["frozen at 47°"]["worst_phase_margin_deg"])
+    fs_ = over["frozen at 47°"]["stable_everywhere"]
+    if not fs_:
+        verdict = "frozen filters leave the loop unstable at some posture: the schedule is needed"
+    elif pm_s > pm_f + 1.0:
+        verdict = "the schedule gains margin"
+    elif pm_s < pm_f - 1.0:
+        verdict = ("the frozen filters do better at the worst posture: the elbow mode moves little with θ2 in this "
+                   "plant and the chosen Bi-Quads are wide, and the tuner minimizes peak sensitivity, not the worst "
+                   "phase margin")
+    else:
+        verdict = "the schedule changes the worst margin by less than 1°: the elbow mode moves little with θ2 here"
     rep.add(compare_direction(
         "the filter parameters must follow the posture θ2 (Section V-B).",
-        bool(pm_s > pm_f + 1.0),
+        bool(pm_s > pm_f + 1.0 or not fs_),
         f"worst phase margin over the postures {pm_s:.1f}° scheduled against {pm_f:.1f}° with the filters frozen at "
-        "their 47° values; in this plant the elbow mode moves only 265–281 Hz with θ2 and the chosen Bi-Quads are "
-        "wide, so scheduling buys little here"))
+        f"their 47° values; {verdict}"))
     hf = float(on.mag_db[on.f > 300.0].max()) if (on.f > 300.0).any() else float("nan")
     rep.add(compare_direction(
         "after filtering, the resonances lie below −20 dB and everything above 300 Hz below −10 dB.",
@@ -659,7 +682,9 @@ def section_bode(ctx: Context, rep: Report) -> None:
         "(`PlantConfig.paper_default`, docs/sim.md): agreement of the frequencies is by construction; the stability, "
         f"the margins and the effect of the filters are what this section measures. Rerun here from the filter-less "
         f"servo, `tune_filters` gives worst phase margins {tw[0]:.1f}° / {tw[1]:.1f}° (shoulder / elbow) on its "
-        "9-posture grid, the preset's."))
+        "9-posture grid and "
+        + ("the preset's schedules knot for knot." if same_as_preset else
+           "schedules that DIFFER from the preset's (regenerate it with tools/gen_paper_filters).")))
 
 
 # ----------------------------------------------------------------------------- section 5

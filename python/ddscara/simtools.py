@@ -213,10 +213,11 @@ class Bode:
 
 
 def unwrapped_phase(L: np.ndarray) -> np.ndarray:
-    """Phase of L [rad] unwrapped along the grid, on the branch (-2π, 0] at the first point (a
-    velocity loop with a PI lags there) — the convention of the simulator's own margins."""
+    """Phase of L [rad] unwrapped along the grid, on the branch (-3π/2, π/2] at the first point (a
+    velocity loop lags by up to 180° there, or leads by up to 90° between an anti-resonance and its
+    resonance) — the convention of the simulator's own margins."""
     ph = np.unwrap(np.angle(L))
-    if ph[0] > 0.0:
+    if ph[0] > 0.5 * math.pi:
         ph = ph - 2.0 * math.pi
     return ph
 
@@ -224,12 +225,13 @@ def unwrapped_phase(L: np.ndarray) -> np.ndarray:
 def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
     """(gain crossover [Hz], phase margin [deg], gain margin [dB]) of a loop response L(f).
 
-    The crossover is the highest 0 dB crossing. The phase margin is the smallest 180° + ∠L over all
-    0 dB crossings, with ∠L unwrapped along the grid from the first point (branch (-360°, 0] there):
-    a loop that has lagged past -180° with |L| > 1 (to -257°, say) reads negative (-77°), i.e.
-    unstable, where the principal value would read +77°. Crossings are located by linear
-    interpolation in log f. The gain margin is the smallest -20 log10 |L| [dB] where the phase
-    crosses -180° (mod 360°) with |L| < 1; inf if none.
+    The crossover is the highest 0 dB crossing. The phase margin is the smallest margin over all
+    0 dB crossings, with ∠L unwrapped along the grid from the first point (``unwrapped_phase``):
+    180° + ∠L where the loop lags (∠L ≤ 0), so a loop that has lagged past -180° with |L| > 1 (to
+    -257°, say) reads negative (-77°), i.e. unstable, where the principal value would read +77°;
+    180° - ∠L where it leads. Crossings are located by linear interpolation in log f. The gain
+    margin is the smallest -20 log10 |L| [dB] where the phase crosses -180° (mod 360°) with |L| < 1
+    (interpolated in dB); inf if none.
     """
     mag = 20 * np.log10(np.abs(L))
     ph = unwrapped_phase(L)
@@ -243,8 +245,8 @@ def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
             w = mag[k] / (mag[k] - mag[k + 1])
             lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
             fcs.append(10**lf)
-            phc = ph[k] + w * (ph[k + 1] - ph[k])
-            pms.append(180.0 + math.degrees(phc))
+            phc = math.degrees(ph[k] + w * (ph[k + 1] - ph[k]))
+            pms.append(180.0 + phc if phc <= 0.0 else 180.0 - phc)
         fc, pm = fcs[-1], min(pms)
     gm = float("inf")
     branch = np.floor((ph + math.pi) / (2 * math.pi))  # changes where the phase crosses -180° (mod 360°)

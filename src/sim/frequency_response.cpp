@@ -134,14 +134,15 @@ std::vector<ResonancePeak> find_peaks(const std::vector<double>& f, const std::v
   return out;
 }
 
-//! Phase of L unwrapped along the frequency grid [rad], starting on the branch (-2π, 0] at f_min
-//! (a velocity loop with a PI lags there).
+//! Phase of L unwrapped along the frequency grid [rad], starting on the branch (-3π/2, π/2] at
+//! f_min: a velocity loop lags by up to 180° there (PI and the inertia's integrator) or leads by up
+//! to 90° (between an anti-resonance and its resonance, if f_min lies there).
 std::vector<double> unwrapped_phase(const std::vector<cd>& L) {
   std::vector<double> ph(L.size());
   for (std::size_t k = 0; k < L.size(); ++k) {
     double a = std::arg(L[k]);
     if (k == 0) {
-      if (a > 0.0) a -= kTwoPi;
+      if (a > 0.5 * std::numbers::pi) a -= kTwoPi;
     } else {
       while (a - ph[k - 1] > std::numbers::pi) a -= kTwoPi;
       while (a - ph[k - 1] < -std::numbers::pi) a += kTwoPi;
@@ -150,6 +151,11 @@ std::vector<double> unwrapped_phase(const std::vector<cd>& L) {
   }
   return ph;
 }
+
+//! Phase margin of one 0 dB crossing at unwrapped phase φ [deg]: 180° + φ for a lagging loop (φ ≤ 0;
+//! negative once φ < -180°, the loop has lagged past -1), 180° - φ for a leading one (φ > 0: the
+//! angular distance from -1 the other way round).
+double crossing_margin_deg(double phi_deg) { return phi_deg <= 0.0 ? 180.0 + phi_deg : 180.0 - phi_deg; }
 
 void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyResponse* r) {
   r->crossover_frequency = kNaN;
@@ -164,11 +170,10 @@ void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyRe
   for (std::size_t k = 0; k + 1 < L.size(); ++k) {
     const double m0 = std::log10(std::abs(L[k])), m1 = std::log10(std::abs(L[k + 1]));
     if ((m0 > 0.0) != (m1 > 0.0)) {
-      // Phase margin at this 0 dB crossing: 180° + ∠L with the phase unwrapped from f_min, so a loop
-      // that has lagged past -180° (-257°, say) reads -77° (unstable), not the +77° of the principal
-      // value; a crossing near L = +1 on the 0° branch reads +180°.
+      // Phase margin at this 0 dB crossing on the phase unwrapped from f_min, so a loop that has
+      // lagged past -180° (-257°, say) reads -77° (unstable), not the +77° of the principal value.
       const double w = m0 / (m0 - m1);
-      pm = std::min(pm, 180.0 + (ph[k] + w * (ph[k + 1] - ph[k])) * kDeg);
+      pm = std::min(pm, crossing_margin_deg((ph[k] + w * (ph[k + 1] - ph[k])) * kDeg));
       r->crossover_frequency = std::pow(10.0, std::log10(f[k]) + w * (std::log10(f[k + 1]) - std::log10(f[k])));
     }
     // Phase crossings of -180° (mod 360°) where |L| < 1: the gain could rise by 1/|L| there.
@@ -176,8 +181,8 @@ void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyRe
     if (c0 != c1) {
       const double target = std::max(c0, c1) * kTwoPi - std::numbers::pi;
       const double w = (target - ph[k]) / (ph[k + 1] - ph[k]);
-      const double mag = std::abs(L[k]) + w * (std::abs(L[k + 1]) - std::abs(L[k]));
-      if (mag < 1.0) r->gain_margin_db = std::min(r->gain_margin_db, -20.0 * std::log10(mag));
+      const double mag_db = 20.0 * (m0 + w * (m1 - m0));  // interpolated in dB
+      if (mag_db < 0.0) r->gain_margin_db = std::min(r->gain_margin_db, -mag_db);
     }
   }
   if (std::isfinite(pm)) r->phase_margin_deg = pm;
@@ -191,7 +196,7 @@ namespace {
 FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
                               const PlantLinearization& lin, double theta2, int axis,
                               const FrequencyResponseOptions& opt, bool closed_loop,
-                              const std::vector<PlantFrf>* cache = nullptr) {
+                              const std::vector<PlantFrf>* cache = nullptr, bool other_axis_closed = true) {
   const auto C = output_matrix(plant_cfg);
   FrequencyResponse r;
   r.theta2 = theta2;
@@ -219,7 +224,7 @@ FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo,
     const AxisParts& pa = L.ax[static_cast<std::size_t>(axis)];
     // Open loop: axis b closed, axis a's velocity loop broken at its current reference.
     Eigen::Matrix<cd, 2, 2> K = Eigen::Matrix<cd, 2, 2>::Zero();
-    K(b, b) = closed_axis_gain(L.ax[static_cast<std::size_t>(b)]);
+    if (other_axis_closed) K(b, b) = closed_axis_gain(L.ax[static_cast<std::size_t>(b)]);
     Eigen::Matrix<cd, 2, 1> g = Eigen::Matrix<cd, 2, 1>::Zero();
     g(axis) = 1.0;
     const Eigen::Matrix<cd, 2, 1> v = solve_voltage(L, K, g);
@@ -399,7 +404,8 @@ struct GridScore {
   double spectral_radius{kNaN};
   bool stable{true};
   //! What the shape search minimizes: sum over axes of the worst peak sensitivity [dB], plus a
-  //! penalty that ranks every unstable candidate behind every stable one (and the less unstable first).
+  //! penalty that ranks every unstable candidate behind every stable one (and, when the spectral
+  //! radius is known — outer_loop_divider 1 — the less unstable first).
   double cost() const {
     double c = peak_sensitivity_db[0] + peak_sensitivity_db[1];
     if (!stable) c += 1e3 * (1.0 + (std::isfinite(spectral_radius) ? spectral_radius : 1.0));
@@ -473,11 +479,20 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
     throw ConfigError("tune_filters: depth_db = " + std::to_string(opt.depth_db) + " is invalid: must be > 0 dB");
   if (!(std::isfinite(opt.min_width) && opt.min_width > 0.0))
     throw ConfigError("tune_filters: min_width = " + std::to_string(opt.min_width) + " is invalid: must be > 0");
+  if (!(std::isfinite(opt.min_frequency) && opt.min_frequency >= 0.0))
+    throw ConfigError("tune_filters: min_frequency = " + std::to_string(opt.min_frequency) +
+                      " is invalid: must be >= 0 Hz");
+  if (!(std::isfinite(opt.min_prominence_db) && opt.min_prominence_db >= 0.0))
+    throw ConfigError("tune_filters: min_prominence_db = " + std::to_string(opt.min_prominence_db) +
+                      " is invalid: must be >= 0 dB");
+  if (!(std::isfinite(opt.antiresonance_damping) && opt.antiresonance_damping > 0.0))
+    throw ConfigError("tune_filters: antiresonance_damping = " + std::to_string(opt.antiresonance_damping) +
+                      " is invalid: must be > 0");
   if (opt.passes < 1 || opt.passes > 10)
     throw ConfigError("tune_filters: passes = " + std::to_string(opt.passes) + " is invalid: must be in [1, 10]");
-  if (opt.evaluation_points < 50)
+  if (opt.evaluation_points < 50 || opt.evaluation_points > 20000)
     throw ConfigError("tune_filters: evaluation_points = " + std::to_string(opt.evaluation_points) +
-                      " is invalid: must be >= 50");
+                      " is invalid: must be in [50, 20000]");
   const auto check_list = [](const std::vector<double>& v, const char* name, double lo, double hi) {
     for (double x : v)
       if (!(std::isfinite(x) && x > lo && x <= hi))
@@ -487,6 +502,13 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   check_list(opt.candidate_pole_ratio, "candidate_pole_ratio", 0.0, 1.0);
   check_list(opt.candidate_pole_damping, "candidate_pole_damping", 0.0, 10.0);
   check_list(opt.candidate_zero_damping, "candidate_zero_damping", 0.0, 10.0);
+  if (opt.optimize_shape &&
+      std::none_of(opt.candidate_pole_damping.begin(), opt.candidate_pole_damping.end(),
+                   [&](double x) { return x >= opt.min_width; }))
+    throw ConfigError("tune_filters: candidate_pole_damping has no value >= min_width = " +
+                      std::to_string(opt.min_width) + ": the search would have no filter to try");
+  if (opt.optimize_shape && (opt.candidate_pole_ratio.empty() || opt.candidate_zero_damping.empty()))
+    throw ConfigError("tune_filters: candidate_pole_ratio and candidate_zero_damping must not be empty");
   TunedFilters out;
   out.servo = base;
   std::vector<double> grid = opt.theta2_grid;
@@ -494,7 +516,12 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
     const double lo = robot.params().joints[1].position_min, hi = robot.params().joints[1].position_max;
     for (int k = 0; k < 9; ++k) grid.push_back(lo + (hi - lo) * k / 8.0);
   }
+  for (double th : grid)
+    if (!std::isfinite(th))
+      throw ConfigError("tune_filters: theta2_grid contains " + std::to_string(th) + ": must be finite");
   std::sort(grid.begin(), grid.end());
+  if (std::adjacent_find(grid.begin(), grid.end()) != grid.end())
+    throw ConfigError("tune_filters: theta2_grid contains a posture twice: postures must be distinct");
   if (grid.size() > static_cast<std::size_t>(kMaxScheduleKnots))
     throw ConfigError("tune_filters: theta2_grid has " + std::to_string(grid.size()) + " points: must be <= " +
                       std::to_string(kMaxScheduleKnots));
@@ -520,7 +547,9 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
     auto& pa = par[static_cast<std::size_t>(a)];
     pa.assign(grid.size(), std::vector<std::array<double, 4>>(nf, {kNaN, kNaN, kNaN, kNaN}));
     for (std::size_t g = 0; g < grid.size(); ++g) {
-      const FrequencyResponse fr = response_on(robot, probe, plant, points[g].lin, grid[g], a, fo, false);
+      // The other axis under its current loop only: with the filters off its own velocity loop may
+      // be unstable (the paper elbow's is), and an unstable loop has no steady-state response.
+      const FrequencyResponse fr = response_on(robot, probe, plant, points[g].lin, grid[g], a, fo, false, nullptr, false);
       std::vector<ResonancePeak> pk;
       for (const auto& p : fr.peaks)
         if (p.frequency >= opt.min_frequency && p.frequency < f_cap) pk.push_back(p);
@@ -622,7 +651,7 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   out.servo.filters_enabled = true;
 
   // 3. Shape search: one shape per slot for all postures (ωz follows the resonance, so the schedule
-  // stays smooth), coordinate descent over the slots, the most critical axis first.
+  // stays smooth), greedy best improvement over all (slot, shape) changes.
   if (opt.optimize_shape) {
     fo.points = opt.evaluation_points;
     fo.f_min = 2.0;

@@ -309,7 +309,7 @@ def test_bode_shows_the_unstable_unfiltered_elbow_and_tune_filters_reproduces_th
     servo = tmp_path / "servo.toml"
     code, out, err = run_cli(capsys, "tune-filters", "--servo", str(servo))
     assert code == 0, err
-    assert "stable at every grid posture" in out
+    assert "loop stable at every grid posture" in out and "NOT" not in out
     code, _, err = run_cli(capsys, "bode", "--points", "400", "--servo", str(servo), "--out", str(tmp_path / "b1"))
     assert code == 0, err
     tuned = json.loads((tmp_path / "b1" / "margins.json").read_text())
@@ -323,6 +323,20 @@ def test_bode_bad_posture(capsys: pytest.CaptureFixture[str], tmp_path: Path) ->
     code, _, err = run_cli(capsys, "bode", "--theta2", "400", "--out", str(tmp_path))
     assert code in (2, 3)
     assert_one_line_error(code, err, "theta2" if code == 2 else "lacks")
+
+
+@pytest.mark.skipif(not HAVE_SIM or not hasattr(dd, "tune_filters_detailed"), reason="extension lacks tune_filters_detailed")
+def test_tune_filters_refuses_an_unstable_result(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """With every peak below --min-frequency ignored no filter is placed and the unfiltered elbow is
+    unstable: nothing is written unless --force."""
+    servo = tmp_path / "servo.toml"
+    code, _, err = run_cli(capsys, "tune-filters", "--servo", str(servo), "--min-frequency", "5000")
+    assert code != 0
+    assert_one_line_error(code, err, "NOT stable")
+    assert not servo.exists()
+    code, _, err = run_cli(capsys, "tune-filters", "--servo", str(servo), "--min-frequency", "5000", "--force")
+    assert code == 0, err
+    assert servo.is_file()
 
 
 @pytest.mark.skipif(not HAVE_SIM or not hasattr(dd, "tune_filters"), reason="extension lacks ddscara.tune_filters")

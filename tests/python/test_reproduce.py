@@ -130,7 +130,8 @@ def test_dff_lowers_mae(run: tuple[int, Path, float]) -> None:
 
 
 def _phase_margin(f: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray) -> float:
-    """Smallest 180° + phase over the 0 dB crossings, phase as written (unwrapped) — recomputed here."""
+    """Smallest 180° + phase over the 0 dB crossings (all lagging here), phase as written (unwrapped)
+    — recomputed here."""
     ks = np.nonzero((mag_db[:-1] > 0) != (mag_db[1:] > 0))[0]
     assert len(ks), "no gain crossover"
     assert np.all(np.abs(np.diff(phase_deg)) < 180.0), "phase is not unwrapped"

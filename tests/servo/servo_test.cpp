@@ -237,7 +237,7 @@ TEST(Servo, OuterLoopDividerHoldsCurrentReference) {
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
   c.outer_loop_divider = 4;
-  // Filters run at 5 kHz now; keep the 1 kHz low-pass below 0.45 x 5 kHz (it is).
+  // Filters run at 5 kHz now; the 2 kHz low-pass stays below 0.45 x 5 kHz (it does).
   Servo s(m, c);
   EXPECT_DOUBLE_EQ(s.outer_dt(), 4.0 / 20000.0);
   ServoInput in;

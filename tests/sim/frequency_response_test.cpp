@@ -104,7 +104,7 @@ double axis_current(const ddscara::sim::SimLog& log, int axis, double t0, double
 
 TEST(ClosedLoopStability, PredictionMatchesNonlinearSimulation) {
   // Friction-free rigid arm (friction would damp small oscillations): the default servo is stable;
-  // velocity gains x6 with the 1 kHz low-pass push the crossover into its phase lag: unstable.
+  // velocity gains x6 push the crossover into the lag of the low-pass, delay and current loop: unstable.
   const ScaraModel m = paper();
   PlantConfig plant = PlantConfig::rigid();
   plant.friction_scale = 0.0;
@@ -336,6 +336,29 @@ TEST(FrequencyResponse, RejectsBadArguments) {
   ddscara::sim::TuneFiltersOptions bad;
   bad.max_filters = 0;
   EXPECT_THROW(ddscara::sim::tune_filters(m, s, PlantConfig::paper_default(m), bad), ddscara::ConfigError);
+  const auto tune_error = [&](const ddscara::sim::TuneFiltersOptions& o) {
+    try {
+      ddscara::sim::tune_filters(m, s, PlantConfig::paper_default(m), o);
+    } catch (const ddscara::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ddscara::sim::TuneFiltersOptions o;
+  o.min_frequency = -1.0;
+  EXPECT_NE(tune_error(o).find("min_frequency = -1"), std::string::npos) << tune_error(o);
+  o = {};
+  o.theta2_grid = {0.1, 0.5, 0.1};
+  EXPECT_NE(tune_error(o).find("twice"), std::string::npos) << tune_error(o);
+  o = {};
+  o.evaluation_points = 100000;
+  EXPECT_NE(tune_error(o).find("evaluation_points = 100000"), std::string::npos) << tune_error(o);
+  o = {};
+  o.candidate_pole_ratio = {1.5};
+  EXPECT_NE(tune_error(o).find("candidate_pole_ratio contains 1.5"), std::string::npos) << tune_error(o);
+  o = {};
+  o.candidate_pole_damping = {0.1};  // all below min_width = 0.15
+  EXPECT_NE(tune_error(o).find("min_width"), std::string::npos) << tune_error(o);
   ServoConfig k2 = s;
   k2.outer_loop_divider = 2;
   EXPECT_THROW(ddscara::sim::closed_loop_stability(m, k2, PlantConfig::paper_default(m), 0.8), ddscara::ConfigError);

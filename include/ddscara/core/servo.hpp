@@ -4,7 +4,8 @@
 //! Per axis, three loops in series:
 //!   position P       v_cmd = Kpp (q_ref − q) + [velocity FF] v_ref,          clamped to ±velocity_command_limit
 //!   velocity PI      i_pi  = Kvp (v_cmd − v) + ∫ Kvi (v_cmd − v) dt,          clamped to ±current_limit
-//!   filter bank      i_fb  = F(θ2)[i_pi]  (low-pass, notch, 2 Bi-Quads, eq. 24, scheduled on θ2)
+//!   filter bank      i_fb  = F(θ2)[i_pi]  (up to kMaxFilters low-pass / notch / Bi-Quad slots, eq. 24,
+//!                                          scheduled on θ2; paper_default: low-pass + 1 tuned Bi-Quad)
 //!   + DFF            i_ref = i_fb + [DFF] I_FF,  I_FF = τ(q_ref, v_ref, a_ref) / Kt (eq. 25),
 //!                                                                               clamped to ±current_limit
 //!   current PI (q)   u     = Kcp (i_ref − i) + ∫ Kci (i_ref − i) dt + [decoupling] Ke ω_motor

@@ -99,15 +99,15 @@ struct TuneFiltersOptions {
   //! resonance) and "no filter" — to minimize the sum over both axes of the worst peak sensitivity
   //! max |1/(1+L)| over the grid, any candidate that leaves the sampled-data loop unstable at some
   //! grid posture (closed_loop_stability; with outer_loop_divider != 1, a negative phase margin)
-  //! ranking behind every stable one. Coordinate descent over the slots, the axis with the smaller
-  //! phase margin first, up to `passes` sweeps.
+  //! ranking behind every stable one. Greedy best improvement: each step applies the single
+  //! (slot, shape) change that lowers the cost most, at most passes × (number of slots) steps.
   //! false: the heuristic shapes below, from each peak's width.
   bool optimize_shape{true};
   std::vector<double> candidate_pole_ratio{0.7, 0.5, 0.35};   ///< κ = ωp / ωz of the Bi-Quads [-].
   std::vector<double> candidate_pole_damping{0.3, 0.5, 0.7};  ///< ξp (notches and Bi-Quads) [-].
   std::vector<double> candidate_zero_damping{0.03, 0.1};      ///< ξz of the Bi-Quads [-].
-  int passes{2};                      ///< Sweeps of the coordinate descent [-].
-  int evaluation_points{300};         ///< Log-spaced frequencies (2 Hz ... 0.45 f_cur) of each margin evaluation.
+  int passes{2};                      ///< Step budget of the search, in units of the slot count, [1, 10] [-].
+  int evaluation_points{300};         ///< Log-spaced frequencies (2 Hz ... 0.45 f_cur) of each margin evaluation, [50, 20000].
   //! optimize_shape = false only. true: a two-mass compensating Bi-Quad per peak — zeros at the
   //! resonance (ωz = ω_r, ξz = max(2 ζ_r, 0.05)), poles at the anti-resonance below it (ωp = ω_a,
   //! ξp = antiresonance_damping). false: notch-shaped Bi-Quads (ωz = ωp) of depth depth_db, width
@@ -119,7 +119,8 @@ struct TuneFiltersOptions {
 //! Result of tune_filters(): the servo configuration with the new schedules and what was found.
 struct TunedFilters {
   ServoConfig servo{};
-  //! Per axis, per grid posture: the peaks found [Hz] (slot order), NaN where none was found.
+  //! Per axis, per grid posture: the peaks found [Hz] in track order (by frequency rank; bank slots
+  //! are these tracks after the kept low-pass, minus the tracks that got no filter), NaN where none.
   std::vector<std::vector<std::vector<double>>> peak_frequencies{};
   std::vector<double> theta2_grid{};  ///< [rad]
   //! Of the result, over the grid (evaluation_points frequencies): worst peak sensitivity [dB] and
@@ -132,8 +133,8 @@ struct TunedFilters {
 };
 
 //! Places notch / Bi-Quad filters (eq. 24) at the resonance peaks of each axis — the strongest
-//! peaks, at most max_filters, found on the plant response (base configuration's other axis closed,
-//! filters off) at every posture of the grid, slot assignment by frequency rank so each schedule
+//! peaks, at most max_filters, found on the plant response (filters off, the other axis under its
+//! current loop only: unfiltered, its velocity loop may be unstable) at every posture of the grid, slot assignment by frequency rank so each schedule
 //! follows one mode — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
 //! The shapes are chosen by the model (optimize_shape, default) or by the peak-width heuristics.
 //! Throws ConfigError for invalid options.
