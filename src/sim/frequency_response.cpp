@@ -618,67 +618,58 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   }
 
   // 2. The banks: the base's low-pass (kept in slot 0), then one slot per tracked peak.
-  std::array<int, kNumJoints> first_slot{};
-  for (int a = 0; a < kNumJoints; ++a) {
-    const auto u = static_cast<std::size_t>(a);
+  struct Slot {
+    std::size_t axis, index;     // bank slot
+    std::vector<double> w_res;   // the track's resonance at each grid posture [rad/s]
+    std::size_t track;
+  };
+  std::vector<Slot> slots;
+  for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u) {
     FilterBankConfig& bank = out.servo.axes[u].filters;
     FilterBankConfig fresh;
-    int slot = 0;
+    std::size_t index = 0;
     if (opt.keep_low_pass && bank.slots[0].enabled && bank.slots[0].type == FilterType::LowPass) {
       fresh.slots[0] = bank.slots[0];
-      slot = 1;
-    }
-    first_slot[u] = slot;
-    // Heuristic shapes (optimize_shape = false) or the starting point of the search (no filter).
-    std::size_t used = 0;
-    for (std::size_t r = 0; r < nf && slot + static_cast<int>(used) < kMaxFilters; ++r) {
-      if (!std::isfinite(par[u][0][r][0])) continue;
-      FilterSlotConfig& fs = fresh.slots[static_cast<std::size_t>(slot) + used];
-      if (!opt.optimize_shape) {
-        std::vector<ScheduleKnot> knots;
-        for (std::size_t g = 0; g < grid.size(); ++g) {
-          const auto& p = par[u][g][r];
-          knots.push_back(ScheduleKnot{grid[g], BiquadParams{p[0], p[1], p[3], p[2]}});
-        }
-        fs.enabled = true;
-        fs.type = FilterType::Biquad;
-        fs.schedule = PostureSchedule::pchip(knots);
-      }
-      ++used;
+      index = 1;
     }
     bank = fresh;
+    for (std::size_t r = 0; r < nf && index < static_cast<std::size_t>(kMaxFilters); ++r) {
+      if (!std::isfinite(par[u][0][r][0])) continue;  // filled: finite everywhere or nowhere
+      Slot sl{u, index++, std::vector<double>(grid.size()), r};
+      for (std::size_t g = 0; g < grid.size(); ++g) sl.w_res[g] = par[u][g][r][0];
+      slots.push_back(std::move(sl));
+    }
   }
   out.servo.filters_enabled = true;
-
-  // 3. Shape search: one shape per slot for all postures (ωz follows the resonance, so the schedule
-  // stays smooth), greedy best improvement over all (slot, shape) changes.
-  if (opt.optimize_shape) {
-    fo.points = opt.evaluation_points;
-    fo.f_min = 2.0;
-    // The evaluation frequencies and the plant's response there, once per posture.
-    fo.frequencies.clear();
-    for (int k = 0; k < fo.points; ++k)
-      fo.frequencies.push_back(fo.f_min * std::pow(fo.f_max / fo.f_min, static_cast<double>(k) / (fo.points - 1)));
+  // The evaluation frequencies and the plant's response there, once per posture.
+  fo.points = opt.evaluation_points;
+  fo.f_min = 2.0;
+  fo.frequencies.clear();
+  for (int k = 0; k < fo.points; ++k)
+    fo.frequencies.push_back(fo.f_min * std::pow(fo.f_max / fo.f_min, static_cast<double>(k) / (fo.points - 1)));
+  {
     const auto C = output_matrix(plant);
     for (GridPoint& g : points)
       for (double f : fo.frequencies) g.frf.push_back(plant_frf(g.lin, C, kTwoPi * f));
-    const std::vector<Shape> shapes = candidate_shapes(opt);
-    struct Slot {
-      std::size_t axis, index;
-      std::vector<double> w_res;
-    };
-    std::vector<Slot> slots;
-    for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u) {
-      std::size_t r_used = 0;
-      for (std::size_t r = 0; r < nf; ++r) {
-        if (!std::isfinite(par[u][0][r][0])) continue;
-        const std::size_t index = static_cast<std::size_t>(first_slot[u]) + r_used++;
-        if (index >= static_cast<std::size_t>(kMaxFilters)) break;
-        Slot sl{u, index, std::vector<double>(grid.size())};
-        for (std::size_t g = 0; g < grid.size(); ++g) sl.w_res[g] = par[u][g][r][0];
-        slots.push_back(sl);
+  }
+
+  if (!opt.optimize_shape) {
+    // Heuristic shapes from the peak widths (step 1).
+    for (const Slot& sl : slots) {
+      std::vector<ScheduleKnot> knots;
+      for (std::size_t g = 0; g < grid.size(); ++g) {
+        const auto& p = par[sl.axis][g][sl.track];
+        knots.push_back(ScheduleKnot{grid[g], BiquadParams{p[0], p[1], p[3], p[2]}});
       }
+      FilterSlotConfig& fs = out.servo.axes[sl.axis].filters.slots[sl.index];
+      fs.enabled = true;
+      fs.type = FilterType::Biquad;
+      fs.schedule = PostureSchedule::pchip(knots);
     }
+  } else {
+    // 3. Shape search: one shape per slot for all postures (ωz follows the resonance, so the
+    // schedule stays smooth), greedy best improvement over all (slot, shape) changes.
+    const std::vector<Shape> shapes = candidate_shapes(opt);
     // Greedy best improvement: each step applies the single (slot, shape) change that lowers the
     // cost most, so a slot is never shaped while another axis is still unstable for another reason.
     double cost = score(robot, out.servo, plant, points, fo).cost();
@@ -713,10 +704,6 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
         if (sl.enabled) compact.slots[j++] = sl;
       ax.filters = compact;
     }
-  }
-  if (!opt.optimize_shape) {
-    fo.points = opt.evaluation_points;
-    fo.f_min = 2.0;
   }
   const GridScore fin = score(robot, out.servo, plant, points, fo);
   out.worst_peak_sensitivity_db = fin.peak_sensitivity_db;
