@@ -554,7 +554,7 @@ def section_bode(ctx: Context, rep: Report) -> None:
                       "max_spectral_radius": float(np.max(rad)), "min_spectral_radius": float(np.min(rad)),
                       "stable_everywhere": bool(np.max(rad) < 1.0), "unstable_everywhere": bool(np.min(rad) >= 1.0)}
     ctx.status("rerunning tune_filters")
-    tuned = dd.tune_filters_detailed(ctx.robot, _low_pass_only(preset), plant)
+    tuned = dd.tune_filters_detailed(ctx.robot, preset, plant)  # keeps the low-pass, replaces the rest
     same_as_preset = True
     for ax in range(2):
         for k in range(len(preset.axes[ax].filters)):

@@ -91,7 +91,9 @@ struct TuneFiltersOptions {
   double min_width{0.15};             ///< Lower bound of ξp [-].
   double min_prominence_db{3.0};      ///< Peaks below this are ignored [dB].
   double min_frequency{0.0};          ///< Ignore peaks below this [Hz] (0 = none).
-  bool keep_low_pass{true};           ///< Keep slot 0 of the base configuration (the low-pass).
+  //! Keep slot 0 of the base configuration if it is a low-pass; every other slot of the base's
+  //! banks is replaced by the tuner's filters.
+  bool keep_low_pass{true};
   //! true (default): the model chooses each slot's shape. ωz(θ2) follows the slot's resonance,
   //! ωp = κ ωz, and one (κ, ξz, ξp) per slot for all postures (so the schedule stays smooth) is
   //! picked from the candidates below — notches (κ = 1, depth depth_db), eq.-24 Bi-Quads with
