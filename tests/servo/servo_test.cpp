@@ -1293,6 +1293,7 @@ TEST(Servo, EncoderCountExtremesAreDefinedAndTrip) {
     for (auto& a : w.axes) a.encoder_count_modulus = std::int64_t{1} << 32;
     Servo s(m, w);
     ServoInput in;
+    in.phase_currents = {{{0.0, 0.0}, {0.0, 0.0}}};  // measured 0 A (the default NaN = not measured trips)
     in.encoder_counts = {kMin, kMax};
     in.setpoint.q = JointVec<>(s.counts_to_link(0, 0), s.counts_to_link(1, (std::int64_t{1} << 32) - 1));
     EXPECT_EQ(s.step(in).faults, 0u);

@@ -42,7 +42,12 @@
 //! encoder fault (flagged invalid by the interface or an implausible count jump); bus voltage outside
 //! [bus_voltage_min, bus_voltage_max]. E is a thermal state: it runs every tick (also while faulted,
 //! on the measured current) and survives reset(); a latched I2t fault is cleared by reset() only once
-//! E has cooled below i2t_reset_level (50 %) of the trip level.
+//! E has cooled below i2t_reset_level (50 %) of the trip level. E is clamped to kI2tStateCap (2) times
+//! the trip level: one absurd current sample (a sensor glitch of 1e200 A) trips I2t/OverCurrent but
+//! cannot make E infinite, so the fault clears after a bounded cooling time, from the cap
+//! (kI2tStateCap − i2t_reset_level) · (Ilim²/Ic² − 1) · i2t_time at zero current.
+//! Phase-current input: ServoInput::phase_currents default to NaN (= not measured); a PhaseCurrents
+//! servo stepped without them latches NonFiniteInput instead of running on 0 A feedback.
 //!
 //! Safe state (any latched fault): pwm_enabled = false — the power stage must switch ALL gates off,
 //! so the windings are open-circuit (current only through the free-wheeling diodes into the bus, see
@@ -168,8 +173,14 @@ struct ServoInput {
   double bus_voltage{310.0};                                  ///< DC bus [V]
   std::array<bool, kNumJoints> encoder_ok{{true, true}};      ///< false = encoder reports an error
   //! Phase currents (ia, ib) per axis [A], ic = −ia − ib; used when current_input = PhaseCurrents.
-  std::array<std::array<double, 2>, kNumJoints> phase_currents{};
+  //! NaN by default (not measured): a PhaseCurrents servo stepped without them latches NonFiniteInput.
+  std::array<std::array<double, 2>, kNumJoints> phase_currents{
+      {{std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()},
+       {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()}}};
 };
+
+//! The i²t state E is clamped to this multiple of its trip level (see the Servo class comment) [-].
+constexpr double kI2tStateCap = 2.0;
 
 //! Fault bits (OR-ed into ServoOutput::faults).
 enum class ServoFault : std::uint32_t {
@@ -725,6 +736,10 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     } else {
       i_q = std::isfinite(in.current_q(i)) ? in.current_q(i) : 0.0;
     }
+    if (!std::isfinite(i_q) || !std::isfinite(i_d)) {  // finite phase currents near 1e308 overflow Clarke
+      trip(i, ServoFault::NonFiniteInput);
+      i_q = i_d = 0.0;
+    }
     out.current_q_measured(i) = i_q;
     out.current_d_measured(i) = i_d;
     const double i_mag2 = i_q * i_q + i_d * i_d;
@@ -733,7 +748,10 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     // state, faulted or not, on the measured current.
     const double Ic2 = a.continuous_current * a.continuous_current;
     const double E_max = i2t_trip_(i);
-    s.i2t = std::max(0.0, s.i2t + (i_mag2 - Ic2) * dt_);
+    // Clamped to kI2tStateCap · E_max: an infinite i² (a 1e200 A sample squares to +inf) saturates
+    // the estimate instead of latching it at +inf forever.
+    const double E_next = s.i2t + (i_mag2 - Ic2) * dt_;
+    s.i2t = E_next <= kI2tStateCap * E_max ? std::max(0.0, E_next) : kI2tStateCap * E_max;
     out.i2t_level(i) = s.i2t / E_max;
     if (s.i2t > E_max) trip(i, ServoFault::I2t);
     const double omega_motor = s.velocity * model_.ratio()(i);
