@@ -9,6 +9,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
+#include <cmath>
 #include <optional>
 #include <sstream>
 
@@ -27,13 +28,22 @@ std::string repr_pair(const Pair& p) {
 //! Vectorized sample(): t scalar -> three (2,) arrays; t array (n,) -> three (n, 2) arrays.
 template <typename Tr>
 py::tuple sample_py(const Tr& tr, const py::object& t_obj) {
+  const auto finite_time = [](double t) {
+    if (!std::isfinite(t)) {
+      std::ostringstream m;
+      m << "t = " << t << " is invalid: must be a finite time [s]";
+      throw py::value_error(m.str());
+    }
+    return t;
+  };
   if (py::isinstance<py::float_>(t_obj) || py::isinstance<py::int_>(t_obj)) {
-    const TrajectorySample s = tr.sample(t_obj.cast<double>());
+    const TrajectorySample s = tr.sample(finite_time(t_obj.cast<double>()));
     return py::make_tuple(Array(py::cast(s.q)), Array(py::cast(s.v)), Array(py::cast(s.a)));
   }
   const Array t = t_obj.cast<Array>();
   if (t.ndim() > 1) throw py::value_error("t must be a scalar or a 1-D array of times [s]");
   const py::ssize_t n = t.ndim() == 0 ? 1 : t.shape(0);
+  for (py::ssize_t i = 0; i < n; ++i) finite_time(t.data()[i]);
   Array q({n, py::ssize_t{2}}), v({n, py::ssize_t{2}}), a({n, py::ssize_t{2}});
   for (py::ssize_t i = 0; i < n; ++i) {
     const TrajectorySample s = tr.sample(t.data()[i]);
@@ -48,11 +58,46 @@ py::tuple sample_py(const Tr& tr, const py::object& t_obj) {
 
 JointVec<> as_joint(const Pair& p) { return JointVec<>(p[0], p[1]); }
 
+//! A (2,) argument from any array-like, with an error naming the argument and the expected shape
+//! (pybind's own "incompatible function arguments" lists overloads instead of saying what is wrong).
+Pair pair_arg(const py::handle& obj, const char* name) {
+  const Array a = Array::ensure(obj);
+  if (!a) {
+    PyErr_Clear();
+    throw py::type_error(std::string(name) + " must be 2 numbers (a sequence or array of shape (2,)), got " +
+                         std::string(py::str(py::type::of(obj).attr("__name__"))));
+  }
+  if (a.ndim() != 1 || a.shape(0) != 2) {
+    std::string shape = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+    shape += a.ndim() == 1 ? ",)" : ")";
+    throw py::value_error(std::string(name) + " has shape " + shape + ": expected (2,), one value per joint");
+  }
+  return {a.at(0), a.at(1)};
+}
+
+std::optional<Pair> optional_pair_arg(const py::object& obj, const char* name) {
+  if (obj.is_none()) return std::nullopt;
+  return pair_arg(obj, name);
+}
+
+//! coulomb_width of the dynamics functions: 0 (exact sign) or a positive smoothing width.
+double checked_coulomb_width(double w) {
+  if (!(std::isfinite(w) && w >= 0.0)) {
+    std::ostringstream m;
+    m << "coulomb_width = " << w << " is invalid: must be >= 0 rad/s (0 = exact sign) and finite";
+    throw ConfigError(m.str());
+  }
+  return w;
+}
+
 }  // namespace
 
 void define_core(py::module_& m) {
   static py::exception<ConfigError> config_error(m, "ConfigError", PyExc_ValueError);
   static py::exception<RobotFileError> file_error(m, "RobotFileError", config_error.ptr());
+  //! Long work stopped by its cancel hook (from Python, Ctrl-C raises KeyboardInterrupt instead).
+  static py::exception<Cancelled> cancelled(m, "Cancelled", PyExc_RuntimeError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -60,6 +105,8 @@ void define_core(py::module_& m) {
       py::set_error(file_error, e.what());
     } catch (const ConfigError& e) {
       py::set_error(config_error, e.what());
+    } catch (const Cancelled& e) {
+      py::set_error(cancelled, e.what());
     }
   });
   m.attr("NUM_JOINTS") = kNumJoints;
@@ -116,7 +163,11 @@ void define_core(py::module_& m) {
       .def_readwrite("payload", &RobotParams::payload)
       .def_readwrite("copper_loss_phase_factor", &RobotParams::copper_loss_phase_factor,
                      "k in P = k i² R: 1 = eq. (29), 3 = three-phase motor with Kt in N·m/A_rms")
-      .def("validate", [](const RobotParams& p) { p.validate<true>(); }, "Raises ConfigError on a bad field.");
+      .def("validate", [](const RobotParams& p) { p.validate<true>(); }, "Raises ConfigError on a bad field.")
+      .def(
+          "check_plausible", [](const RobotParams& p) { check_plausible(p); },
+          "Raises ConfigError for a value outside the default plausibility bounds (docs/validation.md), naming "
+          "the unit it was probably written in (robot files are checked this way by default).");
 
   py::class_<Robot>(m, "Robot", R"doc(A validated SCARA model (Liu et al. 2024, eqs. 1-28).
 
@@ -127,16 +178,43 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
                   "The seed's direct-drive platform (Tables 3-4, N = 1); the embedded default.")
       .def_static("paper_reducer", [](double N) { return Robot(paper_reducer(N)); }, py::arg("N") = 100.0,
                   "The same arm with reducers of ratio N and small servo motors.")
-      .def_static("load", [](const std::string& path) { return Robot(load_robot(path)); }, py::arg("path"),
-                  "Loads a TOML robot file (raises RobotFileError naming file, key and problem).")
-      .def_static("from_toml", [](const std::string& text) { return Robot(parse_robot_toml(text)); },
-                  py::arg("text"))
+      .def_static(
+          "load",
+          [](const std::string& path, bool allow_implausible) {
+            RobotFileOptions o;
+            o.allow_implausible = allow_implausible;
+            return Robot(load_robot(path, o));
+          },
+          py::arg("path"), py::kw_only(), py::arg("allow_implausible") = false,
+          "Loads a TOML robot file (raises RobotFileError naming file, key and problem: missing file, directory, "
+          "empty file, bad value, or a value outside the plausibility bounds that suggests a unit slip, e.g. "
+          "lengths in mm; allow_implausible=True skips that last check).")
+      .def_static(
+          "from_toml",
+          [](const std::string& text, bool allow_implausible) {
+            RobotFileOptions o;
+            o.allow_implausible = allow_implausible;
+            return Robot(parse_robot_toml(text, "<string>", o));
+          },
+          py::arg("text"), py::kw_only(), py::arg("allow_implausible") = false,
+          "Parses robot TOML text like load().")
       .def_static(
           "from_params",
-          [](Pair link_length, Pair com_distance, Pair link_mass, std::optional<Pair> link_inertia,
-             std::optional<Pair> rotor_inertia, std::optional<Pair> ratio, std::optional<Pair> viscous,
-             std::optional<Pair> coulomb, std::optional<Pair> torque_constant, std::optional<Pair> resistance,
-             std::optional<Pair> torque_limit) {
+          [](const py::object& link_length_arg, const py::object& com_distance_arg, const py::object& link_mass_arg,
+             const py::object& link_inertia_arg, const py::object& rotor_inertia_arg, const py::object& ratio_arg,
+             const py::object& viscous_arg, const py::object& coulomb_arg, const py::object& torque_constant_arg,
+             const py::object& resistance_arg, const py::object& torque_limit_arg) {
+            const Pair link_length = pair_arg(link_length_arg, "link_length");
+            const Pair com_distance = pair_arg(com_distance_arg, "com_distance");
+            const Pair link_mass = pair_arg(link_mass_arg, "link_mass");
+            const auto link_inertia = optional_pair_arg(link_inertia_arg, "link_inertia");
+            const auto rotor_inertia = optional_pair_arg(rotor_inertia_arg, "rotor_inertia");
+            const auto ratio = optional_pair_arg(ratio_arg, "ratio");
+            const auto viscous = optional_pair_arg(viscous_arg, "viscous");
+            const auto coulomb = optional_pair_arg(coulomb_arg, "coulomb");
+            const auto torque_constant = optional_pair_arg(torque_constant_arg, "torque_constant");
+            const auto resistance = optional_pair_arg(resistance_arg, "resistance");
+            const auto torque_limit = optional_pair_arg(torque_limit_arg, "torque_limit");
             RobotParams p;  // no lumped bodies: raw parameters of eqs. 11-22
             for (std::size_t i = 0; i < 2; ++i) {
               JointParams& j = p.joints[i];
@@ -185,34 +263,41 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
             return map_states(
                 [&](py::ssize_t i) {
                   const IkSolution s = inverse_kinematics(r.model(), row(xy, i), elbow);
-                  if (!s.ok) {
-                    std::ostringstream o;
-                    o << "target (" << row(xy, i)(0) << ", " << row(xy, i)(1) << ") m is unreachable: radius "
-                      << s.reach.radius << " m lies " << s.reach.distance_outside << " m outside the workspace ["
-                      << s.reach.radius_min << ", " << s.reach.radius_max << "] m";
-                    throw py::value_error(o.str());
-                  }
+                  if (!s.ok) throw py::value_error(describe_ik_failure(r.model(), row(xy, i), elbow, s));
                   return s.q;
                 },
                 {{"xy", &xy}});
           },
           py::arg("xy"), py::arg("elbow") = 1,
-          "Joint angles [rad] reaching xy [m], eqs. (9)-(10); elbow=+1 gives θ2 >= 0, -1 the mirrored branch. "
-          "Raises ValueError for an unreachable target, saying how far outside it is.")
+          "Joint angles [rad] reaching xy [m] within the joint limits, eqs. (9)-(10); elbow=+1 gives θ2 >= 0, "
+          "-1 the mirrored branch (any other value is a ValueError). Raises ValueError for a target outside the "
+          "workspace (saying how far outside it is) or one whose branch needs an angle outside a joint limit "
+          "(naming the joint, the angle and the limits).")
       .def(
           "reachability",
-          [](const Robot& r, Pair xy) {
-            const Reachability s = reachability(r.model(), as_joint(xy));
+          [](const Robot& r, const py::object& xy) {
+            const Reachability s = reachability(r.model(), as_joint(pair_arg(xy, "xy")));
             py::dict d;
             d["reachable"] = s.reachable;
             d["radius"] = s.radius;
             d["radius_min"] = s.radius_min;
             d["radius_max"] = s.radius_max;
             d["distance_outside"] = s.distance_outside;
+            d["limiting_joint"] = s.limiting_joint;
             return d;
           },
-          py::arg("xy"), "Where xy [m] lies relative to the reachable annulus.")
-      .def("jacobian", [](const Robot& r, Pair q) { return JointMat<>(jacobian(r.model(), as_joint(q))); },
+          py::arg("xy"),
+          "Where xy [m] lies relative to the workspace: reachable (by some joint angles within the limits), "
+          "radius, radius_min/radius_max (the annulus within the elbow limits), distance_outside [m], and "
+          "limiting_joint (0 or 1: the joint whose limit excludes xy; -1: none, or beyond the links' reach).")
+      .def(
+          "workspace_annulus",
+          [](const Robot& r) {
+            const WorkspaceAnnulus w = workspace_annulus(r.model());
+            return py::make_tuple(w.radius_min, w.radius_max);
+          },
+          "(r_min, r_max) [m] the tool point reaches with the elbow within its joint limits.")
+      .def("jacobian", [](const Robot& r, const py::object& q) { return JointMat<>(jacobian(r.model(), as_joint(pair_arg(q, "q")))); },
            py::arg("q"), "d(x, y)/dθ [m/rad].")
       .def(
           "mass_matrix",
@@ -258,7 +343,7 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
           "motor_torque",
           [](const Robot& r, const Array& q, const Array& v, const Array& a, double coulomb_width) {
             return map_states(
-                [&](py::ssize_t i) { return motor_torque(r.model(), row(q, i), row(v, i), row(a, i), coulomb_width); },
+                [&](py::ssize_t i) { return motor_torque(r.model(), row(q, i), row(v, i), row(a, i), checked_coulomb_width(coulomb_width)); },
                 {{"q", &q}, {"v", &v}, {"a", &a}});
           },
           py::arg("q"), py::arg("v"), py::arg("a"), py::arg("coulomb_width") = 0.0,
@@ -268,7 +353,7 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
           [](const Robot& r, const Array& q, const Array& v, const Array& tau, double coulomb_width) {
             return map_states(
                 [&](py::ssize_t i) {
-                  return forward_dynamics(r.model(), row(q, i), row(v, i), row(tau, i), coulomb_width);
+                  return forward_dynamics(r.model(), row(q, i), row(v, i), row(tau, i), checked_coulomb_width(coulomb_width));
                 },
                 {{"q", &q}, {"v", &v}, {"tau", &tau}});
           },
@@ -345,14 +430,16 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
 
   m.def(
       "scurve",
-      [](Pair q_start, Pair q_end, double tm, double alpha, double beta) {
-        return ScurveTrajectory(as_joint(q_start), as_joint(q_end), tm, alpha, beta);
+      [](const py::object& q_start, const py::object& q_end, double tm, double alpha, double beta) {
+        return ScurveTrajectory(as_joint(pair_arg(q_start, "q_start")), as_joint(pair_arg(q_end, "q_end")), tm, alpha,
+                                beta);
       },
       py::arg("q_start"), py::arg("q_end"), py::arg("tm"), py::arg("alpha") = 0.2, py::arg("beta") = 0.2,
       R"doc(Joint-space S-curve q(t) = q0 + (q1 - q0) s(t) (Fig. 8, Table 5).
 
 q_start, q_end [rad]; tm motion time [s]; alpha = share of tm in the four jerk phases;
-beta = share at constant velocity. Requires tm > 0, 0 <= beta < 1, 0 <= alpha <= 1 - beta.)doc");
+beta = share at constant velocity. Requires tm >= 1e-6 s, 0 <= beta < 1, 0 <= alpha <= 1 - beta
+(alpha 0 or large enough that the peak jerk is finite). Sampling at a non-finite t is a ValueError.)doc");
 
   m.def(
       "copper_loss",

@@ -1,5 +1,6 @@
 // Bindings of the simulator (ddscara::sim): plant configuration, closed-loop runner, square task,
 // frequency response, sampled-data stability and filter placement.
+#include "py_cancel.hpp"
 #include "py_common.hpp"
 
 #include <ddscara/core/scurve.hpp>
@@ -258,8 +259,10 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
         const PlantConfig p = plant ? *plant : PlantConfig::paper_default(r.model());
         SimOptions o = options ? *options : SimOptions{};
         if (settle_time) o.settle_time = *settle_time;
-        py::gil_scoped_release release;
-        return simulate(r.model(), task, s, p, o);
+        return run_cancellable([&](const CancelHook& hook) {
+          o.cancel = hook;  // Ctrl-C -> KeyboardInterrupt within ~20 ms (py_cancel.hpp)
+          return simulate(r.model(), task, s, p, o);
+        });
       },
       py::arg("robot"), py::arg("trajectory"), py::arg("servo") = py::none(), py::arg("plant") = py::none(),
       py::arg("options") = py::none(), py::arg("settle_time") = py::none(),
@@ -328,7 +331,12 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
         o.points = points;
         o.f_min = f_min;
         o.f_max = f_max;
-        return frequency_response(r.model(), s, p, theta2, axis, o);
+        const ServoConfig servo = s;  // copies: the work runs without the GIL
+        const PlantConfig plant = p;
+        return run_cancellable([&](const CancelHook& hook) {
+          o.cancel = hook;
+          return frequency_response(r.model(), servo, plant, theta2, axis, o);
+        });
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"), py::arg("axis") = 0,
       py::arg("frequencies") = py::none(), py::arg("points") = 1200, py::arg("f_min") = 1.0, py::arg("f_max") = 0.0,
@@ -345,7 +353,10 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
   m.def(
       "closed_loop_stability",
       [](const Robot& r, const ServoConfig& s, const PlantConfig& p, double theta2) {
-        return closed_loop_stability(r.model(), s, p, theta2);
+        const ServoConfig servo = s;
+        const PlantConfig plant = p;
+        return run_cancellable(
+            [&](const CancelHook& hook) { return closed_loop_stability(r.model(), servo, plant, theta2, hook); });
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"),
       "Spectral radius of the linearized sampled-data loop (both axes closed) at theta2 [rad].");
@@ -416,12 +427,16 @@ compensating Bi-Quads) from the peak widths. candidate_* (None: the C++ defaults
                      bool compensate_antiresonance, double antiresonance_damping,
                      std::optional<std::vector<double>> pole_ratio, std::optional<std::vector<double>> pole_damping,
                      std::optional<std::vector<double>> zero_damping) {
-        return tune_filters(r.model(), base, p,
-                            make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
-                                         keep_low_pass, optimize_shape, passes, evaluation_points,
-                                         compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
-                                         zero_damping))
-            .servo;
+        TuneFiltersOptions o = make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
+                                            keep_low_pass, optimize_shape, passes, evaluation_points,
+                                            compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
+                                            zero_damping);
+        const ServoConfig servo = base;
+        const PlantConfig plant = p;
+        return run_cancellable([&](const CancelHook& hook) {
+          o.cancel = hook;
+          return tune_filters(r.model(), servo, plant, o).servo;
+        });
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
       py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
@@ -438,11 +453,16 @@ compensating Bi-Quads) from the peak widths. candidate_* (None: the C++ defaults
                      bool compensate_antiresonance, double antiresonance_damping,
                      std::optional<std::vector<double>> pole_ratio, std::optional<std::vector<double>> pole_damping,
                      std::optional<std::vector<double>> zero_damping) {
-        return tune_filters(r.model(), base, p,
-                            make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
-                                         keep_low_pass, optimize_shape, passes, evaluation_points,
-                                         compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
-                                         zero_damping));
+        TuneFiltersOptions o = make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
+                                            keep_low_pass, optimize_shape, passes, evaluation_points,
+                                            compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
+                                            zero_damping);
+        const ServoConfig servo = base;
+        const PlantConfig plant = p;
+        return run_cancellable([&](const CancelHook& hook) {
+          o.cancel = hook;
+          return tune_filters(r.model(), servo, plant, o);
+        });
       },
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
       py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,

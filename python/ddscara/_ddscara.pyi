@@ -7,10 +7,12 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
+    pass
+class Cancelled(RuntimeError):
     pass
 class Status:
     """
@@ -233,6 +235,10 @@ class RobotParams:
     payload: LumpedBody
     def __init__(self) -> None:
         ...
+    def check_plausible(self) -> None:
+        """
+        Raises ConfigError for a value outside the default plausibility bounds (docs/validation.md), naming the unit it was probably written in (robot files are checked this way by default).
+        """
     def validate(self) -> None:
         """
         Raises ConfigError on a bad field.
@@ -261,17 +267,19 @@ class Robot:
     Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, currents in A.
     """
     @staticmethod
-    def from_params(*, link_length: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], com_distance: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], link_mass: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], link_inertia: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, rotor_inertia: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, ratio: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, viscous: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, coulomb: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, torque_constant: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, resistance: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None, torque_limit: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"] | None = None) -> Robot:
+    def from_params(*, link_length: typing.Any, com_distance: typing.Any, link_mass: typing.Any, link_inertia: typing.Any = None, rotor_inertia: typing.Any = None, ratio: typing.Any = None, viscous: typing.Any = None, coulomb: typing.Any = None, torque_constant: typing.Any = None, resistance: typing.Any = None, torque_limit: typing.Any = None) -> Robot:
         """
         Raw parameters of eqs. 11-22 (pairs per joint), no lumped bodies. Unset: I = J = Bv = Fc = 0, N = 1, Kt = R = 1, torque_limit = 1e6.
         """
     @staticmethod
-    def from_toml(text: str) -> Robot:
-        ...
-    @staticmethod
-    def load(path: str) -> Robot:
+    def from_toml(text: str, *, allow_implausible: bool = False) -> Robot:
         """
-        Loads a TOML robot file (raises RobotFileError naming file, key and problem).
+        Parses robot TOML text like load().
+        """
+    @staticmethod
+    def load(path: str, *, allow_implausible: bool = False) -> Robot:
+        """
+        Loads a TOML robot file (raises RobotFileError naming file, key and problem: missing file, directory, empty file, bad value, or a value outside the plausibility bounds that suggests a unit slip, e.g. lengths in mm; allow_implausible=True skips that last check).
         """
     @staticmethod
     def paper_ddscara() -> Robot:
@@ -309,9 +317,9 @@ class Robot:
         """
     def inverse_kinematics(self, xy: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], elbow: typing.SupportsInt | typing.SupportsIndex = 1) -> numpy.typing.NDArray[numpy.float64]:
         """
-        Joint angles [rad] reaching xy [m], eqs. (9)-(10); elbow=+1 gives θ2 >= 0, -1 the mirrored branch. Raises ValueError for an unreachable target, saying how far outside it is.
+        Joint angles [rad] reaching xy [m] within the joint limits, eqs. (9)-(10); elbow=+1 gives θ2 >= 0, -1 the mirrored branch (any other value is a ValueError). Raises ValueError for a target outside the workspace (saying how far outside it is) or one whose branch needs an angle outside a joint limit (naming the joint, the angle and the limits).
         """
-    def jacobian(self, q: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 2]"]:
+    def jacobian(self, q: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 2]"]:
         """
         d(x, y)/dθ [m/rad].
         """
@@ -327,9 +335,9 @@ class Robot:
         """
         Motor torques τ1, τ2 [N·m], eqs. (21)-(22). coulomb_width > 0 smooths sign() as tanh(N θ̇ / width).
         """
-    def reachability(self, xy: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> dict:
+    def reachability(self, xy: typing.Any) -> dict:
         """
-        Where xy [m] lies relative to the reachable annulus.
+        Where xy [m] lies relative to the workspace: reachable (by some joint angles within the limits), radius, radius_min/radius_max (the annulus within the elbow limits), distance_outside [m], and limiting_joint (0 or 1: the joint whose limit excludes xy; -1: none, or beyond the links' reach).
         """
     def save(self, path: str) -> None:
         """
@@ -337,6 +345,10 @@ class Robot:
         """
     def to_toml(self) -> str:
         ...
+    def workspace_annulus(self) -> tuple[float, float]:
+        """
+        (r_min, r_max) [m] the tool point reaches with the elbow within its joint limits.
+        """
     @property
     def inertia_coefficients(self) -> tuple[float, float, float]:
         """
@@ -2549,12 +2561,13 @@ def plant_modes(robot: Robot, plant: PlantConfig, theta2: typing.SupportsFloat |
     """
     Undamped flexible-mode frequencies [Hz] of the plant at elbow angle theta2 [rad].
     """
-def scurve(q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> ScurveTrajectory:
+def scurve(q_start: typing.Any, q_end: typing.Any, tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> ScurveTrajectory:
     """
     Joint-space S-curve q(t) = q0 + (q1 - q0) s(t) (Fig. 8, Table 5).
     
     q_start, q_end [rad]; tm motion time [s]; alpha = share of tm in the four jerk phases;
-    beta = share at constant velocity. Requires tm > 0, 0 <= beta < 1, 0 <= alpha <= 1 - beta.
+    beta = share at constant velocity. Requires tm >= 1e-6 s, 0 <= beta < 1, 0 <= alpha <= 1 - beta
+    (alpha 0 or large enough that the peak jerk is finite). Sampling at a non-finite t is a ValueError.
     """
 def simulate(robot: Robot, trajectory: typing.Any, servo: ServoConfig | None = None, plant: PlantConfig | None = None, options: SimOptions | None = None, settle_time: typing.SupportsFloat | typing.SupportsIndex | None = None) -> SimLog:
     """

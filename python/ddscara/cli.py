@@ -61,8 +61,9 @@ def load_robot(path: Optional[str]) -> tuple[Any, str, str]:
         if p is not None:
             return dd.Robot.load(str(p)), "the seed's DDSCARA (`data/paper_ddscara.toml`)", ""
         return dd.Robot.paper_ddscara(), "the seed's DDSCARA (embedded preset)", "Robot.paper_ddscara()"
-    if not Path(path).is_file():
+    if not Path(path).exists():
         raise UserError(f"--robot: no such file: {path}")
+    # A directory, a device or an empty file: Robot.load names the problem (RobotFileError).
     return dd.Robot.load(path), f"`{Path(path).name}`", path
 
 

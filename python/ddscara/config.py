@@ -150,9 +150,12 @@ def apply_dict(obj: Any, data: Mapping[str, Any], source: str, prefix: str = "")
             setattr(obj, key, new)
         except AttributeError:
             # Read-only sequences of live references (ServoConfig.axes, FilterBankConfig.slots,
-            # PlantConfig.joints) were updated in place by _convert.
+            # PlantConfig.joints) were updated in place by _convert; they have a fixed length, so
+            # entries beyond it would be dropped silently.
             if not (isinstance(cur, (tuple, list)) and cur and _is_struct(cur[0])):
                 raise ConfigFileError(f"{source}: {path}: this field cannot be set from a file") from None
+            if len(new) > len(cur):
+                raise ConfigFileError(f"{source}: {path}: at most {len(cur)} entries, got {len(new)}") from None
         except TypeError as e:
             raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: {e}") from None
     return obj

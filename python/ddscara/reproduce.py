@@ -239,9 +239,9 @@ def currents(robot: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndar
 
 
 def reach_annulus(robot: Any) -> tuple[float, float]:
-    """(r_min, r_max) of the workspace [m]."""
-    L = np.asarray(robot.link_length)
-    return abs(float(L[0] - L[1])), float(L[0] + L[1])
+    """(r_min, r_max) of the workspace [m]: the annulus within the elbow's joint limits."""
+    r_min, r_max = robot.workspace_annulus()
+    return float(r_min), float(r_max)
 
 
 def attr(obj: Any, *names: str) -> Any:

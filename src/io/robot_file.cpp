@@ -86,7 +86,7 @@ void read_joint(const toml::table& t, const std::string& source, const std::stri
 
 }  // namespace
 
-RobotParams parse_robot_toml(const std::string& text, const std::string& source) {
+RobotParams parse_robot_toml(const std::string& text, const std::string& source, const RobotFileOptions& options) {
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -129,24 +129,41 @@ RobotParams parse_robot_toml(const std::string& text, const std::string& source)
     for (const char* j : {"joint0", "joint1"})
       if (!root.contains(j)) fail(source, std::string(j) + ": missing table (required with preset = \"none\")");
   }
-  std::string why;
-  if (!p.validate<false>(&why)) {
-    // Messages use joints[i]; the file says joint<i>.
+  // Messages use joints[i]; the file says joint<i>.
+  const auto file_names = [](std::string why) {
     for (const char* i : {"0", "1"}) {
       const std::string from = std::string("joints[") + i + "].", to = std::string("joint") + i + ".";
       for (std::size_t pos; (pos = why.find(from)) != std::string::npos;) why.replace(pos, from.size(), to);
     }
-    fail(source, why);
+    return why;
+  };
+  std::string why;
+  if (!p.validate<false>(&why)) fail(source, file_names(why));
+  if (!options.allow_implausible) {
+    try {
+      check_plausible(p, options.bounds);
+    } catch (const ConfigError& e) {
+      fail(source, file_names(e.what()));
+    }
   }
   return p;
 }
 
-RobotParams load_robot(const std::string& path) {
+RobotParams load_robot(const std::string& path, const RobotFileOptions& options) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) fail(path, "cannot open file for reading: file not found");
+  if (fs::is_directory(st)) fail(path, "is a directory, not a robot file");
+  if (!fs::is_regular_file(st)) fail(path, "is not a regular file (a device, FIFO or socket): expected a TOML robot file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open file for reading");
+  if (!in) fail(path, "cannot open file for reading (permission denied?)");
   std::ostringstream ss;
   ss << in.rdbuf();
-  return parse_robot_toml(ss.str(), path);
+  const std::string text = ss.str();
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    fail(path, "is empty: expected a TOML robot file (write preset = \"paper_ddscara\" for the default robot)");
+  return parse_robot_toml(text, path, options);
 }
 
 std::string robot_to_toml(const RobotParams& p) {

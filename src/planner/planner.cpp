@@ -795,10 +795,8 @@ PlanResult plan_ptp_xy(const ScaraModel& model, const PlanarVec<>& p_start, cons
                        int elbow, const PlanOptions& options) {
   auto ik = [&](const PlanarVec<>& p, const char* name) {
     const IkSolution s = inverse_kinematics(model, p, elbow);
-    if (!s.ok)
-      throw ConfigError(std::string("planner: ") + name + " = (" + fmt(p(0)) + ", " + fmt(p(1)) +
-                        ") m is unreachable: radius " + fmt(s.reach.radius) + " m must be in [" +
-                        fmt(s.reach.radius_min) + ", " + fmt(s.reach.radius_max) + "] m");
+    if (!s.ok)  // joint limits included (inverse_kinematics applies them)
+      throw ConfigError(std::string("planner: ") + name + ": " + describe_ik_failure(model, p, elbow, s));
     return s.q;
   };
   return plan_ptp(model, ik(p_start, "p_start"), ik(p_end, "p_end"), tm, options);

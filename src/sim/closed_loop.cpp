@@ -81,10 +81,41 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
                         " vs " + std::to_string(fresh.ratio()(0)) +
                         " on axis 0, ...): the parameters were modified after the model was built");
   }
+  if (servo_config.current_input == CurrentInput::PhaseCurrents)
+    throw ConfigError("ServoConfig.current_input = PhaseCurrents is invalid for simulate: must be QAxis (the "
+                      "simulated plant is a q-axis model and measures no phase currents)");
+  // Sizes first (before the servo, the plant or the log allocate anything): the run length in
+  // ticks, in floating point so that a huge settle_time cannot overflow the tick counter.
+  servo_config.validate<true>();
+  const double dt = 1.0 / servo_config.current_loop_rate;
+  const double T = trajectory.duration();
+  {
+    const double ticks = std::round(T / dt) + std::round(opt.settle_time / dt);
+    if (!(ticks <= static_cast<double>(kMaxSimTicks))) {
+      std::ostringstream m;
+      m.precision(12);
+      const double room = static_cast<double>(kMaxSimTicks) * dt - T;
+      if (room > 0.0 && opt.settle_time > room)
+        m << "SimOptions.settle_time = " << opt.settle_time << " is invalid: must be <= " << room;
+      else
+        m << "simulate: trajectory duration = " << T << " is invalid: must be <= "
+          << static_cast<double>(kMaxSimTicks) * dt - opt.settle_time;
+      m << " s (a run, T_traj + settle_time at " << servo_config.current_loop_rate
+        << " Hz, is capped at kMaxSimTicks = " << kMaxSimTicks << " ticks)";
+      throw ConfigError(m.str());
+    }
+    const double samples = std::floor(ticks / opt.log_every) + 1.0;
+    if (samples > static_cast<double>(kMaxLogSamples)) {
+      std::ostringstream m;
+      m << "SimOptions.log_every = " << opt.log_every << " is invalid: must be >= "
+        << static_cast<long>(std::ceil(ticks / static_cast<double>(kMaxLogSamples - 1))) << " for this run of "
+        << static_cast<long>(ticks) << " ticks (the log is capped at kMaxLogSamples = " << kMaxLogSamples
+        << " samples)";
+      throw ConfigError(m.str());
+    }
+  }
   Servo servo(robot, servo_config);  // validates (throws ConfigError)
   Plant plant(robot, plant_config);
-  const double dt = servo.dt();
-  const double T = trajectory.duration();
   const long n_traj = static_cast<long>(std::llround(T / dt));
   const long n_total = n_traj + static_cast<long>(std::llround(opt.settle_time / dt));
   const double k_loss = robot.params().copper_loss_phase_factor;
@@ -122,6 +153,7 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
   std::array<JointVec<>, kMaxVoltageDelayTicks> pending{};
   for (auto& v : pending) v.setZero();
   for (; k <= n_total; ++k) {
+    if (k % kCancelPollTicks == 0) poll_cancel(opt.cancel, "simulate");
     const double t = k * dt;
     if (!torque_applied && t >= fi.external_torque_time) {
       plant.set_external_torque(fi.external_torque);
@@ -243,15 +275,10 @@ std::array<JointVec<>, 4> square_task_joint_targets(const ScaraModel& robot, int
   std::array<JointVec<>, 4> q{};
   const char* names = "ABCD";
   for (std::size_t c = 0; c < 4; ++c) {
-    const IkSolution s = inverse_kinematics(robot, corners[c], elbow);
-    if (!s.ok || !within_joint_limits(robot, s.q)) {
-      std::ostringstream m;
-      m << "square_task: corner " << names[c] << " = (" << corners[c](0) << ", " << corners[c](1)
-        << ") m is invalid: " << (s.ok ? "outside the joint limits" : "outside the reachable annulus [" +
-                                             std::to_string(s.reach.radius_min) + ", " +
-                                             std::to_string(s.reach.radius_max) + "] m");
-      throw ConfigError(m.str());
-    }
+    const IkSolution s = inverse_kinematics(robot, corners[c], elbow);  // applies the joint limits
+    if (!s.ok)
+      throw ConfigError(std::string("square_task: corner ") + names[c] + ": " +
+                        describe_ik_failure(robot, corners[c], elbow, s));
     q[c] = s.q;
   }
   return q;

@@ -192,6 +192,47 @@ void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyRe
 
 namespace {
 
+//! The options of frequency_response() against their documented ranges and kMaxFrequencyPoints
+//! (before anything is allocated). Throws ConfigError naming the option, the value and the limit.
+void check_frequency_options(const FrequencyResponseOptions& opt, double current_loop_rate) {
+  const auto fail = [](const std::string& field, double v, const std::string& limit) {
+    std::ostringstream m;
+    m.precision(12);
+    m << "frequency_response: " << field << " = " << v << " is invalid: must be " << limit;
+    throw ConfigError(m.str());
+  };
+  if (!(std::isfinite(opt.min_prominence_db) && opt.min_prominence_db >= 0.0))
+    fail("min_prominence_db", opt.min_prominence_db, ">= 0 dB");
+  if (!opt.frequencies.empty()) {
+    const std::size_t n = opt.frequencies.size();
+    if (n < 2) fail("len(frequencies)", static_cast<double>(n), ">= 2 (margins need neighbouring points)");
+    if (n > static_cast<std::size_t>(kMaxFrequencyPoints))
+      fail("len(frequencies)", static_cast<double>(n), "<= kMaxFrequencyPoints = " + std::to_string(kMaxFrequencyPoints));
+    for (std::size_t k = 0; k < n; ++k) {
+      const double f = opt.frequencies[k];
+      if (!(std::isfinite(f) && f > 0.0)) fail("frequencies[" + std::to_string(k) + "]", f, "> 0 Hz and finite");
+      if (k > 0 && !(f > opt.frequencies[k - 1])) {
+        std::ostringstream lim;
+        lim.precision(12);
+        lim << "> frequencies[" << k - 1 << "] = " << opt.frequencies[k - 1] << " Hz (sorted, strictly increasing)";
+        fail("frequencies[" + std::to_string(k) + "]", f, lim.str());
+      }
+    }
+    return;
+  }
+  if (!(std::isfinite(opt.f_min) && opt.f_min > 0.0)) fail("f_min", opt.f_min, "> 0 Hz and finite");
+  if (!(std::isfinite(opt.f_max) && opt.f_max >= 0.0)) fail("f_max", opt.f_max, ">= 0 Hz (0 = 0.45 f_cur) and finite");
+  const double fmax = opt.f_max > 0.0 ? opt.f_max : 0.45 * current_loop_rate;
+  if (!(fmax > opt.f_min)) {
+    std::ostringstream lim;
+    lim.precision(12);
+    lim << "> f_min = " << opt.f_min << " Hz";
+    fail(opt.f_max > 0.0 ? "f_max" : "f_max (0: 0.45 f_cur)", fmax, lim.str());
+  }
+  if (opt.points < 2) fail("points", opt.points, ">= 2 (margins need neighbouring points)");
+  if (opt.points > kMaxFrequencyPoints) fail("points", opt.points, "<= kMaxFrequencyPoints = " + std::to_string(kMaxFrequencyPoints));
+}
+
 //! frequency_response() on a given linearization (the filter tuner reuses one per posture).
 FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
                               const PlantLinearization& lin, double theta2, int axis,
@@ -202,22 +243,19 @@ FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo,
   r.theta2 = theta2;
   r.axis = axis;
   r.mode_frequencies.assign(lin.mode_frequencies.data(), lin.mode_frequencies.data() + lin.mode_frequencies.size());
+  check_frequency_options(opt, servo.current_loop_rate);
   if (!opt.frequencies.empty()) {
-    for (double f : opt.frequencies)
-      if (!(std::isfinite(f) && f > 0.0))
-        throw ConfigError("frequency_response: frequencies contains " + std::to_string(f) + ": must be > 0 Hz");
     r.frequency = opt.frequencies;
   } else {
     const double fmax = opt.f_max > 0.0 ? opt.f_max : 0.45 * servo.current_loop_rate;
-    if (!(opt.f_min > 0.0 && fmax > opt.f_min && opt.points >= 2))
-      throw ConfigError("frequency_response: f_min = " + std::to_string(opt.f_min) + ", f_max = " + std::to_string(fmax) +
-                        ", points = " + std::to_string(opt.points) + ": need 0 < f_min < f_max and points >= 2");
+    r.frequency.reserve(static_cast<std::size_t>(opt.points));
     for (int k = 0; k < opt.points; ++k)
       r.frequency.push_back(opt.f_min * std::pow(fmax / opt.f_min, static_cast<double>(k) / (opt.points - 1)));
   }
   const int b = 1 - axis;
   const bool use_cache = cache != nullptr && cache->size() == r.frequency.size();
   for (std::size_t kf = 0; kf < r.frequency.size(); ++kf) {
+    if (kf % kCancelPollPoints == 0) poll_cancel(opt.cancel, "frequency_response");
     const double f = r.frequency[kf];
     const LoopAtFrequency L = evaluate(robot, servo, lin, C, theta2, kTwoPi * f, plant_cfg.voltage_delay_ticks,
                                        use_cache ? &(*cache)[kf] : nullptr);
@@ -262,7 +300,8 @@ namespace {
 
 //! closed_loop_stability() on a given linearization.
 StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
-                             const PlantLinearization& lin, double theta2) {
+                             const PlantLinearization& lin, double theta2, const CancelHook& cancel = {}) {
+  poll_cancel(cancel, "closed_loop_stability");
   const double T = 1.0 / s.current_loop_rate;
   // Exact ZOH discretization: exp([[A, B], [0, 0]] T).
   Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2> Mc = Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2>::Zero();
@@ -363,6 +402,7 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
   Eigen::MatrixXd P(keep.size(), keep.size());
   for (std::size_t r = 0; r < keep.size(); ++r)
     for (std::size_t c = 0; c < keep.size(); ++c) P(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = Phi(keep[r], keep[c]);
+  poll_cancel(cancel, "closed_loop_stability");
   const Eigen::VectorXcd ev = P.eigenvalues();
   StabilityResult res;
   Eigen::Index imax = 0;
@@ -375,13 +415,13 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
 }  // namespace
 
 StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
-                                      double theta2) {
+                                      double theta2, const CancelHook& cancel) {
   check_args(s, theta2, 0);
   if (s.outer_loop_divider != 1)
     throw ConfigError("closed_loop_stability: ServoConfig.outer_loop_divider = " + std::to_string(s.outer_loop_divider) +
                       " is invalid: must be 1 for this analysis");
   Plant plant(robot, plant_cfg);
-  return stability_on(robot, s, plant_cfg, plant.linearize(JointVec<>(0.0, theta2)), theta2);
+  return stability_on(robot, s, plant_cfg, plant.linearize(JointVec<>(0.0, theta2)), theta2, cancel);
 }
 
 // ---- filter placement ----------------------------------------------------------------------------
@@ -420,7 +460,7 @@ GridScore score(const ScaraModel& robot, const ServoConfig& servo, const PlantCo
   if (exact) sc.spectral_radius = 0.0;
   for (const GridPoint& g : grid) {
     if (exact) {
-      const StabilityResult st = stability_on(robot, servo, plant, g.lin, g.theta2);
+      const StabilityResult st = stability_on(robot, servo, plant, g.lin, g.theta2, fo.cancel);
       sc.spectral_radius = std::max(sc.spectral_radius, st.spectral_radius);
       if (!st.stable) sc.stable = false;
     }
@@ -532,6 +572,7 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   fo.f_max = std::min(0.45 * base.current_loop_rate, f_cap);
   fo.points = 1500;
   fo.min_prominence_db = opt.min_prominence_db;
+  fo.cancel = opt.cancel;  // polled inside every response and stability evaluation
   ServoConfig probe = base;
   probe.filters_enabled = false;
   const std::size_t nf = static_cast<std::size_t>(opt.max_filters);
@@ -649,8 +690,10 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
     fo.frequencies.push_back(fo.f_min * std::pow(fo.f_max / fo.f_min, static_cast<double>(k) / (fo.points - 1)));
   {
     const auto C = output_matrix(plant);
-    for (GridPoint& g : points)
+    for (GridPoint& g : points) {
+      poll_cancel(opt.cancel, "tune_filters");
       for (double f : fo.frequencies) g.frf.push_back(plant_frf(g.lin, C, kTwoPi * f));
+    }
   }
 
   if (!opt.optimize_shape) {

@@ -11,8 +11,17 @@
 namespace ddscara {
 namespace {
 
+//! The geometry of eqs. (9)-(10) alone: joint limits opened to ±π (IK applies the limits).
+RobotParams unlimited(RobotParams p) {
+  for (auto& j : p.joints) {
+    j.position_min = -M_PI;
+    j.position_max = M_PI;
+  }
+  return p;
+}
+
 ScaraModel unequal_arm() {
-  RobotParams p = paper_ddscara();
+  RobotParams p = unlimited(paper_ddscara());
   p.joints[0].link_length = 0.25;
   p.joints[1].link_length = 0.15;
   return ScaraModel(p);
@@ -27,7 +36,7 @@ TEST(Kinematics, ForwardMatchesEquations6And7) {
 }
 
 TEST(Kinematics, RoundTripBothBranchesOverWorkspace) {
-  for (const ScaraModel& m : {ScaraModel(paper_ddscara()), unequal_arm()}) {
+  for (const ScaraModel& m : {ScaraModel(unlimited(paper_ddscara())), unequal_arm()}) {
     const double rmin = std::abs(m.link_length()(0) - m.link_length()(1)), rmax = m.link_length().sum();
     for (int ir = 0; ir <= 40; ++ir) {
       // include points 1e-9 m inside both boundaries
@@ -48,7 +57,7 @@ TEST(Kinematics, RoundTripBothBranchesOverWorkspace) {
 }
 
 TEST(Kinematics, InverseOfForwardRecoversAngles) {
-  const ScaraModel m(paper_ddscara());
+  const ScaraModel m(unlimited(paper_ddscara()));
   test::Randomizer rnd;
   for (int k = 0; k < test::sample_count(); ++k) {
     const JointVec<> q(rnd.uniform(-3.0, 3.0), rnd.uniform(0.05, 3.0) * (k % 2 ? 1 : -1));
@@ -86,6 +95,33 @@ TEST(Kinematics, JacobianMatchesFiniteDifferences) {
       EXPECT_NEAR(J(1, j), col(1), 1e-7);
     }
   }
+}
+
+TEST(Kinematics, IkSucceedsExactlyWhenTheBranchIsWithinTheLimits) {
+  // Paper arm: shoulder ±170°, elbow ±150°. The unlimited arm's solution (same geometry) decides
+  // independently, through within_joint_limits, whether the limited IK must succeed.
+  const ScaraModel limited(paper_ddscara()), free_arm(unlimited(paper_ddscara()));
+  test::Randomizer rnd;
+  int refused = 0, accepted = 0;
+  for (int k = 0; k < 400; ++k) {
+    const double r = rnd.uniform(0.001, 0.399), ang = rnd.uniform(-M_PI, M_PI);
+    const PlanarVec<> p(r * std::cos(ang), r * std::sin(ang));
+    for (int elbow : {+1, -1}) {
+      const IkSolution g = inverse_kinematics(free_arm, p, elbow);
+      ASSERT_TRUE(g.ok);
+      const IkSolution s = inverse_kinematics(limited, p, elbow);
+      EXPECT_EQ(s.ok, within_joint_limits(limited, g.q)) << p.transpose() << " elbow " << elbow;
+      if (s.ok) {
+        EXPECT_LT((forward_kinematics(limited, s.q) - p).norm(), 1e-9);
+        ++accepted;
+      } else {
+        EXPECT_NE(s.limit_joint, -1);
+        ++refused;
+      }
+    }
+  }
+  EXPECT_GT(refused, 0);
+  EXPECT_GT(accepted, 0);
 }
 
 TEST(Kinematics, JointLimits) {

@@ -14,6 +14,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <sstream>
+#include <string>
 #include <vector>
 
 namespace ddscara {
@@ -66,10 +68,33 @@ JointVec<> gauss_legendre(const ScaraModel& m, const Tr& tr, const std::vector<d
 
 }  // namespace detail
 
+//! Largest max_panels_per_piece accepted (2^20 panels per piece, 5 power evaluations each).
+constexpr int kMaxCopperLossPanels = 1 << 20;
+
+//! Throws ConfigError naming the option when `opt` is out of range: rtol finite and >= 0,
+//! coulomb_width finite and >= 0, 1 <= initial_panels_per_piece <= max_panels_per_piece <= kMaxCopperLossPanels.
+inline void validate(const CopperLossOptions& opt) {
+  const auto fail = [](const char* field, double v, const std::string& limit) {
+    std::ostringstream m;
+    m.precision(12);
+    m << "CopperLossOptions." << field << " = " << v << " is invalid: must be " << limit;
+    throw ConfigError(m.str());
+  };
+  if (!(std::isfinite(opt.rtol) && opt.rtol >= 0.0)) fail("rtol", opt.rtol, ">= 0 and finite");
+  if (!(std::isfinite(opt.coulomb_width) && opt.coulomb_width >= 0.0))
+    fail("coulomb_width", opt.coulomb_width, ">= 0 rad/s (0 = exact sign) and finite");
+  if (opt.initial_panels_per_piece < 1) fail("initial_panels_per_piece", opt.initial_panels_per_piece, ">= 1");
+  if (opt.max_panels_per_piece < opt.initial_panels_per_piece || opt.max_panels_per_piece > kMaxCopperLossPanels)
+    fail("max_panels_per_piece", opt.max_panels_per_piece,
+         "in [initial_panels_per_piece, kMaxCopperLossPanels = " + std::to_string(kMaxCopperLossPanels) + "]");
+}
+
 //! Copper loss of `tr` over [0, duration] on model `m`, eq. (29) [J]. Configuration-time code
-//! (allocates the knot list); throws nothing for a valid model.
+//! (allocates the knot list); throws ConfigError for invalid options (validate()), nothing else for a
+//! valid model.
 template <Trajectory Tr>
 CopperLoss copper_loss(const ScaraModel& m, const Tr& tr, const CopperLossOptions& opt = {}) {
+  validate(opt);
   std::vector<double> knots{0.0};
   if constexpr (PiecewiseSmoothTrajectory<Tr>) {
     std::vector<double> b = tr.breakpoints();

@@ -178,14 +178,43 @@ bool RobotParams::validate(std::string* why) const {
   // -b²), so it is smallest at x = ±1: checking both ends covers every θ2.
   if (c.ok()) {
     const InertiaCoefficients k = inertia_coefficients(*this);
+    const EffectiveLink e0 = effective_link(*this, 0), e1 = effective_link(*this, 1);
+    const double L1 = joints[0].link_length;
     const double r0 = joints[0].rotor_inertia * joints[0].ratio * joints[0].ratio;
     const double r1 = joints[1].rotor_inertia * joints[1].ratio * joints[1].ratio;
     const double A22 = k.c + r1;
     c.require(A22 > 0.0, "joints[1] inertia (m Lc² + I + payload + J N²)", A22, "> 0 kg·m²");
     for (double x : {1.0, -1.0}) {
-      const double A11 = k.a + 2.0 * k.b * x + r0, A12 = k.c + k.b * x;
-      const double det = A11 * A22 - A12 * A12;
+      const double A11 = k.a + 2.0 * k.b * x + r0;
+      // det A = A11 A22 − A12² expanded into a sum of non-negative terms (no cancellation): with
+      // P = m0 Lc0² + I0 + J0 N0² (link 0 alone), det = P (c + r1) + (m1 (L1² + 2 L1 Lc1 x + Lc1²) + I1) r1
+      // + m1 L1² I1 + m1² L1² Lc1² (1 − x²).
+      const double P = e0.mass * e0.com_distance * e0.com_distance + e0.inertia + r0;
+      const double reach1 = e1.mass * (L1 * L1 + 2.0 * L1 * e1.com_distance * x + e1.com_distance * e1.com_distance) + e1.inertia;
+      const double det = P * A22 + reach1 * r1 + e1.mass * L1 * L1 * e1.inertia +
+                         e1.mass * e1.mass * L1 * L1 * e1.com_distance * e1.com_distance * (1.0 - x * x);
       const double scale = std::max(A11 * A22, 1e-300);
+      if (!(det > 1e-12 * scale)) {
+        // One body that outweighs all the others by 1e6 or more (typically a mass in the wrong unit)
+        // is the problem to name, not the determinant it drowns in round-off.
+        struct Body { const char* name; double mass; };
+        const Body bodies[] = {{"joints[0].link_mass", joints[0].link_mass}, {"joints[1].link_mass", joints[1].link_mass},
+                               {"elbow_body.mass", elbow_body.mass}, {"payload.mass", payload.mass}};
+        const Body* big = &bodies[0];
+        for (const Body& b : bodies)
+          if (b.mass > big->mass) big = &b;
+        double others = 0.0;  // summed apart: 1e30 + 3 - 1e30 is 0 in double precision
+        for (const Body& b : bodies)
+          if (&b != big) others += b.mass;
+        if (others > 0.0 && big->mass >= 1e6 * others) {
+          std::ostringstream lim;
+          lim.precision(3);
+          lim << "small enough that the inertia matrix stays well conditioned (det(M) / (M11 M22) = " << det / scale
+              << " at θ2 = " << (x > 0 ? "0" : "π") << ", must be > 1e-12): it outweighs the rest of the arm ("
+              << others << " kg) " << big->mass / others << " times; is it in kg?";
+          c.require(false, big->name, big->mass, lim.str());
+        }
+      }
       c.require(det > 1e-12 * scale, "det(M(θ2) + diag(J N²)) at θ2 = " + std::string(x > 0 ? "0" : "π"), det,
                 "> 0 (the arm needs inertia about joint 0 independent of joint 1: link 0 mass/inertia or rotor J0)");
     }

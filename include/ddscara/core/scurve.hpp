@@ -9,17 +9,24 @@
 //!     Ta - 2 Tj = (1 - β) tm / 2 - α tm / 2 is at constant acceleration.
 //!   Requires tm > 0, 0 <= β < 1, 0 <= α <= 1 - β. α = 0 gives a trapezoidal velocity (infinite jerk).
 //! Peak normalized velocity V = 1 / (Ta + Tc), acceleration A = V / (Ta - Tj), jerk A / Tj.
+//! tm is at least kMinScurveDuration, and α is 0 or large enough that the peak jerk is finite.
+//! A NaN time samples as NaN (not as the start point).
 
 #include <ddscara/core/trajectory.hpp>
 #include <ddscara/core/types.hpp>
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
 
 namespace ddscara {
+
+//! Shortest accepted motion time of an S-curve [s] (1 µs, far below any servo period): below it the
+//! peak jerk ~ 1/tm³ overflows double precision long before tm reaches 1e-300.
+constexpr double kMinScurveDuration = 1e-6;
 
 //! Normalized state of the S-curve at one instant.
 struct ScurveState {
@@ -40,7 +47,8 @@ class ScurveProfile {
       m << "scurve: " << field << " = " << value << " is invalid: must be " << limit;
       throw ConfigError(m.str());
     };
-    if (!(std::isfinite(tm) && tm > 0.0)) fail("tm", tm, "> 0 s and finite");
+    if (!(std::isfinite(tm) && tm >= kMinScurveDuration))
+      fail("tm", tm, ">= kMinScurveDuration = 1e-06 s and finite");
     if (!(std::isfinite(beta) && beta >= 0.0 && beta < 1.0)) fail("beta", beta, "in [0, 1)");
     if (!(std::isfinite(alpha) && alpha >= 0.0 && alpha <= 1.0 - beta + 1e-12))
       fail("alpha", alpha, "in [0, 1 - beta] = [0, " + std::to_string(1.0 - beta) + "]");
@@ -49,6 +57,7 @@ class ScurveProfile {
     peak_velocity_ = 1.0 / (Ta + Tc);
     peak_acceleration_ = peak_velocity_ / (Ta - Tj);
     peak_jerk_ = Tj > 0.0 ? peak_acceleration_ / Tj : 0.0;
+    if (!std::isfinite(peak_jerk_)) fail("alpha", alpha, "0 or large enough that the peak jerk A / (alpha tm / 4) is finite");
     const double J = peak_jerk_;
     const std::array<double, 7> dur{Tj, Tca, Tj, Tc, Tj, Tca, Tj};
     const std::array<double, 7> jerk{J, 0.0, -J, 0.0, -J, 0.0, J};
@@ -78,6 +87,10 @@ class ScurveProfile {
 
   //! Closed-form state at t [s]; s = 0 before 0 and s = 1 after tm.
   ScurveState at(double t) const noexcept {
+    if (std::isnan(t)) {
+      constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+      return ScurveState{kNaN, kNaN, kNaN, kNaN};
+    }
     if (!(t > 0.0)) return ScurveState{0.0, 0.0, 0.0, 0.0};
     if (t >= tm_) return ScurveState{1.0, 0.0, 0.0, 0.0};
     std::size_t k = 6;

@@ -5,8 +5,11 @@
 #include <ddscara/core/types.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <concepts>
+#include <limits>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -87,11 +90,29 @@ class AnyTrajectory {
 //! A rest holds the end position of the previous move with zero rate and acceleration.
 class TrajectorySequence {
  public:
-  //! Appends a move. Throws ConfigError if it is empty or has a non-positive duration.
+  //! Largest jump [rad] accepted between the end of the sequence and the start of a new move (round-off
+  //! of planned / inverse-kinematics end points; a real jump would be a step setpoint).
+  static constexpr double kContinuityTolerance = 1e-6;
+
+  //! Appends a move. Throws ConfigError if it is empty, has a non-positive or non-finite duration, or
+  //! does not start where the sequence ends (|Δq| > kContinuityTolerance on a joint).
   TrajectorySequence& add_move(AnyTrajectory move) {
-    if (move.empty() || !(move.duration() > 0.0))
+    if (move.empty() || !(move.duration() > 0.0) || !std::isfinite(move.duration()))
       throw ConfigError("TrajectorySequence.add_move: duration = " + std::to_string(move.duration()) +
-                        " is invalid: must be > 0 s");
+                        " is invalid: must be > 0 s and finite");
+    if (!segments_.empty()) {
+      const JointVec<> end = hold_position_.back();
+      const JointVec<> start = move.sample(0.0).q;
+      for (int i = 0; i < kNumJoints; ++i)
+        if (!(std::abs(start(i) - end(i)) <= kContinuityTolerance)) {
+          std::ostringstream m;
+          m.precision(12);
+          m << "TrajectorySequence.add_move: segment " << segments_.size() << " start q[" << i << "] = " << start(i)
+            << " rad is invalid: must equal the end of the sequence, " << end(i) << " rad (within "
+            << kContinuityTolerance << " rad: moves must be continuous)";
+          throw ConfigError(m.str());
+        }
+    }
     const double d = move.duration();
     push(Segment{std::move(move), d});
     return *this;
@@ -110,6 +131,12 @@ class TrajectorySequence {
   double duration() const noexcept { return starts_.empty() ? 0.0 : starts_.back() + segments_.back().duration; }
   TrajectorySample sample(double t) const noexcept {
     if (segments_.empty()) return {};
+    if (std::isnan(t)) {  // NaN in, NaN out (a rest would otherwise return its hold position)
+      TrajectorySample nan;
+      nan.q.setConstant(std::numeric_limits<double>::quiet_NaN());
+      nan.v = nan.a = nan.q;
+      return nan;
+    }
     // Segment containing t (the last one whose start is <= t).
     const auto it = std::upper_bound(starts_.begin(), starts_.end(), t);
     std::size_t k = it == starts_.begin() ? 0 : static_cast<std::size_t>(it - starts_.begin()) - 1;

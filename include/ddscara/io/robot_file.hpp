@@ -13,6 +13,7 @@
 //!   [elbow_body] mass, inertia        [payload] mass, inertia
 //! Fields not given keep the preset's value. Unknown keys are errors (they are usually typos).
 
+#include <ddscara/core/plausibility.hpp>
 #include <ddscara/core/robot_params.hpp>
 #include <ddscara/core/types.hpp>
 
@@ -27,11 +28,23 @@ class RobotFileError : public ConfigError {
   using ConfigError::ConfigError;
 };
 
-//! Parses TOML text; `source` names it in messages. Throws RobotFileError.
-RobotParams parse_robot_toml(const std::string& text, const std::string& source = "<string>");
+//! How robot files are checked beyond RobotParams::validate().
+struct RobotFileOptions {
+  //! false (default): the file must also pass check_plausible(bounds) (core/plausibility.hpp), which
+  //! catches unit slips (lengths in mm, angles in degrees, masses in g ...) and names the likely unit.
+  bool allow_implausible{false};
+  PlausibilityBounds bounds{};
+};
 
-//! Reads and validates a robot file. Throws RobotFileError.
-RobotParams load_robot(const std::string& path);
+//! Parses TOML text; `source` names it in messages. Throws RobotFileError.
+RobotParams parse_robot_toml(const std::string& text, const std::string& source = "<string>",
+                             const RobotFileOptions& options = {});
+
+//! Reads and validates a robot file. Throws RobotFileError: "file not found", "is a directory",
+//! "is not a regular file" (a device such as /dev/null, a FIFO) or "is empty" (an empty file is a
+//! mistake, not the default robot: write `preset = "paper_ddscara"` for that), or what
+//! parse_robot_toml() reports.
+RobotParams load_robot(const std::string& path, const RobotFileOptions& options = {});
 
 //! Serializes every field of `params` (validated first) as TOML text with units in comments.
 std::string robot_to_toml(const RobotParams& params);

@@ -11,6 +11,7 @@
 //! gates off at once (the open-circuit windings are modelled, not a zero voltage). SimLog::voltage
 //! logs the command of each tick, not the voltage applied during it.
 
+#include <ddscara/core/cancel.hpp>
 #include <ddscara/core/scara_model.hpp>
 #include <ddscara/core/servo.hpp>
 #include <ddscara/core/trajectory.hpp>
@@ -42,6 +43,13 @@ struct FaultInjection {
   JointVec<> external_torque{JointVec<>::Zero()};  ///< Applied on the links from that time [N·m].
 };
 
+//! Cap on the ticks of one run, (T_traj + settle_time) · current_loop_rate: 1e8 ticks = 5000 s at
+//! 20 kHz (hours of wall time). Checked before anything is allocated.
+constexpr long kMaxSimTicks = 100'000'000;
+//! Cap on the logged samples of one run, ticks / log_every + 1: 5e6 samples ≈ 1 GB of SimLog
+//! (about 200 bytes each). Raise SimOptions::log_every to log a longer run.
+constexpr long kMaxLogSamples = 5'000'000;
+
 //! Options of simulate().
 struct SimOptions {
   double settle_time{0.2};       ///< Simulated after the trajectory ends [s].
@@ -49,6 +57,8 @@ struct SimOptions {
   double bus_voltage{310.0};     ///< DC bus [V].
   int log_every{1};              ///< Keep every n-th tick in the log (metrics use every tick).
   FaultInjection faults{};
+  //! Polled every kCancelPollTicks ticks; true stops the run with ddscara::Cancelled (no log is returned).
+  CancelHook cancel{};
 };
 
 //! Metrics of a run (per axis unless stated). Errors are q_ref - q_motor, with q_motor the true
@@ -96,7 +106,10 @@ struct SimLog {
 
 //! Runs `servo_config` on `robot` (the controller's model) against the plant built from the same
 //! robot and `plant` (payload mismatch, compliance ...) along `trajectory`, for T_traj + settle_time.
-//! Throws ConfigError for invalid configurations (servo, plant, options) or an empty trajectory.
+//! Throws ConfigError for invalid configurations (servo, plant, options), an empty trajectory, or a
+//! run longer than kMaxSimTicks / a log longer than kMaxLogSamples (checked before allocating);
+//! throws Cancelled when options.cancel asks to stop. Reentrant: no shared state, runs in parallel
+//! in several threads (each call owns its servo, plant and CVODE memory).
 SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const ServoConfig& servo_config,
                 const PlantConfig& plant, const SimOptions& options = {});
 

@@ -21,6 +21,7 @@
 //! with all loops closed (feedback only). Plant: u -> D θa (current loops closed), whose peaks are
 //! the resonances.
 
+#include <ddscara/core/cancel.hpp>
 #include <ddscara/core/scara_model.hpp>
 #include <ddscara/core/servo.hpp>
 #include <ddscara/sim/plant.hpp>
@@ -57,16 +58,25 @@ struct FrequencyResponse {
   int axis{0};
 };
 
+//! Cap on the frequency points of one response (points, or the size of frequencies): 1e6 points,
+//! about 100 MB of FrequencyResponse. Checked before anything is allocated.
+constexpr int kMaxFrequencyPoints = 1'000'000;
+
 //! Options of frequency_response().
 struct FrequencyResponseOptions {
-  double f_min{1.0};           ///< [Hz]
-  double f_max{0.0};           ///< [Hz]; 0 = 0.45 f_cur.
-  int points{1200};            ///< Log-spaced points.
-  std::vector<double> frequencies{};  ///< If not empty: use these [Hz] instead.
-  double min_prominence_db{3.0};      ///< Peak detection threshold.
+  double f_min{1.0};           ///< > 0 [Hz]
+  double f_max{0.0};           ///< > f_min [Hz]; 0 = 0.45 f_cur.
+  int points{1200};            ///< Log-spaced points, in [2, kMaxFrequencyPoints].
+  //! If not empty: use these [Hz] instead: finite, > 0, strictly increasing, 2 to kMaxFrequencyPoints
+  //! of them (the margins interpolate between neighbours).
+  std::vector<double> frequencies{};
+  double min_prominence_db{3.0};      ///< Peak detection threshold, >= 0 [dB].
+  //! Polled every kCancelPollPoints points; true stops with ddscara::Cancelled.
+  CancelHook cancel{};
 };
 
-//! Bode data of `axis` at posture θ2 [rad]. Throws ConfigError for invalid arguments.
+//! Bode data of `axis` at posture θ2 [rad]. Throws ConfigError for invalid arguments (naming the
+//! option, its value and the limit), Cancelled when options.cancel asks to stop.
 FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
                                      double theta2, int axis, const FrequencyResponseOptions& options = {});
 
@@ -80,8 +90,9 @@ struct StabilityResult {
   bool stable{false};
   double dominant_frequency{0.0};  ///< Frequency of the eigenvalue with the largest modulus [Hz].
 };
+//! `cancel` is polled while the transition matrix is built (throws Cancelled when it returns true).
 StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
-                                      double theta2);
+                                      double theta2, const CancelHook& cancel = {});
 
 //! Options of tune_filters().
 struct TuneFiltersOptions {
@@ -116,6 +127,9 @@ struct TuneFiltersOptions {
   //! 3 ζ_r (at least min_width).
   bool compensate_antiresonance{false};
   double antiresonance_damping{0.5};  ///< ξp of the compensating Bi-Quad [-].
+  //! Polled between frequency points and candidate evaluations; true stops with ddscara::Cancelled
+  //! (no partial result).
+  CancelHook cancel{};
 };
 
 //! Result of tune_filters(): the servo configuration with the new schedules and what was found.
@@ -139,7 +153,7 @@ struct TunedFilters {
 //! current loop only: unfiltered, its velocity loop may be unstable) at every posture of the grid, slot assignment by frequency rank so each schedule
 //! follows one mode — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
 //! The shapes are chosen by the model (optimize_shape, default) or by the peak-width heuristics.
-//! Throws ConfigError for invalid options.
+//! Throws ConfigError for invalid options, Cancelled when options.cancel asks to stop.
 TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, const PlantConfig& plant,
                           const TuneFiltersOptions& options = {});
 
