@@ -549,6 +549,16 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
                       std::to_string(opt.min_width) + ": the search would have no filter to try");
   if (opt.optimize_shape && (opt.candidate_pole_ratio.empty() || opt.candidate_zero_damping.empty()))
     throw ConfigError("tune_filters: candidate_pole_ratio and candidate_zero_damping must not be empty");
+  {
+    // Sizes in floating point: the product of three user-sized lists can overflow an int.
+    const double shapes = 1.0 + static_cast<double>(opt.candidate_pole_damping.size()) *
+                                    (1.0 + static_cast<double>(opt.candidate_pole_ratio.size()) *
+                                               static_cast<double>(opt.candidate_zero_damping.size()));
+    if (opt.optimize_shape && shapes > kMaxTunerCandidates)
+      throw ConfigError("tune_filters: candidate shapes = " + std::to_string(static_cast<long long>(shapes)) +
+                        " (1 + |candidate_pole_damping| (1 + |candidate_pole_ratio| |candidate_zero_damping|)) is "
+                        "invalid: must be <= kMaxTunerCandidates = " + std::to_string(kMaxTunerCandidates));
+  }
   TunedFilters out;
   out.servo = base;
   std::vector<double> grid = opt.theta2_grid;

@@ -59,6 +59,12 @@ def test_ctrl_c_interrupts_a_long_frequency_response(robot: "dd.Robot") -> None:
     _expect_prompt_interrupt(lambda: dd.frequency_response(robot, servo, plant, 1.0, points=1_000_000))
 
 
+def test_ctrl_c_interrupts_tune_filters(robot: "dd.Robot") -> None:
+    servo = dd.ServoConfig.paper_default(robot)
+    plant = dd.PlantConfig.paper_default(robot)
+    _expect_prompt_interrupt(lambda: dd.tune_filters(robot, servo, plant))
+
+
 def test_simulate_in_four_threads_matches_serial(robot: "dd.Robot") -> None:
     moves = [dd.scurve([0.1 * k, 0.6], [0.1 * k + 0.08, 0.7 - 0.02 * k], 0.04) for k in range(8)]
     serial = [dd.simulate(robot, m, settle_time=0.02) for m in moves]

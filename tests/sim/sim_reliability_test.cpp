@@ -135,6 +135,18 @@ TEST(FrequencyOptions, GridsAreCheckedAndNamed) {
   EXPECT_NE(err(o).find("f_max = 0.5 is invalid: must be > f_min = 1 Hz"), std::string::npos) << err(o);
 }
 
+TEST(FrequencyOptions, TunerCandidateCountIsCapped) {
+  const ScaraModel m = paper();
+  ddscara::sim::TuneFiltersOptions o;
+  o.candidate_pole_ratio = std::vector<double>(100, 0.5);
+  o.candidate_zero_damping = std::vector<double>(100, 0.1);  // 1 + 3 (1 + 100 * 100) = 30004 shapes
+  const std::string why = config_error([&] {
+    ddscara::sim::tune_filters(m, ServoConfig::paper_default(m), PlantConfig::paper_default(m), o);
+  });
+  EXPECT_NE(why.find("candidate shapes = 30004"), std::string::npos) << why;
+  EXPECT_NE(why.find("kMaxTunerCandidates = 1000"), std::string::npos) << why;
+}
+
 TEST(SimThreads, FourThreadsGiveTheSerialResult) {
   // simulate() is reentrant (each call owns its servo, plant and CVODE memory): 4 threads x 3 runs
   // of different moves must reproduce the serial logs bit for bit.

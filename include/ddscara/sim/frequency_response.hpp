@@ -94,6 +94,10 @@ struct StabilityResult {
 StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
                                       double theta2, const CancelHook& cancel = {});
 
+//! Cap on the candidate shapes of the tuner's search, 1 + |pole_damping| (1 + |pole_ratio| |zero_damping|):
+//! each is scored over the whole grid at every step.
+constexpr int kMaxTunerCandidates = 1000;
+
 //! Options of tune_filters().
 struct TuneFiltersOptions {
   std::vector<double> theta2_grid{};  ///< Postures [rad]; empty = 9 points over the elbow range.
