@@ -303,10 +303,17 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
       .def_property_readonly("open_loop_phase_deg", [](const FrequencyResponse& r) { return phase_deg(r.open_loop); })
       .def_property_readonly("closed_loop_db", [](const FrequencyResponse& r) { return db(r.closed_loop); })
       .def_property_readonly("closed_loop_phase_deg", [](const FrequencyResponse& r) { return phase_deg(r.closed_loop); })
-      .def_readonly("crossover_hz", &FrequencyResponse::crossover_frequency)
+      .def_readonly("crossover_hz", &FrequencyResponse::crossover_frequency,
+                    "the 0 dB crossing where the phase margin is smallest [Hz] (NaN if none)")
+      .def_property_readonly("crossings_hz", [](const FrequencyResponse& r) { return vec(r.crossings); },
+                             "every 0 dB crossing of |L| [Hz]")
+      .def_property_readonly("crossing_phase_margins_deg",
+                             [](const FrequencyResponse& r) { return vec(r.crossing_phase_margins_deg); },
+                             "phase margin at each of crossings_hz [deg]")
       .def_readonly("phase_margin_deg", &FrequencyResponse::phase_margin_deg)
-      .def_readonly("gain_margin_db", &FrequencyResponse::gain_margin_db)
-      .def_readonly("peak_sensitivity_db", &FrequencyResponse::peak_sensitivity_db)
+      .def_readonly("gain_margin_db", &FrequencyResponse::gain_margin_db,
+                    "[dB]; negative for an unstable loop (the gain reduction to the nearest -180 deg crossing)")
+      .def_readonly("peak_sensitivity_db", &FrequencyResponse::peak_sensitivity_db, "[dB]; NaN for an unstable loop")
       .def_readonly("mode_frequencies", &FrequencyResponse::mode_frequencies, "[Hz]")
       .def_readonly("theta2", &FrequencyResponse::theta2)
       .def_readonly("axis", &FrequencyResponse::axis)

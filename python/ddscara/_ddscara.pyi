@@ -2390,8 +2390,20 @@ class FrequencyResponse:
     def closed_loop_phase_deg(self) -> numpy.typing.NDArray[numpy.float64]:
         ...
     @property
+    def crossing_phase_margins_deg(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        phase margin at each of crossings_hz [deg]
+        """
+    @property
+    def crossings_hz(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        every 0 dB crossing of |L| [Hz]
+        """
+    @property
     def crossover_hz(self) -> float:
-        ...
+        """
+        the 0 dB crossing where the phase margin is smallest [Hz] (NaN if none)
+        """
     @property
     def f(self) -> numpy.typing.NDArray[numpy.float64]:
         """
@@ -2409,7 +2421,9 @@ class FrequencyResponse:
         """
     @property
     def gain_margin_db(self) -> float:
-        ...
+        """
+        [dB]; negative for an unstable loop (the gain reduction to the nearest -180 deg crossing)
+        """
     @property
     def mode_frequencies(self) -> list[float]:
         """
@@ -2428,7 +2442,9 @@ class FrequencyResponse:
         ...
     @property
     def peak_sensitivity_db(self) -> float:
-        ...
+        """
+        [dB]; NaN for an unstable loop
+        """
     @property
     def peaks(self) -> list:
         """

@@ -233,23 +233,29 @@ def simulate(args: argparse.Namespace) -> int:
                "max_error_deg": log.max_error_deg, "copper_loss_J": log.copper_loss,
                "copper_loss_total_J": float(np.sum(log.copper_loss)), "peak_current_A": log.peak_current,
                "rms_current_A": log.rms_current, "faults": faults, "duration_s": float(log.t[-1]),
-               "trajectory_duration_s": float(traj.duration)}
+               "trajectory_duration_s": float(traj.duration),
+               "settle_s": float(log.t[-1]) - float(traj.duration), "logged_samples": len(log.t)}
     write_json(out / "metrics.json", metrics)
     grid = []
     for k in (0, 1):
         grid.append([
-            (f"axis {k}: position", f"θ{k + 1} [deg]",
+            (f"axis {k}: position", "joint angle [deg]",
              [pl.Series(log.t, np.degrees(log.q_ref[:, k]), "reference", "ref", "--"),
               pl.Series(log.t, np.degrees(log.q[:, k]), "measured", "scurve")]),
             (f"axis {k}: following error", "q_ref − q [deg]", [pl.Series(log.t, np.degrees(log.error[:, k]), "", "dcm")]),
-            (f"axis {k}: current", f"i{k + 1} [A]",
+            (f"axis {k}: current", "current [A]",
              [pl.Series(log.t, log.current[:, k], "q-axis current", "scurve", width=1.0)]
              + ([pl.Series(log.t, log.current_ff[:, k], "DFF part", "dcm", "--", 1.0)] if log.current_ff is not None else [])),
         ])
     notes = [["", f"MAE {log.mae_deg[k]:.3g}°, max {log.max_error_deg[k]:.3g}°", ""] for k in (0, 1)]
     pl.panels(out / "simulate.png", f"Closed-loop simulation: {what}", grid, width=15.0, notes=notes)
     if not args.quiet:
-        out_print(f"{what}: {len(log.t)} samples over {log.t[-1]:.3f} s")
+        n_in = f"{len(cols['t_s'])} samples, " if cols is not None else ""
+        settle = float(log.t[-1]) - float(traj.duration)
+        step = float(log.t[1] - log.t[0]) if len(log.t) > 1 else float("nan")
+        out_print(f"{what}: input {n_in}{float(traj.duration):.3f} s; simulated {float(traj.duration):.3f} s + "
+                  f"{settle:.3f} s settle (the reference holds the end point at rest, the DFF current falls to "
+                  f"its value there); logged {len(log.t)} samples, every {step * 1e3:.3g} ms, over {log.t[-1]:.3f} s")
         out_print(f"MAE: axis 0 {log.mae_deg[0]:.4g}°, axis 1 {log.mae_deg[1]:.4g}°; max error "
                   f"{log.max_error_deg[0]:.4g}°, {log.max_error_deg[1]:.4g}°")
         out_print(f"copper loss: {log.copper_loss[0]:.5g} J + {log.copper_loss[1]:.5g} J = "
@@ -295,7 +301,7 @@ def bode(args: argparse.Namespace) -> int:
                                  "phase_filters_deg"],
               [off.f, off.mag_db, off.phase_deg, np.interp(off.f, on.f, on.mag_db), np.interp(off.f, on.f, on.phase_deg)])
     def entry(b: Any, servo: Any) -> dict[str, Any]:
-        e = {"crossover_Hz": b.crossover_hz, "phase_margin_deg": b.phase_margin_deg, "gain_margin_dB": b.gain_margin_db}
+        e = st.margins_entry(b)
         if hasattr(dd, "closed_loop_stability") and servo.outer_loop_divider == 1:
             sr = dd.closed_loop_stability(robot, servo, plant, th2)  # exact, both axes closed
             e.update(stable=bool(sr.stable), spectral_radius=float(sr.spectral_radius),
@@ -308,14 +314,14 @@ def bode(args: argparse.Namespace) -> int:
     pl.bode(out / "bode.png", f"Open loop of axis {args.axis} at θ2 = {args.theta2:g}°",
             [("without filters", off.f, off.mag_db, off.phase_deg, "off"),
              ("with filters", on.f, on.mag_db, on.phase_deg, "on")],
-            margins={"without filters": (off.crossover_hz, off.phase_margin_deg),
-                     "with filters": (on.crossover_hz, on.phase_margin_deg)})
+            margins={"without filters": st.margin_mark(off), "with filters": st.margin_mark(on)})
     for name, b, key in (("without filters", off, "without_filters"), ("with filters", on, "with_filters")):
         e = m[key]
         stab = (f"; sampled-data loop {'stable' if e['stable'] else 'UNSTABLE'} (spectral radius "
                 f"{e['spectral_radius']:.5f}, {e['dominant_Hz']:.0f} Hz)") if "stable" in e else ""
-        out_print(f"{name}: crossover {b.crossover_hz:.4g} Hz, phase margin {b.phase_margin_deg:.3g}°, "
-                  f"gain margin {b.gain_margin_db:.3g} dB{stab}")
+        xs = ", ".join(f"{fx:.4g} Hz ({px:.3g}°)" for fx, px in zip(e["crossings_Hz"], e["crossing_phase_margins_deg"]))
+        out_print(f"{name}: phase margin {b.phase_margin_deg:.3g}° at the crossover {b.crossover_hz:.4g} Hz "
+                  f"(0 dB crossings: {xs or 'none'}), gain margin {b.gain_margin_db:.3g} dB{stab}")
     out_print("resonance peaks (no filters): " + (", ".join(f"{fp:.4g} Hz ({mp:+.1f} dB)" for fp, mp in peaks) or "none"))
     out_print(f"wrote {out / 'bode.csv'}, {out / 'margins.json'}, {out / 'bode.png'}")
     return EXIT_OK

@@ -13,7 +13,7 @@ to the same configuration); the example files under ``data/`` were produced this
 from __future__ import annotations
 
 import math
-import sys
+import re
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
@@ -21,10 +21,7 @@ import numpy as np
 
 from .io import PathLike, atomic_write_text
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[no-redef]
+import tomllib  # Python >= 3.11 (pyproject's requires-python)
 
 
 class ConfigFileError(ValueError):
@@ -256,14 +253,42 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+#: Comments of the written files where the binding's docstring speaks of the Python objects
+#: (live references, tuples, assigning copies back) instead of the file's tables.
+FILE_COMMENTS: dict[str, str] = {
+    "axes": "one table per axis, in order: axis 0 (shoulder), axis 1 (elbow)",
+    "joints": "one table per joint, in order: axis 0 (shoulder), axis 1 (elbow)",
+    "filters": "the axis's filter bank: the slots below run in series (eq. 24)",
+    "slots": "one table per filter slot, in the order they run; enabled = false skips a slot",
+    "schedule": "posture schedule of the filter parameters over θ2",
+    "current_input": "\"QAxis\" (the q-axis current) or \"PhaseCurrents\" (two phase currents, Park transform)",
+}
+
+#: Phrases of binding docstrings that describe the Python API, never a file.
+_API_PHRASES = re.compile(r"live reference|assign (?:the|a new)|a copy|tuple of|\(self|returns? ", re.I)
+
+
+def file_comment(name: str, doc: str) -> str:
+    """The comment written beside field ``name`` in a TOML file: the binding's one-line docstring,
+    unless it describes the Python API (then :data:`FILE_COMMENTS`, or none)."""
+    if name in FILE_COMMENTS:
+        return FILE_COMMENTS[name]
+    if _API_PHRASES.search(doc):
+        return ""
+    # Python spellings to the file's: booleans as TOML writes them, numpy shapes as words.
+    doc = re.sub(r"\bFalse\b", "false", re.sub(r"\bTrue\b", "true", doc))
+    return re.sub(r",?\s*\(2,\)", ", one value per axis", doc)
+
+
 def field_docs(obj: Any) -> dict[str, Any]:
-    """Docstrings of the fields of a bound configuration (nested like :func:`to_dict`)."""
+    """Comments for the fields of a bound configuration in a written file (nested like
+    :func:`to_dict`): the bindings' docstrings as :func:`file_comment` filters them."""
     out: dict[str, Any] = {}
     for n in public_fields(obj):
         v = getattr(obj, n)
         desc = getattr(type(obj), n, None)
         doc = (getattr(desc, "__doc__", None) or "").strip().splitlines()
-        doc_s = doc[0] if doc and not doc[0].startswith(("(self", n + "(")) else ""
+        doc_s = file_comment(n, doc[0] if doc and not doc[0].startswith(("(self", n + "(")) else "")
         if _is_schedule(v):
             out[n] = {"__doc__": doc_s or "posture schedule of the filter parameters over θ2",
                       "mode": "\"Constant\" (first knot's parameters everywhere) or \"Pchip\" (monotone cubic in θ2)",

@@ -160,7 +160,7 @@ def bar_panels(
     """Side-by-side grouped bar charts, one per panel = (title, groups, bars, seed).
 
     ``bars[name][k]`` is bar ``name`` of group ``k``; ``seed[name][k]`` (None to skip) is drawn as
-    a white diamond on that bar. A panel whose values span more than a factor 100 uses a log scale.
+    a black dash across that bar with a white diamond at its right edge. A panel whose values span more than a factor 100 uses a log scale.
     """
     n_panels = len(panels_)
     widths = [max(3.2, 0.9 * len(g) * max(len(b), 1) + 1.2) for _, g, b, _ in panels_]
@@ -187,12 +187,17 @@ def bar_panels(
                     for r, v in zip(rects, vals):
                         if np.isfinite(v):
                             ax.annotate(f"{v:.3g}", (r.get_x() + r.get_width() / 2, r.get_height()), ha="center",
-                                        va="bottom", fontsize=7.5, xytext=(0, 1), textcoords="offset points")
+                                        va="bottom", fontsize=7.5, xytext=(0, 1), textcoords="offset points",
+                                        zorder=6, bbox={"boxstyle": "square,pad=0.05", "fc": "white", "ec": "none",
+                                                        "alpha": 0.75})
                 if seed and name in seed:
                     for p, sv in zip(pos, seed[name]):
                         if sv is not None and np.isfinite(sv):
-                            ax.plot([p], [sv], "D", color="black", markersize=6, markerfacecolor="white",
-                                    markeredgewidth=1.5, label=None if seed_drawn else "seed (paper)")
+                            # A dash across the bar at the seed's value, the diamond at the bar's right
+                            # edge: clear of the value label centred on the bar's top.
+                            ax.plot([p - 0.46 * w, p + 0.46 * w], [sv, sv], "-", color="black", linewidth=1.2, zorder=4)
+                            ax.plot([p + 0.46 * w], [sv], "D", color="black", markersize=5.5, markerfacecolor="white",
+                                    markeredgewidth=1.4, zorder=5, label=None if seed_drawn else "seed (paper)")
                             seed_drawn = True
             ax.set_xticks(x)
             ax.set_xticklabels(groups)
@@ -236,9 +241,10 @@ def paths_xy(
         ax = axes[0][0]
         if reach is not None:
             th = np.linspace(0, 2 * np.pi, 361)
-            for r in reach:
-                if r > 0:
-                    ax.plot(1e3 * r * np.cos(th), 1e3 * r * np.sin(th), ":", color="#999", linewidth=1)
+            radii = [r for r in reach if r > 0]
+            for k, r in enumerate(radii):
+                lab = ("workspace limit, r = " + " / ".join(f"{1e3 * x:.0f}" for x in radii) + " mm") if k == 0 else None
+                ax.plot(1e3 * r * np.cos(th), 1e3 * r * np.sin(th), ":", color="#999", linewidth=1.2, label=lab)
         for s in series:
             ax.plot(1e3 * s.x, 1e3 * s.y, s.style, color=s.color, label=s.label, linewidth=s.width)
         if points:
@@ -277,13 +283,15 @@ def bode(
     curves: Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike, npt.ArrayLike, str]],
     *,
     seed_freqs: Sequence[float] = (),
-    margins: Optional[Mapping[str, tuple[float, float]]] = None,
+    margins: Optional[Mapping[str, tuple[float, float, float]]] = None,
     mag_lines: Sequence[tuple[float, str]] = (),
 ) -> Path:
     """Bode plot: ``curves`` = (label, f [Hz], magnitude [dB], phase [deg], colour key).
 
     ``seed_freqs`` [Hz] are drawn as dashed vertical lines (the seed's resonances);
-    ``margins[label] = (crossover [Hz], phase margin [deg])`` marks each curve's phase margin;
+    ``margins[label] = (crossover [Hz], phase margin [deg], phase there [deg])`` marks each curve's
+    phase margin as a bar at that crossover (the one where the margin is smallest), from the curve to
+    -180° (to +180° where the loop leads);
     ``mag_lines`` = (level [dB], label) horizontal reference lines.
     """
     with plt.rc_context(_STYLE):
@@ -294,12 +302,21 @@ def bode(
             am.semilogx(f, mag, color=c, label=label)
             ap.semilogx(f, ph, color=c, label=label)
             if margins and label in margins:
-                fc, pm = margins[label]
-                if np.isfinite(fc) and np.isfinite(pm):
+                fc, pm, phc = margins[label]
+                if np.isfinite(fc) and np.isfinite(pm) and np.isfinite(phc):
+                    # The bar spans from the curve at the crossing to the -1 point's phase: -180°
+                    # where the loop lags (∠L <= 0), +180° where it leads.
+                    ref = -180.0 if phc <= 0.0 else 180.0
                     am.plot([fc], [0.0], "o", color=c, markersize=5)
-                    ap.plot([fc, fc], [-180.0, -180.0 + pm], "-", color=c, linewidth=3, alpha=0.6)
-                    ap.annotate(f"PM {pm:.1f}°", (fc, -180.0 + pm), xytext=(6, 4), textcoords="offset points",
-                                color=c, fontsize=8.5, fontweight="bold")
+                    ap.plot([fc, fc], [ref, phc], "-", color=c, linewidth=3, alpha=0.6, solid_capstyle="butt")
+                    ap.plot([fc], [phc], "o", color=c, markersize=4)
+                    # Beside the bar's middle; a negative margin's below the bar's end, so that the
+                    # labels of neighbouring short bars do not stack on one another.
+                    at, va = ((fc, 0.5 * (ref + phc)), "center") if pm >= 0 else ((fc, phc), "top")
+                    ap.annotate(f"PM {pm:.1f}° at {fc:.0f} Hz".replace("-", "−"), at, xytext=(7, -2 if pm < 0 else 0),
+                                textcoords="offset points", ha="left", va=va, color=c, fontsize=8.5,
+                                fontweight="bold", bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none",
+                                                         "alpha": 0.8})
         for k, fs in enumerate(seed_freqs):
             for a in (am, ap):
                 a.axvline(fs, color="black", linestyle="--", linewidth=0.9, alpha=0.6,

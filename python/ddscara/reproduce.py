@@ -281,9 +281,9 @@ def section_coupling(ctx: Context, rep: Report) -> None:
         [[
             ("motion of axis 1 (S-curve, α = β = 0.2)", "θ2 [deg]  /  θ̇2 [deg/s ÷ 10]",
              [pl.Series(t, q[:, 1] / DEG, "θ2 [deg]", "ref"), pl.Series(t, v[:, 1] / DEG / 10, "θ̇2 / 10", "ref", "--")]),
-            ("Fig. 3: with reducers", "axis-0 motor torque τ1 [N·m]",
+            ("Fig. 3: with reducers", "axis-0 motor torque [N·m]",
              [pl.Series(t, tau[20.0], "N = 20", "#6a9a2f"), pl.Series(t, tau[100.0], "N = 100", "#8e44ad")]),
-            ("Fig. 4: direct drive", "axis-0 motor torque τ1 [N·m]", [pl.Series(t, tau[1.0], "N = 1 (DDSCARA)", "dcm")]),
+            ("Fig. 4: direct drive", "axis-0 motor torque [N·m]", [pl.Series(t, tau[1.0], "N = 1 (DDSCARA)", "dcm")]),
         ]],
         width=14.0, height_per_row=3.6,
     )
@@ -295,10 +295,10 @@ def section_coupling(ctx: Context, rep: Report) -> None:
     rep.add(Paragraph(
         f"Axis 1 moves 0 → 90° in {tm * 1e3:.0f} ms on the seed's S-curve (α = β = 0.2) while axis 0 is held at 0°. "
         "With θ̇1 = θ̈1 = 0, eq. (21) leaves only the coupling term: the axis-0 motor must supply "
-        "τ1 = τd1 / N1 with τd1 = M12 θ̈2 + C221 θ̇2² (eq. 19). The curves are computed from `motor_torque` "
+        "(in the seed's 1-based subscripts) τ1 = τd1 / N1 with τd1 = M12 θ̈2 + C221 θ̇2² (eq. 19). The curves are computed from `motor_torque` "
         f"(eqs. 21–22) for the robot's links with both ratios set to N; they match τd1/N from `coupling_torque` "
         + ("exactly." if check == 0.0 else f"within {check:.1e} N·m.")))
-    rep.add(Table(["N", "peak |τ1| [N·m]", "RMS τ1 [N·m]", "peak relative to N = 1"],
+    rep.add(Table(["N", "peak |τ| axis 0 [N·m]", "RMS τ axis 0 [N·m]", "peak relative to N = 1"],
                   [[f"{int(N)}", fmt(peak[N]), fmt(rms[N]), fmt(peak[N] / peak[1.0])] for N in ratios],
                   "Axis-0 torque needed to reject the coupling of axis 1"))
     rep.add(Figure("fig03_04_coupling.png",
@@ -308,7 +308,7 @@ def section_coupling(ctx: Context, rep: Report) -> None:
     rep.add(compare_direction(
         "the disturbance of axis 1 on axis 0 shrinks as the reduction ratio grows and is large and irregular "
         "for the DDSCARA (the figures give no numbers).", dec,
-        f"peak |τ1| = {peak[1.0]:.3g} N·m at N = 1, {peak[20.0]:.3g} N·m at N = 20 and {peak[100.0]:.3g} N·m "
+        f"peak |τ| of axis 0 = {peak[1.0]:.3g} N·m at N = 1, {peak[20.0]:.3g} N·m at N = 20 and {peak[100.0]:.3g} N·m "
         f"at N = 100 (factor {peak[1.0] / peak[100.0]:.0f} between N = 1 and 100; in this rigid model the "
         "reflected disturbance scales exactly as 1/N, so the shape is the same for every N)"))
 
@@ -347,7 +347,7 @@ def section_table2_scurve(ctx: Context, rep: Report) -> None:
     rep.add(Paragraph(
         f"Task of Section IV: A = ({SEED['table2_A'][0]}, {SEED['table2_A'][1]}) m → B = ({SEED['table2_B'][0]}, "
         f"{SEED['table2_B'][1]}) m in {tm * 1e3:.0f} ms, elbow branch θ2 > 0, joint-space S-curve with "
-        f"α = β = 0.2 (Table 5). Loss ∫ k(i1² R1 + i2² R2) dt, eq. (29), k = {ctx.robot.params.copper_loss_phase_factor:g}, "
+        f"α = β = 0.2 (Table 5). Loss ∫ k(i1² R1 + i2² R2) dt (the seed's subscripts 1, 2 = axes 0, 1), eq. (29), k = {ctx.robot.params.copper_loss_phase_factor:g}, "
         f"currents from the motor-side inverse dynamics. DDSCARA = {ctx.robot_label}; reducer = the same arm (links, "
         f"bodies, limits) with the motors and N = {ctx.settings.reducer_ratio:g} reducers of "
         f"`Robot.paper_reducer` (identical to `Robot.paper_reducer({ctx.settings.reducer_ratio:g})` for the paper's "
@@ -421,7 +421,7 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
     for label in ("DDSCARA", "Reducer"):
         row = []
         for ax in (0, 1):
-            row.append((f"{label}, axis {ax}", f"current i{ax + 1} [A]",
+            row.append((f"{label}, axis {ax}", "current [A]",
                         [pl.Series(curves[(m, label)][0], curves[(m, label)][1][:, ax], m,
                                    "scurve" if m == "S-curve" else "dcm") for m in ("S-curve", "DCM")]))
         grid.append(row)
@@ -429,12 +429,19 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
     # Fig. 10: paths
     series = []
     jseries = []
+    # Both arms run the same joint-space S-curve: one curve, said so, rather than one hidden under the other.
+    same_s = bool(np.allclose(curves[("S-curve", "DDSCARA")][3], curves[("S-curve", "Reducer")][3], atol=1e-9))
     for label, style in (("DDSCARA", "-"), ("Reducer", "--")):
         for m in ("S-curve", "DCM"):
             _, _, xy, q = curves[(m, label)]
             col = "scurve" if m == "S-curve" else "dcm"
-            series.append(pl.Series(xy[:, 0], xy[:, 1], f"{m}, {label}", col, style))
-            jseries.append(pl.Series(q[:, 0], q[:, 1], f"{m}, {label}", col, style))
+            name = f"{m}, {label}"
+            if m == "S-curve" and same_s:
+                if label == "Reducer":
+                    continue
+                name = "S-curve, DDSCARA and Reducer (the same path)"
+            series.append(pl.Series(xy[:, 0], xy[:, 1], name, col, style))
+            jseries.append(pl.Series(q[:, 0], q[:, 1], name, col, style))
     pl.paths_xy(ctx.path("fig10_paths.png"), "Fig. 10: paths of the A → B move", series,
                 points={"A": SEED["table2_A"], "B": SEED["table2_B"]}, reach=reach_annulus(ctx.robot),
                 joint_series=jseries)
@@ -454,7 +461,7 @@ def section_table2_dcm(ctx: Context, rep: Report) -> None:
                     for k in res) + "."))
     rep.add(Table(["method", "structure", "axis 0 [J]", "axis 1 [J]", "total [J]", "seed total [J]",
                    "saving vs S-curve", "seed saving"], rows, "DCM copper loss, A → B in 400 ms"))
-    rep.add(Figure("table2_losses.png", "Table 2 reproduced: bars are computed, ◇ the seed's values."))
+    rep.add(Figure("table2_losses.png", "Table 2 reproduced: bars are computed, black dashes with ◇ the seed's values."))
     rep.add(Figure("fig09_currents.png", "Fig. 9 reproduced: currents of both axes, DDSCARA (top) and reducer (bottom)."))
     rep.add(Figure("fig10_paths.png", "Fig. 10 reproduced: tool-point paths (left) and joint-space paths (right)."))
     rep.add(DataLinks(["table2.csv", "fig09_10_currents_paths.csv"]))
@@ -533,7 +540,6 @@ def section_bode(ctx: Context, rep: Report) -> None:
     off, lp, on = bodes["without filters"], bodes["low-pass only"], bodes["scheduled filters"]
     shoulder = st.frequency_response(dd, ctx.robot, preset, plant, th2, 0, f)
     shoulder_off = st.frequency_response(dd, ctx.robot, servo_off, plant, th2, 0, f)
-    ms = {k: float(getattr(b.raw, "peak_sensitivity_db", float("nan"))) for k, b in bodes.items()}
     write_csv(ctx.path("fig13_bode.csv"),
               ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_low_pass_only_dB", "phase_low_pass_only_deg",
                "mag_filters_dB", "phase_filters_deg"],
@@ -551,6 +557,7 @@ def section_bode(ctx: Context, rep: Report) -> None:
                for a in (0, 1)]
         rad = [dd.closed_loop_stability(ctx.robot, sv, plant, float(t)).spectral_radius for t in sweep]
         over[name] = {"worst_phase_margin_deg": [float(np.min(p)) for p in pms],
+                      "worst_at_theta2_deg": [float(np.degrees(sweep[int(np.argmin(p))])) for p in pms],
                       "max_spectral_radius": float(np.max(rad)), "min_spectral_radius": float(np.min(rad)),
                       "stable_everywhere": bool(np.max(rad) < 1.0), "unstable_everywhere": bool(np.min(rad) >= 1.0)}
     ctx.status("rerunning tune_filters")
@@ -564,14 +571,15 @@ def section_bode(ctx: Context, rep: Report) -> None:
 
     def entry(b: st.Bode, k: str) -> dict[str, Any]:
         sr = stab[k]
-        return {"crossover_Hz": b.crossover_hz, "phase_margin_deg": b.phase_margin_deg, "gain_margin_dB": b.gain_margin_db,
-                "peak_sensitivity_dB": ms[k], "stable": bool(sr.stable), "spectral_radius": float(sr.spectral_radius),
-                "dominant_Hz": float(sr.dominant_frequency)}
+        return {**st.margins_entry(b), "stable": bool(sr.stable), "spectral_radius": float(sr.spectral_radius),
+                "dominant_Hz": float(sr.dominant_frequency),
+                # The sensitivity of an unstable loop means nothing: none given.
+                "peak_sensitivity_dB": b.margins.peak_sensitivity_db if sr.stable and b.margins else None}
 
     peaks = {"axis0": st.peaks_of(shoulder_off) or [], "axis1": st.peaks_of(off) or []}
     res = {"theta2_deg": SEED["bode_theta2_deg"], "axis": axis, "without_filters": entry(off, "without filters"),
            "low_pass_only": entry(lp, "low-pass only"), "with_filters": entry(on, "scheduled filters"),
-           "axis0_with_filters": {"crossover_Hz": shoulder.crossover_hz, "phase_margin_deg": shoulder.phase_margin_deg},
+           "axis0_with_filters": st.margins_entry(shoulder),
            "over_postures": {"theta2_deg": [float(x) for x in np.degrees(sweep)], **over},
            "tune_filters_rerun": {"worst_phase_margin_deg": [float(x) for x in tuned.worst_phase_margin_deg],
                                   "stable": bool(tuned.stable), "same_schedules_as_preset": same_as_preset},
@@ -583,7 +591,7 @@ def section_bode(ctx: Context, rep: Report) -> None:
              ("low-pass only", lp.f, lp.mag_db, lp.phase_deg, "#b8860b"),
              ("scheduled filters", on.f, on.mag_db, on.phase_deg, "on")],
             seed_freqs=SEED["bode_resonances_hz"],
-            margins={k: (b.crossover_hz, b.phase_margin_deg) for k, b in bodes.items()},
+            margins={k: st.margin_mark(b) for k, b in bodes.items()},
             mag_lines=[(-20.0, "−20 dB (seed: resonances after filtering)")])
     rep.add(Paragraph(
         "Open-loop frequency response of the elbow's velocity loop (velocity PI, filter bank, closed current loops, "
@@ -595,16 +603,24 @@ def section_bode(ctx: Context, rep: Report) -> None:
         "radius < 1). In the plant preset the elbow's motor side carries 1/40 of the axis inertia, as in a direct "
         "drive: above the 272 Hz resonance the loop gain is 40× the rigid one. "
         f"{len(off.f)} log-spaced points from {s.bode_fmin:g} to {s.bode_fmax:g} Hz; phase margin = the smallest "
-        "180° + ∠L over the 0 dB crossings, phase unwrapped from the lowest frequency (negative = unstable)."))
+        "180° + ∠L over the 0 dB crossings, phase unwrapped from the lowest frequency (negative = unstable), read "
+        "at the crossover where it occurs (every crossing is listed); gain margin at the −180° phase crossings, "
+        "negative for an unstable loop (the gain reduction that brings the nearest crossing with |L| > 1 onto −1); "
+        "no peak sensitivity for an unstable loop."))
     rows = []
     for k, b in bodes.items():
         e = res[{"without filters": "without_filters", "low-pass only": "low_pass_only",
                  "scheduled filters": "with_filters"}[k]]
-        rows.append([k, fmt(b.crossover_hz), fmt(b.phase_margin_deg), "∞" if math.isinf(b.gain_margin_db) else fmt(b.gain_margin_db),
+        xs = ", ".join(f"{fx:.0f} ({px:.1f}°)" for fx, px in zip(e["crossings_Hz"], e["crossing_phase_margins_deg"]))
+        gm = b.gain_margin_db
+        rows.append([k, xs or "none", f"{fmt(b.phase_margin_deg)} at {b.crossover_hz:.0f} Hz",
+                     ("∞" if gm > 0 else "−∞") if math.isinf(gm) else fmt(gm),
+                     fmt(e["peak_sensitivity_dB"]) if e["peak_sensitivity_dB"] is not None else "– (unstable)",
                      f"{e['spectral_radius']:.5f} ({'stable' if e['stable'] else 'unstable'}, {e['dominant_Hz']:.0f} Hz)",
                      fmt(SEED["bode_phase_margin_deg"]) if k == "scheduled filters" else "–"])
-    rep.add(Table(["loop", "crossover [Hz]", "phase margin [deg]", "gain margin [dB]", "spectral radius",
-                   "seed phase margin [deg]"], rows, "The elbow's loop at θ2 = 47°"))
+    rep.add(Table(["loop", "0 dB crossings [Hz] (phase margin)", "phase margin [deg]", "gain margin [dB]",
+                   "peak sensitivity [dB]", "spectral radius", "seed phase margin [deg]"], rows,
+                  "The elbow's loop at θ2 = 47°"))
     prow = []
     for name, o in over.items():
         pm = o["worst_phase_margin_deg"]
@@ -634,9 +650,16 @@ def section_bode(ctx: Context, rep: Report) -> None:
         "over the postures. The instability is the plant preset's by construction: its elbow motor side (1/40 of "
         "the axis inertia, a direct drive's ratio) and the inverter's one-tick delay are assumptions (docs/sim.md), "
         "chosen as a direct drive has them; what the section measures is that the filters cure it and by how much"))
-    rep.add(compare_value("Worst phase margin with the filters over the postures",
-                          min(over["scheduled filters"]["worst_phase_margin_deg"]), SEED["bode_phase_margin_deg"], "°",
-                          rel_tol=0.3))
+    # Like with like: the seed's margin is at θ2 = 47°; the worst over the postures has no seed figure.
+    rep.add(compare_value("Phase margin of the elbow with the filters at θ2 = 47° (the seed's posture)",
+                          e_on["phase_margin_deg"], SEED["bode_phase_margin_deg"], "°", rel_tol=0.3))
+    wpm = over["scheduled filters"]["worst_phase_margin_deg"]
+    wax = int(np.argmin(wpm))
+    rep.add(Paragraph(
+        f"Over the postures (the seed gives no such figure), the scheduled filters' worst phase margin is "
+        f"{wpm[wax]:.1f}°, on the {('shoulder', 'elbow')[wax]} (axis {wax}) at θ2 = "
+        f"{over['scheduled filters']['worst_at_theta2_deg'][wax]:.0f}°; the other axis's worst is "
+        f"{wpm[1 - wax]:.1f}° at θ2 = {over['scheduled filters']['worst_at_theta2_deg'][1 - wax]:.0f}°."))
     rep.add(compare_direction(
         "a second-order low-pass alone cuts bandwidth and phase margin and can make the system unstable (Section I).",
         bool(not e_lp["stable"]),
@@ -663,7 +686,8 @@ def section_bode(ctx: Context, rep: Report) -> None:
     rep.add(compare_direction(
         "after filtering, the resonances lie below −20 dB and everything above 300 Hz below −10 dB.",
         bool(np.isfinite(hf) and hf < -10.0),
-        f"the filtered elbow loop still crosses 0 dB at {e_on['crossover_Hz']:.0f} Hz on the motor-side plateau and "
+        f"the filtered elbow loop still crosses 0 dB at {max(e_on['crossings_Hz'], default=float('nan')):.0f} Hz "
+        "(its highest crossing) on the motor-side plateau and "
         f"peaks at {hf:.1f} dB above 300 Hz: the tuner keeps the bandwidth the margins allow instead of pushing "
         "every resonance below −20 dB"))
     seed_f = SEED["bode_resonances_hz"]
@@ -677,9 +701,22 @@ def section_bode(ctx: Context, rep: Report) -> None:
             rep.add(Note(f"Resonance near {fs:g} Hz: neither axis's unfiltered loop shows a peak within ±30 % of it.",
                          "differ"))
     tw = res["tune_filters_rerun"]["worst_phase_margin_deg"]
+    modes = sorted(float(x) for x in getattr(off.raw, "mode_frequencies", []))
+    mode_d = [min((100.0 * (m / fs - 1.0) for m in modes), key=abs) for fs in seed_f] if modes else []
+    worst_mode = max((abs(d) for d in mode_d), default=float("nan"))
+    peak_d = [min((100.0 * (p[0] / fs - 1.0) for p in allp), key=abs) for fs in seed_f] if allp else []
+    mode_text = (f"its undamped modes at θ2 = 47° are {', '.join(f'{m:.1f}' for m in modes)} Hz, within "
+                 f"{worst_mode:.1f} % of the seed's {', '.join(f'{x:g}' for x in seed_f)} Hz"
+                 + (" (agreement by construction)" if worst_mode < 2.0 else "") if modes else
+                 "this build does not report the plant's undamped modes")
     rep.add(Paragraph(
         "The plant preset is fitted so that its modes sit at the seed's frequencies at θ2 = 47° "
-        "(`PlantConfig.paper_default`, docs/sim.md): agreement of the frequencies is by construction; the stability, "
+        f"(`PlantConfig.paper_default`, docs/sim.md): {mode_text}. The resonance peaks above are those of the "
+        "loop responses, where the closed current loops and the other axis's closed loop move them away from the "
+        "undamped modes: "
+        + (", ".join(f"{d:+.0f} %" for d in peak_d) + " from the seed's frequencies, not by construction. " if peak_d
+           else "none found. ")
+        + "The stability, "
         f"the margins and the effect of the filters are what this section measures. Rerun here from the filter-less "
         f"servo, `tune_filters` gives worst phase margins {tw[0]:.1f}° / {tw[1]:.1f}° (shoulder / elbow) on its "
         "9-posture grid and "
@@ -727,18 +764,22 @@ def section_dff(ctx: Context, rep: Report) -> None:
             (f"axis {ax}: position error", "following error [deg]",
              [pl.Series(off_.t, np.degrees(off_.error[:, ax]), "DFF off", "off"),
               pl.Series(on_.t, np.degrees(on_.error[:, ax]), "DFF on", "on")]),
-            (f"axis {ax}: current", f"current i{ax + 1} [A]",
+            (f"axis {ax}: current", "current [A]",
              [pl.Series(off_.t, off_.current[:, ax], "DFF off", "off", width=1.0),
               pl.Series(on_.t, on_.current[:, ax], "DFF on", "on", width=1.0),
               pl.Series(tt, i_model[:, ax], "model τ/Kt (eq. 25)", "ref", "--", 1.0)]),
         ])
     notes = [[f"MAE off {off_.mae_deg[ax]:.3g}°, on {on_.mae_deg[ax]:.3g}° (×{ratio[ax]:.1f})", ""] for ax in (0, 1)]
-    pl.panels(ctx.path("fig14_dff.png"), "Fig. 14: A → B (S-curve, tm = 0.4 s) in closed loop, DFF off vs on",
+    pl.panels(ctx.path("fig14_dff.png"),
+              f"Fig. 14: A → B (S-curve, tm = {tm:g} s, {SEED['square_rest']:g} s rest, "
+              f"{float(on_.t[-1]) - float(traj.duration):.2g} s settle) in closed loop, DFF off vs on",
               grid, notes=notes)
     rep.add(Paragraph(
-        "The A → B move of Table 2 (S-curve, 0.4 s, then a 0.1 s rest) run in closed loop by `simulate` with the "
-        "paper-default servo and plant, once with the dynamics feedforward (eq. 25) switched off and once on; "
-        "velocity feedforward stays on in both runs."))
+        f"The A → B move of Table 2 (S-curve, {tm:g} s, then a {SEED['square_rest']:g} s rest) run in closed loop by "
+        f"`simulate` with the paper-default servo and plant, once with the dynamics feedforward (eq. 25) switched off "
+        f"and once on; velocity feedforward stays on in both runs. The simulator adds a "
+        f"{float(on_.t[-1]) - float(traj.duration):.2g} s settle, in which the reference holds B at rest, so the plot "
+        f"runs to {float(on_.t[-1]):.2g} s; the MAE counts the {float(traj.duration):g} s of move and rest only."))
     rep.add(Table(["DFF", "MAE axis 0 [deg]", "MAE axis 1 [deg]", "max error axis 0 [deg]", "max error axis 1 [deg]",
                    "peak current axis 0 [A]", "peak current axis 1 [A]"],
                   [[k, fmt(lg.mae_deg[0]), fmt(lg.mae_deg[1]), fmt(lg.max_error_deg[0]), fmt(lg.max_error_deg[1]),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from dataclasses import field as dc_field
 from typing import Any, Optional, Sequence
 
 import numpy as np
@@ -200,16 +201,30 @@ def paper_plant(dd: Any, robot: Any) -> Any:
 
 # ----------------------------------------------------------------------------- frequency response
 @dataclass
+class Margins:
+    """Margins of a loop response L(f), the definitions of the simulator's ``FrequencyResponse``."""
+
+    crossover_hz: float  #: the 0 dB crossing where the phase margin is smallest (NaN if none)
+    crossover_phase_deg: float  #: unwrapped ∠L at that crossing (NaN if none)
+    phase_margin_deg: float  #: smallest phase margin over the 0 dB crossings; negative = unstable
+    gain_margin_db: float  #: see :func:`margins`; negative for an unstable loop
+    peak_sensitivity_db: float  #: max |1/(1+L)|; NaN for an unstable loop (phase margin < 0)
+    crossings_hz: list[float] = dc_field(default_factory=list)  #: every 0 dB crossing, by frequency
+    crossing_phase_margins_deg: list[float] = dc_field(default_factory=list)  #: the margin at each
+
+
+@dataclass
 class Bode:
     """Open-loop frequency response of one axis at one posture."""
 
     f: np.ndarray  #: [Hz]
     mag_db: np.ndarray
     phase_deg: np.ndarray  #: unwrapped, starting near the low-frequency phase
-    crossover_hz: float
+    crossover_hz: float  #: the 0 dB crossing where the phase margin is smallest
     phase_margin_deg: float
     gain_margin_db: float
     raw: Any
+    margins: Optional[Margins] = None  #: all of them, incl. every 0 dB crossing
 
 
 def unwrapped_phase(L: np.ndarray) -> np.ndarray:
@@ -222,41 +237,56 @@ def unwrapped_phase(L: np.ndarray) -> np.ndarray:
     return ph
 
 
-def margins(f: np.ndarray, L: np.ndarray) -> tuple[float, float, float]:
-    """(gain crossover [Hz], phase margin [deg], gain margin [dB]) of a loop response L(f).
+def crossing_margin_deg(phase_deg: float) -> float:
+    """Phase margin [deg] of a 0 dB crossing at unwrapped phase ``phase_deg``: 180° + ∠L where the
+    loop lags (∠L ≤ 0), 180° - ∠L where it leads."""
+    return 180.0 + phase_deg if phase_deg <= 0.0 else 180.0 - phase_deg
 
-    The crossover is the highest 0 dB crossing. The phase margin is the smallest margin over all
-    0 dB crossings, with ∠L unwrapped along the grid from the first point (``unwrapped_phase``):
-    180° + ∠L where the loop lags (∠L ≤ 0), so a loop that has lagged past -180° with |L| > 1 (to
-    -257°, say) reads negative (-77°), i.e. unstable, where the principal value would read +77°;
-    180° - ∠L where it leads. Crossings are located by linear interpolation in log f. The gain
-    margin is the smallest -20 log10 |L| [dB] where the phase crosses -180° (mod 360°) with |L| < 1
-    (interpolated in dB); inf if none.
+
+def margins(f: np.ndarray, L: np.ndarray) -> Margins:
+    """Margins of a loop response L(f), as the simulator computes them (``FrequencyResponse``).
+
+    Phase margin: the smallest margin over all 0 dB crossings (``crossing_margin_deg``), with ∠L
+    unwrapped along the grid from the first point (``unwrapped_phase``), so a loop that has lagged
+    past -180° with |L| > 1 (to -257°, say) reads negative (-77°), i.e. unstable, where the
+    principal value would read +77°; the crossover is the crossing where that smallest margin
+    occurs. Crossings are located by linear interpolation in log f. Gain margin, where the phase
+    crosses -180° (mod 360°) (|L| interpolated in dB): for a stable loop the smallest -20 log10 |L|
+    over the crossings with |L| < 1 (inf if none); for an unstable one (phase margin < 0) the
+    negative margin -min 20 log10 |L| over the crossings with |L| > 1 (-inf if none). Peak
+    sensitivity max |1/(1+L)| [dB], NaN for an unstable loop.
     """
     mag = 20 * np.log10(np.abs(L))
     ph = unwrapped_phase(L)
     above = mag > 0
-    idx = np.nonzero(above[:-1] != above[1:])[0]
-    if len(idx) == 0:
-        fc, pm = float("nan"), float("nan")
+    fcs: list[float] = []
+    pms: list[float] = []
+    phs: list[float] = []
+    for k in np.nonzero(above[:-1] != above[1:])[0]:
+        w = mag[k] / (mag[k] - mag[k + 1])
+        lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
+        fcs.append(float(10**lf))
+        phs.append(math.degrees(ph[k] + w * (ph[k + 1] - ph[k])))
+        pms.append(crossing_margin_deg(phs[-1]))
+    if pms:
+        i = int(np.argmin(pms))
+        fc, phc, pm = fcs[i], phs[i], pms[i]
     else:
-        pms, fcs = [], []
-        for k in idx:
-            w = mag[k] / (mag[k] - mag[k + 1])
-            lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
-            fcs.append(10**lf)
-            phc = math.degrees(ph[k] + w * (ph[k + 1] - ph[k]))
-            pms.append(180.0 + phc if phc <= 0.0 else 180.0 - phc)
-        fc, pm = fcs[-1], min(pms)
-    gm = float("inf")
+        fc = phc = pm = float("nan")
+    below, lift = float("inf"), float("inf")
     branch = np.floor((ph + math.pi) / (2 * math.pi))  # changes where the phase crosses -180° (mod 360°)
     for j in np.nonzero(branch[:-1] != branch[1:])[0]:
         target = max(branch[j], branch[j + 1]) * 2 * math.pi - math.pi
         w = (target - ph[j]) / (ph[j + 1] - ph[j])
         m = mag[j] + w * (mag[j + 1] - mag[j])
         if m < 0.0:
-            gm = min(gm, -m)
-    return float(fc), float(pm), float(gm)
+            below = min(below, -m)
+        else:
+            lift = min(lift, m)
+    unstable = pm < 0.0
+    sens = float(20 * np.log10(np.max(1.0 / np.abs(1.0 + L))))
+    return Margins(float(fc), float(phc), float(pm), float(-lift if unstable else below),
+                   float("nan") if unstable else sens, fcs, pms)
 
 
 def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: float, axis: int,
@@ -280,11 +310,28 @@ def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: floa
         L = 10 ** (mag / 20) * np.exp(1j * np.radians(ph))
     if not np.iscomplexobj(L):
         raise MissingApiError("frequency_response: open-loop response is not complex")
-    fc, pm, gm = margins(fo, L)
+    m = margins(fo, L)
     # The margins are computed here from the complex response (one definition for every build);
     # the simulator's own figures stay available in Bode.raw.
     ph = np.degrees(unwrapped_phase(L))
-    return Bode(fo, 20 * np.log10(np.abs(L)), ph, fc, pm, gm, res)
+    return Bode(fo, 20 * np.log10(np.abs(L)), ph, m.crossover_hz, m.phase_margin_deg, m.gain_margin_db, res, m)
+
+
+def margins_entry(b: Bode) -> dict[str, Any]:
+    """The margins of ``b`` as written to margins JSON files: the phase margin and the crossover it
+    is read at (the 0 dB crossing where it is smallest), ∠L there, every 0 dB crossing with its
+    margin, and the gain margin (negative for an unstable loop; inf is written as null)."""
+    m = b.margins
+    return {"crossover_Hz": b.crossover_hz, "phase_margin_deg": b.phase_margin_deg,
+            "crossover_phase_deg": m.crossover_phase_deg if m else float("nan"),
+            "crossings_Hz": list(m.crossings_hz) if m else [],
+            "crossing_phase_margins_deg": list(m.crossing_phase_margins_deg) if m else [],
+            "gain_margin_dB": b.gain_margin_db}
+
+
+def margin_mark(b: Bode) -> tuple[float, float, float]:
+    """(crossover [Hz], phase margin [deg], ∠L there [deg]) for :func:`ddscara.plotting.bode`."""
+    return (b.crossover_hz, b.phase_margin_deg, b.margins.crossover_phase_deg if b.margins else float("nan"))
 
 
 def resonance_peaks(f: np.ndarray, mag_db: np.ndarray, min_prominence_db: float = 3.0,

@@ -127,7 +127,11 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
       plant.set_external_torque(fi.external_torque);
       torque_applied = true;
     }
-    const TrajectorySample sp = trajectory.sample(std::min(t, T));
+    TrajectorySample sp = trajectory.sample(std::min(t, T));
+    if (t > T) {  // the settle: the reference holds the end point at rest (a trajectory may end with a != 0)
+      sp.v.setZero();
+      sp.a.setZero();
+    }
     const PlantMeasurement meas = plant.measure();
     ServoInput in;
     in.setpoint = sp;

@@ -157,35 +157,52 @@ std::vector<double> unwrapped_phase(const std::vector<cd>& L) {
 //! angular distance from -1 the other way round).
 double crossing_margin_deg(double phi_deg) { return phi_deg <= 0.0 ? 180.0 + phi_deg : 180.0 - phi_deg; }
 
-void margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyResponse* r) {
+//! Margins of the loop L sampled at f (FrequencyResponse's fields); returns max |1 / (1 + L)| [dB],
+//! which the filter tuner scores whether or not the loop is stable.
+double margins(const std::vector<double>& f, const std::vector<cd>& L, FrequencyResponse* r) {
   r->crossover_frequency = kNaN;
   r->phase_margin_deg = kNaN;
   r->gain_margin_db = std::numeric_limits<double>::infinity();
-  double pm = std::numeric_limits<double>::infinity();
+  r->crossings.clear();
+  r->crossing_phase_margins_deg.clear();
   double sens = 0.0;
   for (std::size_t k = 0; k < L.size(); ++k) sens = std::max(sens, 1.0 / std::abs(1.0 + L[k]));
-  r->peak_sensitivity_db = 20.0 * std::log10(sens);
+  const double sens_db = 20.0 * std::log10(sens);
   const std::vector<double> ph = unwrapped_phase(L);
   constexpr double kDeg = 180.0 / std::numbers::pi;
+  double gm_below = std::numeric_limits<double>::infinity();  // smallest -|L| [dB] of the crossings with |L| < 1
+  double lift_above = std::numeric_limits<double>::infinity();  // smallest |L| [dB] of those with |L| > 1
   for (std::size_t k = 0; k + 1 < L.size(); ++k) {
     const double m0 = std::log10(std::abs(L[k])), m1 = std::log10(std::abs(L[k + 1]));
     if ((m0 > 0.0) != (m1 > 0.0)) {
       // Phase margin at this 0 dB crossing on the phase unwrapped from f_min, so a loop that has
       // lagged past -180° (-257°, say) reads -77° (unstable), not the +77° of the principal value.
       const double w = m0 / (m0 - m1);
-      pm = std::min(pm, crossing_margin_deg((ph[k] + w * (ph[k + 1] - ph[k])) * kDeg));
-      r->crossover_frequency = std::pow(10.0, std::log10(f[k]) + w * (std::log10(f[k + 1]) - std::log10(f[k])));
+      r->crossings.push_back(std::pow(10.0, std::log10(f[k]) + w * (std::log10(f[k + 1]) - std::log10(f[k]))));
+      r->crossing_phase_margins_deg.push_back(crossing_margin_deg((ph[k] + w * (ph[k + 1] - ph[k])) * kDeg));
     }
-    // Phase crossings of -180° (mod 360°) where |L| < 1: the gain could rise by 1/|L| there.
+    // Phase crossings of -180° (mod 360°): the gain could rise by 1/|L| there if |L| < 1, and must
+    // fall by |L| to bring this crossing onto -1 if |L| > 1.
     const double c0 = std::floor((ph[k] + std::numbers::pi) / kTwoPi), c1 = std::floor((ph[k + 1] + std::numbers::pi) / kTwoPi);
     if (c0 != c1) {
       const double target = std::max(c0, c1) * kTwoPi - std::numbers::pi;
       const double w = (target - ph[k]) / (ph[k + 1] - ph[k]);
       const double mag_db = 20.0 * (m0 + w * (m1 - m0));  // interpolated in dB
-      if (mag_db < 0.0) r->gain_margin_db = std::min(r->gain_margin_db, -mag_db);
+      if (mag_db < 0.0) gm_below = std::min(gm_below, -mag_db);
+      else lift_above = std::min(lift_above, mag_db);
     }
   }
-  if (std::isfinite(pm)) r->phase_margin_deg = pm;
+  for (std::size_t c = 0; c < r->crossings.size(); ++c)
+    if (!(r->crossing_phase_margins_deg[c] >= r->phase_margin_deg)) {  // first of the smallest (NaN start)
+      r->phase_margin_deg = r->crossing_phase_margins_deg[c];
+      r->crossover_frequency = r->crossings[c];
+    }
+  const bool unstable = r->phase_margin_deg < 0.0;
+  // Unstable: the negative margin, the gain change that brings the nearest -180° crossing with
+  // |L| > 1 onto -1 (-inf if the phase never crosses -180° there).
+  r->gain_margin_db = unstable ? -lift_above : gm_below;
+  r->peak_sensitivity_db = unstable ? kNaN : sens_db;  // sensitivity of an unstable loop means nothing
+  return sens_db;
 }
 
 }  // namespace
@@ -196,7 +213,8 @@ namespace {
 FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
                               const PlantLinearization& lin, double theta2, int axis,
                               const FrequencyResponseOptions& opt, bool closed_loop,
-                              const std::vector<PlantFrf>* cache = nullptr, bool other_axis_closed = true) {
+                              const std::vector<PlantFrf>* cache = nullptr, bool other_axis_closed = true,
+                              double* raw_peak_sensitivity_db = nullptr) {
   const auto C = output_matrix(plant_cfg);
   FrequencyResponse r;
   r.theta2 = theta2;
@@ -241,7 +259,8 @@ FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo,
     const Eigen::Matrix<cd, 2, 1> vr = solve_voltage(L, K, gr);
     r.closed_loop.push_back((L.Ht * vr)(axis));
   }
-  margins(r.frequency, r.open_loop, &r);
+  const double sens_db = margins(r.frequency, r.open_loop, &r);
+  if (raw_peak_sensitivity_db != nullptr) *raw_peak_sensitivity_db = sens_db;
   r.peaks = find_peaks(r.frequency, r.plant, r.open_loop, opt.min_prominence_db);
   return r;
 }
@@ -425,9 +444,10 @@ GridScore score(const ScaraModel& robot, const ServoConfig& servo, const PlantCo
       if (!st.stable) sc.stable = false;
     }
     for (int a = 0; a < kNumJoints; ++a) {
-      const FrequencyResponse fr = response_on(robot, servo, plant, g.lin, g.theta2, a, fo, false, &g.frf);
+      double sens_db = 0.0;  // scored for unstable candidates too (ranks them among themselves)
+      const FrequencyResponse fr = response_on(robot, servo, plant, g.lin, g.theta2, a, fo, false, &g.frf, true, &sens_db);
       const auto u = static_cast<std::size_t>(a);
-      sc.peak_sensitivity_db[u] = std::max(sc.peak_sensitivity_db[u], fr.peak_sensitivity_db);
+      sc.peak_sensitivity_db[u] = std::max(sc.peak_sensitivity_db[u], sens_db);
       const double pm = std::isfinite(fr.phase_margin_deg) ? fr.phase_margin_deg : 180.0;
       sc.phase_margin_deg[u] = std::min(sc.phase_margin_deg[u], pm);
       if (!exact && pm <= 0.0) sc.stable = false;

@@ -164,6 +164,58 @@ def test_filters_stabilize_the_elbow(run: tuple[int, Path, float]) -> None:
     assert d["mag_filters_dB"][k] < d["mag_no_filters_dB"][k] - 10.0
 
 
+def _interp_logf(f: np.ndarray, y: np.ndarray, fx: float) -> float:
+    """y at frequency fx, linear in log f (the grid is log-spaced)."""
+    return float(np.interp(math.log10(fx), np.log10(f), y))
+
+
+def test_every_fig13_margin_follows_from_the_bode_curve(run: tuple[int, Path, float]) -> None:
+    """Each loop's margins in fig13_margins.json, recomputed here from fig13_bode.csv: every listed
+    crossing is a 0 dB crossing of the written magnitude and no crossing is missing; the phase margin
+    is 180° + the written phase at the stated crossover (within 1°), the smallest over the crossings,
+    and the crossing-by-crossing margins match too; the gain margin is -|L| [dB] at the -180°
+    crossings (negative and at a crossing with |L| > 1 for an unstable loop); no peak sensitivity is
+    given for an unstable loop."""
+    _, out, _ = run
+    d = load(out / "fig13_bode.csv")
+    m = json.loads((out / "fig13_margins.json").read_text())
+    f = d["f_Hz"]
+    for key, col in (("without_filters", "no_filters"), ("low_pass_only", "low_pass_only"), ("with_filters", "filters")):
+        e, mag, ph = m[key], d[f"mag_{col}_dB"], d[f"phase_{col}_deg"]
+        ks = np.nonzero((mag[:-1] > 0) != (mag[1:] > 0))[0]
+        assert len(e["crossings_Hz"]) == len(ks), (key, e["crossings_Hz"], f[ks])
+        for k, fx, pmx in zip(ks, e["crossings_Hz"], e["crossing_phase_margins_deg"]):
+            assert f[k] <= fx <= f[k + 1], (key, fx)
+            phx = _interp_logf(f, ph, fx)
+            assert pmx == pytest.approx(180.0 + phx if phx <= 0 else 180.0 - phx, abs=1.0), (key, fx)
+        phc = _interp_logf(f, ph, e["crossover_Hz"])
+        assert abs(_interp_logf(f, mag, e["crossover_Hz"])) < 0.5, (key, "the crossover is not a 0 dB crossing")
+        assert e["phase_margin_deg"] == pytest.approx(180.0 + phc if phc <= 0 else 180.0 - phc, abs=1.0), key
+        assert e["phase_margin_deg"] == pytest.approx(min(e["crossing_phase_margins_deg"]), abs=1e-6), key
+        assert e["crossover_phase_deg"] == pytest.approx(phc, abs=1.0), key
+        # Gain margin: |L| where the written phase crosses -180° (mod 360°).
+        lvl = np.floor((ph + 180.0) / 360.0)
+        at = []
+        for j in np.nonzero(lvl[:-1] != lvl[1:])[0]:
+            target = max(lvl[j], lvl[j + 1]) * 360.0 - 180.0
+            w = (target - ph[j]) / (ph[j + 1] - ph[j])
+            at.append(mag[j] + w * (mag[j + 1] - mag[j]))
+        unstable = e["phase_margin_deg"] < 0
+        assert unstable == (not e["stable"]), key  # Nyquist agrees with the exact sampled-data verdict here
+        cand = [-x for x in at if x > 0] if unstable else [-x for x in at if x < 0]
+        gm = e["gain_margin_dB"]
+        if not cand:
+            assert gm is None, (key, gm)  # ±inf is written as null
+        else:
+            assert gm == pytest.approx(max(cand) if unstable else min(cand), abs=0.2), (key, gm, at)
+        if unstable:
+            assert gm is not None and gm < 0, (key, "an unstable loop has a negative gain margin")
+            assert e["peak_sensitivity_dB"] is None, key
+        else:
+            s_db = 20 * np.log10(np.max(1.0 / np.abs(1.0 + 10 ** (mag / 20) * np.exp(1j * np.radians(ph)))))
+            assert e["peak_sensitivity_dB"] == pytest.approx(s_db, abs=0.2), key
+
+
 def test_square_task_dcm_loses_less(run: tuple[int, Path, float]) -> None:
     _, out, _ = run
     R = np.asarray(dd.Robot.paper_ddscara().resistance)

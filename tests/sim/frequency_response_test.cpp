@@ -328,6 +328,58 @@ TEST(TuneFilters, HeuristicNotchesFollowTheElbowMode) {
   }
 }
 
+TEST(FrequencyResponse, MarginsAreReadWhereTheyOccur) {
+  // The elbow at 47° crosses 0 dB several times. The phase margin is read at the crossing where it
+  // is smallest (crossover_frequency), which for the scheduled filters is not the highest crossing;
+  // checked against the phase of L evaluated at that frequency alone (a second call, one point).
+  // Unstable loops: a negative gain margin, |L| > 1 where the phase crosses -180°, and no peak
+  // sensitivity.
+  const ScaraModel m = paper();
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  const ServoConfig preset = ServoConfig::paper_default(m);
+  ServoConfig off = preset;
+  off.filters_enabled = false;
+  FrequencyResponseOptions opt;
+  opt.f_max = 3000.0;
+  opt.points = 1500;
+  const auto on = ddscara::sim::frequency_response(m, preset, plant, kTheta47, 1, opt);
+  ASSERT_GE(on.crossings.size(), 2u);
+  ASSERT_EQ(on.crossings.size(), on.crossing_phase_margins_deg.size());
+  std::size_t imin = 0;
+  for (std::size_t c = 0; c < on.crossings.size(); ++c)
+    if (on.crossing_phase_margins_deg[c] < on.crossing_phase_margins_deg[imin]) imin = c;
+  EXPECT_EQ(on.crossover_frequency, on.crossings[imin]);
+  EXPECT_EQ(on.phase_margin_deg, on.crossing_phase_margins_deg[imin]);
+  EXPECT_LT(on.crossover_frequency, on.crossings.back()) << "the smallest margin is not at the highest crossing here";
+  FrequencyResponseOptions one;
+  one.frequencies = {on.crossover_frequency};
+  const auto at = ddscara::sim::frequency_response(m, preset, plant, kTheta47, 1, one);
+  EXPECT_NEAR(std::abs(at.open_loop[0]), 1.0, 0.01);
+  const double phi = std::arg(at.open_loop[0]) * 180.0 / kPi;  // principal value; lagging here
+  EXPECT_NEAR(on.phase_margin_deg, 180.0 + phi, 0.5);
+  EXPECT_GT(on.gain_margin_db, 0.0);
+  EXPECT_TRUE(std::isfinite(on.peak_sensitivity_db));
+
+  {
+    const auto u = ddscara::sim::frequency_response(m, off, plant, kTheta47, 1, opt);
+    EXPECT_LT(u.phase_margin_deg, 0.0);
+    EXPECT_LT(u.gain_margin_db, 0.0) << "unstable: the gain must fall by |GM| to reach -1";
+    EXPECT_TRUE(std::isnan(u.peak_sensitivity_db));
+    // |L| at the -180° crossing nearest in magnitude is 10^(-GM/20) > 1: find it on the grid.
+    double best = 1e9;
+    for (std::size_t k = 0; k + 1 < u.frequency.size(); ++k) {
+      const double a0 = std::arg(u.open_loop[k]), a1 = std::arg(u.open_loop[k + 1]);
+      // -180° crossing of the principal value: the sign of the imaginary part flips with Re < 0.
+      if (u.open_loop[k].real() < 0.0 && (u.open_loop[k].imag() > 0.0) != (u.open_loop[k + 1].imag() > 0.0) &&
+          std::abs(a0 - a1) > kPi) {
+        const double db = 20.0 * std::log10(0.5 * (std::abs(u.open_loop[k]) + std::abs(u.open_loop[k + 1])));
+        if (db > 0.0) best = std::min(best, db);
+      }
+    }
+    EXPECT_NEAR(u.gain_margin_db, -best, 0.2);
+  }
+}
+
 TEST(FrequencyResponse, RejectsBadArguments) {
   const ScaraModel m = paper();
   const ServoConfig s = ServoConfig::paper_default(m);

@@ -54,9 +54,9 @@ struct SimOptions {
 //! Metrics of a run (per axis unless stated). Errors are q_ref - q_motor, with q_motor the true
 //! rotor angle relative to its stator (what the encoder measures, before quantization).
 struct SimMetrics {
-  JointVec<> mae_deg{JointVec<>::Zero()};        ///< Mean |error| over [0, T_traj] [deg].
-  JointVec<> max_error_deg{JointVec<>::Zero()};  ///< Max |error| over [0, T_traj] [deg].
-  JointVec<> mae_link_deg{JointVec<>::Zero()};   ///< Mean |q_ref - θL| (load side) over [0, T_traj] [deg].
+  JointVec<> mae_deg{JointVec<>::Zero()};        ///< Mean |error| over the ticks in [0, T_traj) (rectangle rule) [deg].
+  JointVec<> max_error_deg{JointVec<>::Zero()};  ///< Max |error| over the ticks in [0, T_traj) [deg].
+  JointVec<> mae_link_deg{JointVec<>::Zero()};   ///< Mean |q_ref - θL| (load side) over the ticks in [0, T_traj) (rectangle rule) [deg].
   //! ∫ k R i² dt over [0, T_traj] from the simulated currents, k = copper_loss_phase_factor [J].
   JointVec<> copper_loss{JointVec<>::Zero()};
   JointVec<> rms_current{JointVec<>::Zero()};    ///< Over [0, T_traj] [A].

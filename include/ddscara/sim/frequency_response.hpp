@@ -44,13 +44,24 @@ struct FrequencyResponse {
   std::vector<std::complex<double>> closed_loop;    ///< q_a / q_ref,a, [-]
   std::vector<std::complex<double>> plant;          ///< D θa / u (current loops closed) [(rad/s)/A]
   std::vector<std::complex<double>> filters;        ///< F(z) of axis a at this posture, [-]
-  double crossover_frequency{0.0};  ///< Highest 0 dB crossing of |L| [Hz] (NaN if none).
-  //! min over all 0 dB crossings of 180° + ∠L, the phase unwrapped along the grid from f_min
-  //! (branch (-360°, 0] there); negative: L has lagged past -180° with |L| > 1 and the loop is
-  //! unstable (Nyquist, for an open loop without unstable poles; closed_loop_stability() is exact) [deg].
+  //! The 0 dB crossing of |L| where the phase margin is smallest, i.e. where phase_margin_deg is
+  //! read [Hz] (NaN if |L| never crosses 0 dB); every crossing is in `crossings`.
+  double crossover_frequency{0.0};
+  std::vector<double> crossings;                   ///< Every 0 dB crossing of |L|, by frequency [Hz].
+  std::vector<double> crossing_phase_margins_deg;  ///< The phase margin at each of `crossings` [deg].
+  //! min over all 0 dB crossings of 180° + ∠L (180° - ∠L where the loop leads, ∠L > 0), the phase
+  //! unwrapped along the grid from f_min (branch (-270°, 90°] there); negative: L has lagged past
+  //! -180° with |L| > 1 and the loop is unstable (Nyquist, for an open loop without unstable poles;
+  //! closed_loop_stability() is exact) [deg].
   double phase_margin_deg{0.0};
-  double gain_margin_db{0.0};       ///< min over -180° (mod 360°) crossings with |L| < 1 of -20 log10 |L| [dB] (+inf if none).
-  double peak_sensitivity_db{0.0};  ///< max |1 / (1 + L)| [dB] (robustness; > 6 dB is poor).
+  //! Stable loop (phase margin >= 0): min over the -180° (mod 360°) phase crossings with |L| < 1 of
+  //! -20 log10 |L| (+inf if none). Unstable loop: the negative margin -min 20 log10 |L| over the
+  //! -180° crossings with |L| > 1, the gain reduction that brings the nearest onto -1 (-inf if
+  //! none) [dB]. Interpolated in dB between grid points.
+  double gain_margin_db{0.0};
+  //! max |1 / (1 + L)| [dB] (robustness; > 6 dB is poor); NaN for an unstable loop (phase margin < 0),
+  //! where it has no meaning.
+  double peak_sensitivity_db{0.0};
   std::vector<ResonancePeak> peaks; ///< Resonance peaks of the plant, by frequency.
   std::vector<double> mode_frequencies;  ///< Undamped flexible modes of the plant [Hz].
   double theta2{0.0};               ///< [rad]
