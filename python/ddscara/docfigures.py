@@ -1,4 +1,4 @@
-"""The figures that README.md and docs/*.md quote, generated, never copied by hand.
+"""The figures that README.md and docs/*.md (DOC_FILES) quote from the report, generated, never copied by hand.
 
 Each quoted figure sits between markers in the Markdown source (invisible when rendered)::
 
@@ -28,7 +28,7 @@ from .io import atomic_write_text
 #: A marked figure: name, then the text the docs show.
 MARK = re.compile(r"<!-- fig:([A-Za-z0-9_.]+) -->(.*?)<!-- /fig -->")
 #: The Markdown files whose figures are generated (relative to the repository root).
-DOC_FILES: tuple[str, ...] = ("README.md", "docs/report.md", "docs/sim.md")
+DOC_FILES: tuple[str, ...] = ("README.md", "docs/report.md", "docs/sim.md", "docs/servo.md")
 FIGURES_JSON = "docs/figures.json"
 
 

@@ -1,4 +1,4 @@
-"""The figures README.md, docs/report.md and docs/sim.md quote cannot go stale.
+"""The figures README.md, docs/report.md, docs/sim.md and docs/servo.md quote cannot go stale.
 
 1. Every marked figure in those pages (``<!-- fig:NAME -->text<!-- /fig -->``) shows exactly the text
    of docs/figures.json, which ``tools/gen_doc_figures`` writes from a full ``ddscara reproduce`` run.
@@ -48,7 +48,8 @@ def near_sig(name: str, value: float, digits: int = 3) -> None:
 def test_every_marked_figure_shows_the_generated_text() -> None:
     assert dfig.stale(ROOT, FIGS) == []
     for rel in dfig.DOC_FILES:
-        assert len(dfig.marks((ROOT / rel).read_text())) >= 10, f"{rel} has (almost) no generated figures"
+        least = 10 if rel in ("README.md", "docs/report.md", "docs/sim.md") else 1
+        assert len(dfig.marks((ROOT / rel).read_text())) >= least, f"{rel} has (almost) no generated figures"
 
 
 def test_marks_apply_and_unknown_names_fail() -> None:
