@@ -279,8 +279,8 @@ def section_coupling(ctx: Context, rep: Report) -> None:
         ctx.path("fig03_04_coupling.png"),
         "Axis-0 motor torque needed to hold θ1 = 0 while θ2 moves 0 → 90° in 400 ms",
         [[
-            ("motion of axis 1 (S-curve, α = β = 0.2)", "θ2 [deg]  /  θ̇2 [deg/s ÷ 10]",
-             [pl.Series(t, q[:, 1] / DEG, "θ2 [deg]", "ref"), pl.Series(t, v[:, 1] / DEG / 10, "θ̇2 / 10", "ref", "--")]),
+            ("motion of axis 1 (S-curve, α = β = 0.2)", "θ2 [deg]  /  dθ2/dt [deg/s ÷ 10]",
+             [pl.Series(t, q[:, 1] / DEG, "θ2 [deg]", "ref"), pl.Series(t, v[:, 1] / DEG / 10, "dθ2/dt / 10 [deg/s]", "ref", "--")]),
             ("Fig. 3: with reducers", "axis-0 motor torque [N·m]",
              [pl.Series(t, tau[20.0], "N = 20", "#6a9a2f"), pl.Series(t, tau[100.0], "N = 100", "#8e44ad")]),
             ("Fig. 4: direct drive", "axis-0 motor torque [N·m]", [pl.Series(t, tau[1.0], "N = 1 (DDSCARA)", "dcm")]),
