@@ -153,6 +153,21 @@ def positive(name: str) -> Callable[[str], float]:
     return conv
 
 
+def number(name: str) -> Callable[[str], float]:
+    """argparse type: a finite number (NaN and inf are refused)."""
+
+    def conv(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{s}' is not a number") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {s}")
+        return v
+
+    return conv
+
+
 def pos_int(s: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -181,6 +196,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         if bad:
             raise UserError(f"--only: unknown section(s) {', '.join(bad)} (choose from {', '.join(rp.SECTION_KEYS)})")
         sections = tuple(args.only)
+    from . import caps  # noqa: PLC0415
+
+    if args.segments is not None:
+        caps.check(f"--segments {args.segments}", args.segments, caps.MAX_SEGMENTS, "collocation segments")
+    if args.tm:
+        caps.check(f"--tm ({len(args.tm)} values)", len(args.tm), caps.MAX_TM_VALUES, "motion times")
+        for tm in args.tm:  # the square task: four moves of tm, each followed by a 0.1 s rest, + settle
+            caps.check(f"--tm {tm:g} s", 4 * (tm + 0.1) + 0.2, caps.MAX_SIMULATED_TIME, "s of simulated time "
+                       "(square task: 4 moves, 4 rests of 0.1 s, settle time)")
     settings = rp.Settings.make(quick=args.quick, segments=args.segments, sections=sections,
                                 tm_list=tuple(args.tm) if args.tm else None)
     res = rp.run(robot, Path(args.out), settings, robot_label=label, robot_source=source, quiet=args.quiet)
@@ -256,7 +280,13 @@ class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line and exit status 2."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def one_line(text: str) -> str:
+    """``text`` with control characters (a newline or carriage return in an echoed value) escaped,
+    so that an error stays one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _fmt(prog: str) -> argparse.HelpFormatter:
@@ -303,7 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--segments", type=pos_int, metavar="N", help="collocation segments per move (default 50)")
     r.add_argument("--tm", type=positive("--tm"), nargs="+", metavar="S", help="motion times of the square task [s]")
     r.add_argument("--only", nargs="+", metavar="SECTION",
-                   help="run only these sections: coupling table2_scurve table2_dcm bode dff square")
+                   help="run only these sections (and those they need: table2_dcm needs table2_scurve): "
+                        "coupling table2_scurve table2_dcm bode dff square")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
     r.set_defaults(func=cmd_reproduce)
 
@@ -328,8 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--robot", metavar="FILE", help=robot_help)
     pp.add_argument("--elbow", type=int, choices=(1, -1), default=1, help="IK branch: +1 θ2 >= 0 (default), -1")
     pp.add_argument("--segments", type=pos_int, default=50, metavar="N", help="collocation segments (dcm)")
-    pp.add_argument("--alpha", type=float, default=0.2, help="S-curve jerk share α (default 0.2, Table 5)")
-    pp.add_argument("--beta", type=float, default=0.2, help="S-curve cruise share β (default 0.2, Table 5)")
+    pp.add_argument("--alpha", type=number("--alpha"), default=0.2, help="S-curve jerk share α (default 0.2, Table 5)")
+    pp.add_argument("--beta", type=number("--beta"), default=0.2, help="S-curve cruise share β (default 0.2, Table 5)")
     pp.add_argument("--rate", type=positive("--rate"), default=1000.0, metavar="HZ",
                     help="sample rate of the trajectory CSV [Hz] (default 1000)")
     pp.add_argument("--out", metavar="FILE", help="trajectory CSV (default: none)")
@@ -338,6 +369,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="PVT point spacing [s] (default 0.01)")
     pp.add_argument("--dff", metavar="FILE", help="also write the DFF current table (eq. 25) at --rate")
     pp.add_argument("--json", action="store_true", help="print the figures as JSON instead of text")
+    pp.add_argument("--allow-over-limit", action="store_true",
+                    help="scurve: write a move that exceeds the torque or peak-current limits (with a warning); "
+                         "by default it is an error (exit 1)")
     pp.set_defaults(func=cmd_plan)
 
     # simulate
@@ -374,7 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
              a CSV and a PNG Bode plot into --out.
              """,
              ["ddscara bode --theta2 47 --out bode47/", "ddscara bode --theta2 90 --axis 0 --fmax 2000"])
-    bd.add_argument("--theta2", type=float, default=47.0, metavar="DEG", help="elbow angle θ2 [deg] (default 47)")
+    bd.add_argument("--theta2", type=number("--theta2"), default=47.0, metavar="DEG", help="elbow angle θ2 [deg] (default 47)")
     bd.add_argument("--axis", type=int, choices=(0, 1), default=1, help="axis (default 1, the elbow)")
     bd.add_argument("--robot", metavar="FILE", help=robot_help)
     bd.add_argument("--servo", metavar="FILE", help="servo configuration (TOML); default: the paper's")
@@ -405,7 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
     tf.add_argument("--plant", metavar="FILE", help="plant configuration (TOML); default: the paper's")
     tf.add_argument("--theta2", metavar="A:B:N", default=None,
                     help="posture grid: N points from A to B degrees (default: 9 over the elbow's joint range)")
-    tf.add_argument("--min-frequency", type=float, default=0.0, metavar="HZ",
+    tf.add_argument("--min-frequency", type=number("--min-frequency"), default=0.0, metavar="HZ",
                     help="ignore resonance peaks below this frequency [Hz] (default 0: none)")
     try:  # the bank's capacity is a build option (DDSCARA_MAX_FILTERS); slot 0 is the low-pass
         max_filters = int(getattr(_dd(), "MAX_FILTERS", 6)) - 1
@@ -456,7 +490,19 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    """Entry point of the ``ddscara`` console script; returns the exit status."""
+    """Entry point of the ``ddscara`` console script; returns the exit status (130 after Ctrl-C,
+    also when it comes inside a long call into the extension: :mod:`ddscara.interrupt`)."""
+    try:
+        from .interrupt import cli_guard  # noqa: PLC0415
+
+        with cli_guard():
+            return _main(argv)
+    except KeyboardInterrupt:  # before the command started (imports, parsing) or as it ended
+        print("ddscara: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Optional[list[str]]) -> int:
     parser = build_parser()
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
@@ -467,23 +513,26 @@ def main(argv: Optional[list[str]] = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     prog = f"ddscara {args.command}"
+    from .interrupt import set_label  # noqa: PLC0415
+
+    set_label(prog)
     debug = os.environ.get("DDSCARA_DEBUG", "") not in ("", "0")
     try:
         return int(args.func(args))
     except MissingComponent as e:
-        print(f"{prog}: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(str(e))}", file=sys.stderr)
         return EXIT_MISSING
     except UserError as e:
         if debug:
             raise
-        print(f"{prog}: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(str(e))}", file=sys.stderr)
         return EXIT_USAGE
     except (ValueError, OSError) as e:
         # ConfigError / RobotFileError derive from ValueError: bad configuration files, bad values.
         if debug:
             raise
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        print(f"{prog}: error: {msg}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(msg)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from . import caps
 from . import plotting as pl
 from .cli import DEG, EXIT_FAILED, EXIT_OK, UserError, load_robot, out_print, parse_point, require, to_joint
 from .io import atomic_write_text, json_text, read_csv, write_csv, write_json
@@ -59,6 +60,41 @@ def pvt_table(traj: Any, period: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return t, q, v, err
 
 
+def limit_excess(robot: Any, traj: Any, n: int = 20001) -> list[str]:
+    """What a trajectory needs beyond the robot's limits, as the planner's torque box (eq. 32) and
+    the drives' peak current bound them: motor torque |τ_i| <= ``torque_limit`` [N·m] and dynamics
+    current |i_i| (eq. 25) <= ``peak_current`` [A], on a fine uniform grid. Empty when within."""
+    t = np.linspace(0.0, float(traj.duration), n)
+    q, v, a = (np.asarray(x) for x in traj.sample(t))
+    tau = np.max(np.abs(np.asarray(robot.motor_torque(q, v, a))), axis=0)
+    cur = np.max(np.abs(np.asarray(robot.feedforward_current(q, v, a))), axis=0)
+    out = []
+    for k, j in enumerate(robot.params.joints):
+        if not tau[k] <= j.torque_limit * (1.0 + 1e-9):
+            out.append(f"axis {k} needs {tau[k]:.4g} N·m, above joints[{k}].torque_limit = {j.torque_limit:g} N·m")
+        if not cur[k] <= j.peak_current * (1.0 + 1e-9):
+            out.append(f"axis {k} needs {cur[k]:.4g} A, above joints[{k}].peak_current = {j.peak_current:g} A")
+    return out
+
+
+def scurve_min_tm(dd: Any, robot: Any, q0: np.ndarray, q1: np.ndarray, tm: float, alpha: float,
+                  beta: float) -> float:
+    """Shortest motion time [s] (to 0.1 %) at which the S-curve stays within the limits of
+    :func:`limit_excess` (bisection from ``tm``, which exceeds them); NaN if none up to 1e6 x tm."""
+    def within(x: float) -> bool:
+        return not limit_excess(robot, dd.Trajectory(dd.scurve(q0, q1, x, alpha=alpha, beta=beta)), 2001)
+
+    lo, hi = tm, 2.0 * tm
+    while not within(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e6 * tm:
+            return float("nan")
+    while hi - lo > 1e-3 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if within(mid) else (mid, hi)
+    return hi
+
+
 def _ok_status(plan: Any) -> tuple[bool, str]:
     status = getattr(plan, "status", None)
     ok = getattr(plan, "ok", None)
@@ -71,8 +107,20 @@ def _ok_status(plan: Any) -> tuple[bool, str]:
 
 
 # ----------------------------------------------------------------------------- plan
+def check_plan_sizes(args: argparse.Namespace) -> None:
+    """The trajectory/DFF table (tm x rate) and the PVT table (tm / period) against their caps."""
+    caps.check(f"--tm {args.tm:g} s at --rate {args.rate:g} Hz", caps.samples(args.tm, args.rate),
+               caps.MAX_TRAJECTORY_SAMPLES, "trajectory samples", "lower --rate or --tm")
+    if args.pvt:
+        caps.check(f"--tm {args.tm:g} s at --pvt-period {args.pvt_period:g} s",
+                   caps.samples(args.tm, 1.0 / args.pvt_period), caps.MAX_PVT_POINTS, "PVT points",
+                   "raise --pvt-period or lower --tm")
+    caps.check(f"--segments {args.segments}", args.segments, caps.MAX_SEGMENTS, "collocation segments")
+
+
 def plan(args: argparse.Namespace) -> int:
     """``ddscara plan``."""
+    check_plan_sizes(args)
     dd = _dd()
     robot, _, _ = load_robot(args.robot)
     p0 = parse_point(args.start, "--from", args.joint)
@@ -86,6 +134,17 @@ def plan(args: argparse.Namespace) -> int:
         if not (0.0 <= args.beta < 1.0 and 0.0 <= args.alpha <= 1.0 - args.beta):
             raise UserError(f"--alpha {args.alpha} / --beta {args.beta}: need 0 <= beta < 1 and 0 <= alpha <= 1 - beta")
         traj = dd.scurve(q0, q1, args.tm, alpha=args.alpha, beta=args.beta)
+        excess = limit_excess(robot, dd.Trajectory(traj))
+        if excess:
+            info["limits_exceeded"] = excess
+            tmin = scurve_min_tm(dd, robot, q0, q1, args.tm, args.alpha, args.beta)
+            hint = f"; the S-curve stays within them from tm = {tmin:.3g} s" if np.isfinite(tmin) else ""
+            if not args.allow_over_limit:
+                print(f"ddscara plan: error: the S-curve exceeds the robot's limits: {'; '.join(excess)}{hint} "
+                      "(--allow-over-limit writes it anyway)", file=sys.stderr)
+                return EXIT_FAILED
+            print(f"ddscara plan: warning: the S-curve exceeds the robot's limits: {'; '.join(excess)}{hint}",
+                  file=sys.stderr)
     else:
         require("plan_ptp")
         if args.segments < 2:
@@ -198,8 +257,16 @@ def simulate(args: argparse.Namespace) -> int:
     from . import simtools as st  # noqa: PLC0415
 
     dd = _dd()
+    caps.check(f"--segments {args.segments}", args.segments, caps.MAX_SEGMENTS, "collocation segments")
+    settle = float(getattr(dd.SimOptions(), "settle_time", 0.2)) if hasattr(dd, "SimOptions") else 0.2
+    if not args.trajectory:  # the square task: four moves of tm, each followed by a 0.1 s rest
+        caps.check(f"--tm {args.tm:g} s", 4 * (args.tm + 0.1) + settle, caps.MAX_SIMULATED_TIME,
+                   "s of simulated time (4 moves, 4 rests of 0.1 s, settle time)")
     robot, label, _ = load_robot(args.robot)
     cols = read_trajectory_csv(args.trajectory) if args.trajectory else None
+    if cols is not None:
+        caps.check(f"--trajectory {args.trajectory}", float(cols["t_s"][-1]) + settle, caps.MAX_SIMULATED_TIME,
+                   "s of simulated time (its duration and the settle time)")
     for opt, p in (("--servo", args.servo), ("--plant", args.plant)):
         if p is not None and not Path(p).is_file():
             raise UserError(f"{opt}: no such file: {p}")
@@ -217,7 +284,11 @@ def simulate(args: argparse.Namespace) -> int:
         what = f"square task, S-curve moves, tm = {args.tm:g} s"
     else:
         require("plan_sequence")
-        traj = st.square_trajectories(dd, robot, args.tm, args.segments)["dcm"]
+        try:
+            traj = st.square_trajectories(dd, robot, args.tm, args.segments)["dcm"]
+        except RuntimeError as e:  # no trajectory (tm too short): the work ran but failed, one line
+            print(f"ddscara simulate: error: {e}", file=sys.stderr)
+            return EXIT_FAILED
         what = f"square task, DCM moves ({args.segments} segments), tm = {args.tm:g} s"
     log = st.run_simulation(dd, robot, traj, servo, plant)
     out = Path(args.out)
@@ -268,6 +339,7 @@ def bode(args: argparse.Namespace) -> int:
     from . import simtools as st  # noqa: PLC0415
 
     dd = _dd()
+    caps.check(f"--points {args.points}", args.points, caps.MAX_FREQUENCY_POINTS, "frequency points")
     robot, _, _ = load_robot(args.robot)
     j1 = robot.params.joints[1]
     th2 = args.theta2 * DEG
@@ -333,6 +405,8 @@ def parse_grid(text: str) -> np.ndarray:
         raise UserError(f"--theta2 '{text}': expected A:B:N (degrees, degrees, count), e.g. 0:150:11") from None
     if n < 2 or not (math.isfinite(a) and math.isfinite(b)) or b <= a:
         raise UserError(f"--theta2 '{text}': need B > A and N >= 2")
+    caps.check(f"--theta2 '{text}'", n, caps.MAX_TUNE_POSTURES, "postures",
+               "the posture schedule holds at most this many knots")
     return np.linspace(a, b, n) * DEG
 
 

@@ -186,7 +186,15 @@ def _convert(cur: Any, value: Any, source: str, path: str) -> Any:
             raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected one of {', '.join(members)}")
         return members[value]
     if isinstance(cur, np.ndarray):
-        arr = np.asarray(value, dtype=float)
+        n_want = cur.shape[0] if cur.ndim else 1
+        try:
+            if not isinstance(value, list) or any(isinstance(x, (bool, str)) for x in value):
+                raise TypeError
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: expected {n_want} numbers") from None
+        if not np.all(np.isfinite(arr)):
+            raise ConfigFileError(f"{source}: {path} = {value!r} is invalid: values must be finite")
         if arr.shape != cur.shape:
             raise ConfigFileError(f"{source}: {path}: expected {cur.shape[0] if cur.ndim else 1} numbers")
         return arr

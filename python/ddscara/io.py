@@ -12,6 +12,7 @@ import io as _io
 import json
 import math
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence, Union
@@ -25,26 +26,44 @@ PathLike = Union[str, "os.PathLike[str]"]
 FLOAT_DIGITS = 10
 
 
+class WriteError(OSError):
+    """An output file could not be written; the message names the file the caller asked for."""
+
+    def __str__(self) -> str:
+        return str(self.strerror)
+
+
 def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
     """Writes ``data`` to ``path`` atomically (temporary file beside it, fsync, rename).
 
-    Creates missing parent directories. Returns the target path.
+    Creates missing parent directories. Returns the target path. An ``OSError`` names ``path``
+    (never the temporary name); a Ctrl-C leaves no temporary behind (:mod:`ddscara.interrupt`).
     """
+    from . import interrupt  # noqa: PLC0415
+
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=str(target.parent))
+    tmp = ""
     try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with interrupt.deferred():  # the temporary is registered as soon as it exists
+            fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=str(target.parent))
+            interrupt.track(tmp)
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644)
         os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        interrupt.untrack(tmp)
+    except BaseException as e:
+        if tmp:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            interrupt.untrack(tmp)
+        if isinstance(e, OSError) and not isinstance(e, WriteError):
+            raise WriteError(e.errno, f"cannot write {path}: {e.strerror or e}") from None
         raise
     return target
 
@@ -167,3 +186,86 @@ def json_text(obj: Any) -> str:
 def write_json(path: PathLike, obj: Any) -> Path:
     """Writes ``obj`` (dicts, lists, numbers, numpy arrays) as JSON atomically."""
     return atomic_write_text(path, json_text(obj))
+
+
+#: Name of the file that lists the files of the run that wrote a staged folder (:func:`commit_staged_dir`).
+MANIFEST = "manifest.json"
+
+
+def staging_dir(target: PathLike) -> Path:
+    """A new empty folder beside ``target`` to build its next contents in (removed by a Ctrl-C)."""
+    from . import interrupt  # noqa: PLC0415
+
+    t = Path(target)
+    if t.exists() and not t.is_dir():
+        raise WriteError(20, f"cannot write into {target}: it is a file, not a folder")
+    try:
+        t.parent.mkdir(parents=True, exist_ok=True)
+        with interrupt.deferred():
+            d = tempfile.mkdtemp(prefix=f".{t.name}.partial-", dir=str(t.parent))
+            interrupt.track(d, is_dir=True)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(d, 0o777 & ~umask)  # as mkdir would make it (mkdtemp makes it private)
+    except OSError as e:
+        raise WriteError(e.errno, f"cannot write into {target}: {e.strerror or e}") from None
+    return Path(d)
+
+
+def discard_staging_dir(staging: PathLike) -> None:
+    """Removes a folder made by :func:`staging_dir` (an interrupted or failed run)."""
+    from . import interrupt  # noqa: PLC0415
+
+    shutil.rmtree(staging, ignore_errors=True)
+    interrupt.untrack(str(staging))
+
+
+def _listed(folder: Path) -> set[str]:
+    """Files listed by the manifest of a previous run in ``folder`` (empty if none or unreadable)."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+        return {str(x) for x in data.get("files", []) if isinstance(x, str) and "/" not in x} | {MANIFEST}
+    except (OSError, ValueError, AttributeError):
+        return set()
+
+
+def commit_staged_dir(staging: PathLike, target: PathLike) -> Path:
+    """Makes the complete folder ``staging`` the contents of ``target``, with Ctrl-C held back.
+
+    ``staging`` gets a :data:`MANIFEST` listing its files. If ``target`` does not exist, or holds
+    only the files of a previous run (those its manifest lists), the folders are swapped by renames;
+    otherwise (files of other origin, or ``target`` is the working directory or above it) the run's
+    files are renamed into ``target`` one by one, the previous run's other files removed and other
+    files kept. Either way ``target`` never mixes the files of two runs.
+    """
+    from . import interrupt  # noqa: PLC0415
+
+    src, dst = Path(staging), Path(target)
+    new = sorted(os.listdir(src))
+    atomic_write_text(src / MANIFEST, json_text({"files": new}))
+    new.append(MANIFEST)
+    with interrupt.deferred():
+        if not dst.exists():
+            os.rename(src, dst)
+            interrupt.untrack(str(src))
+            return dst
+        old = _listed(dst)
+        foreign = [e for e in os.listdir(dst) if e not in old and e not in new]
+        cwd = Path.cwd().resolve()
+        here = dst.resolve()
+        if not foreign and here != cwd and here not in cwd.parents:
+            aside = Path(tempfile.mkdtemp(prefix=f".{dst.name}.old-", dir=str(dst.parent)))
+            os.rename(dst, aside / dst.name)
+            os.rename(src, dst)
+            interrupt.untrack(str(src))
+            shutil.rmtree(aside, ignore_errors=True)
+            return dst
+        for e in new:
+            os.replace(src / e, dst / e)
+        for e in old - set(new):
+            p = dst / e
+            if p.is_file() or p.is_symlink():
+                p.unlink()
+        os.rmdir(src)
+        interrupt.untrack(str(src))
+    return dst

@@ -28,7 +28,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import plotting as pl
-from .io import atomic_write_text, write_csv, write_json, write_rows_csv
+from .io import (atomic_write_text, commit_staged_dir, discard_staging_dir, staging_dir, write_csv, write_json,
+                 write_rows_csv)
 from .progress import Progress
 from .report import DataLinks, Error, Figure, Heading, Note, Paragraph, Report, Table
 from . import simtools as st
@@ -925,6 +926,20 @@ SECTIONS: list[tuple[str, str, Callable[[Context, Report], None]]] = [
     ("square", "Square task (Figs. 16–20, Table 6)", section_square),
 ]
 SECTION_KEYS: tuple[str, ...] = tuple(k for k, _, _ in SECTIONS)
+#: Sections that use another section's results (the DCM rows compare with the S-curve rows).
+SECTION_NEEDS: dict[str, tuple[str, ...]] = {"table2_dcm": ("table2_scurve",)}
+
+
+def with_needs(keys: Sequence[str]) -> tuple[str, ...]:
+    """The sections ``keys`` and every section they need (:data:`SECTION_NEEDS`), in report order."""
+    want: set[str] = set()
+    todo = list(keys)
+    while todo:
+        k = todo.pop()
+        if k not in want:
+            want.add(k)
+            todo.extend(SECTION_NEEDS.get(k, ()))
+    return tuple(k for k in SECTION_KEYS if k in want)
 
 
 def headline_rows(summary: dict[str, Any]) -> list[list[str]]:
@@ -994,12 +1009,26 @@ def run(
     """Runs every selected section, writes the report, figures, data and ``summary.json`` into ``out``.
 
     A section that raises (missing API, solver failure, ...) is reported as an error block in the
-    report and in the result; the other sections still run.
+    report and in the result; the other sections still run. ``settings.sections`` runs with the
+    sections they need (:data:`SECTION_NEEDS`). Everything is written into a staging folder beside
+    ``out`` that replaces ``out``'s contents only when the run is complete
+    (:func:`ddscara.io.commit_staged_dir`): an interrupted run leaves ``out`` as it was.
     """
     if dd is None:
         import ddscara as dd  # noqa: PLC0415
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    final = Path(out)
+    out = staging_dir(final)
+    try:
+        res = _run_into(dd, robot, out, settings, robot_label, robot_source, quiet)
+        commit_staged_dir(out, final)
+    except BaseException:
+        discard_staging_dir(out)
+        raise
+    return RunResult(final / res.report_md.name, final / res.report_html.name, res.summary, res.errors, res.seconds)
+
+
+def _run_into(dd: Any, robot: Any, out: Path, settings: Settings, robot_label: str, robot_source: str,
+              quiet: bool) -> RunResult:
     t0 = time.monotonic()
     ctx = Context(dd=dd, robot=robot, robot_label=robot_label, out=out, settings=settings)
     rep = Report("ddscara — reproduction of Liu et al. (IEEE Access 2024)")
@@ -1014,7 +1043,7 @@ def run(
         f"tm ∈ {{{', '.join(f'{x:g}' for x in settings.tm_list)}}} s, {settings.bode_points} Bode points. "
         "Every figure and table stands beside the seed's value where the paper gives one; the sentences marked "
         "*Agreement* / *Difference* are computed from the data of this run."))
-    selected = [s for s in SECTIONS if settings.sections is None or s[0] in settings.sections]
+    selected = [s for s in SECTIONS if settings.sections is None or s[0] in with_needs(settings.sections)]
     errors: list[tuple[str, str]] = []
     with Progress(len(selected), quiet=quiet) as prog:
         ctx.prog = prog
