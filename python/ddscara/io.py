@@ -193,17 +193,28 @@ MANIFEST = "manifest.json"
 
 
 def staging_dir(target: PathLike) -> Path:
-    """A new empty folder beside ``target`` to build its next contents in (removed by a Ctrl-C)."""
+    """A new empty folder to build ``target``'s next contents in (removed by a Ctrl-C): beside
+    ``target``, or inside it (``.partial-*``) when its parent cannot be written."""
     from . import interrupt  # noqa: PLC0415
 
-    t = Path(target)
+    t = Path(os.path.abspath(target))
     if t.exists() and not t.is_dir():
         raise WriteError(20, f"cannot write into {target}: it is a file, not a folder")
+
+    def make(where: Path, prefix: str) -> str:
+        with interrupt.deferred():
+            d = tempfile.mkdtemp(prefix=prefix, dir=str(where))
+            interrupt.track(d, is_dir=True)
+        return d
+
     try:
         t.parent.mkdir(parents=True, exist_ok=True)
-        with interrupt.deferred():
-            d = tempfile.mkdtemp(prefix=f".{t.name}.partial-", dir=str(t.parent))
-            interrupt.track(d, is_dir=True)
+        try:
+            d = make(t.parent, f".{t.name}.partial-")
+        except PermissionError:
+            if not t.is_dir():
+                raise
+            d = make(t, ".partial-")
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(d, 0o777 & ~umask)  # as mkdir would make it (mkdtemp makes it private)
@@ -234,13 +245,14 @@ def commit_staged_dir(staging: PathLike, target: PathLike) -> Path:
 
     ``staging`` gets a :data:`MANIFEST` listing its files. If ``target`` does not exist, or holds
     only the files of a previous run (those its manifest lists), the folders are swapped by renames;
-    otherwise (files of other origin, or ``target`` is the working directory or above it) the run's
+    otherwise (files of other origin, ``target`` is a symbolic link, the working directory or above
+    it, or ``staging`` is inside it) the run's
     files are renamed into ``target`` one by one, the previous run's other files removed and other
     files kept. Either way ``target`` never mixes the files of two runs.
     """
     from . import interrupt  # noqa: PLC0415
 
-    src, dst = Path(staging), Path(target)
+    src, dst = Path(staging), Path(os.path.abspath(target))
     new = sorted(os.listdir(src))
     atomic_write_text(src / MANIFEST, json_text({"files": new}))
     new.append(MANIFEST)
@@ -250,10 +262,11 @@ def commit_staged_dir(staging: PathLike, target: PathLike) -> Path:
             interrupt.untrack(str(src))
             return dst
         old = _listed(dst)
-        foreign = [e for e in os.listdir(dst) if e not in old and e not in new]
+        inside = src.parent == dst
+        foreign = [e for e in os.listdir(dst) if e not in old and e not in new and not (inside and e == src.name)]
         cwd = Path.cwd().resolve()
         here = dst.resolve()
-        if not foreign and here != cwd and here not in cwd.parents:
+        if not foreign and not inside and not dst.is_symlink() and here != cwd and here not in cwd.parents:
             aside = Path(tempfile.mkdtemp(prefix=f".{dst.name}.old-", dir=str(dst.parent)))
             os.rename(dst, aside / dst.name)
             os.rename(src, dst)

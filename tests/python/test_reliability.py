@@ -320,3 +320,25 @@ def test_sigint_during_reproduce_keeps_the_previous_report(tmp_path: Path) -> No
     assert seconds < 1.5
     assert _snapshot(out) == before
     assert _stray(tmp_path) == []
+
+
+def test_report_into_the_working_directory_and_through_a_link(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--out .` and a --out that is a symbolic link: the files land in the folder itself (it is not
+    swapped away from under the shell or the link), files of other origin stay, stale run files go."""
+    robot = dd.Robot.paper_ddscara()
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "mine.txt").write_text("mine")
+    monkeypatch.chdir(work)
+    assert rp.run(robot, Path("."), rp.Settings.make(quick=True, sections=("coupling",)), quiet=True).ok
+    assert (work / "coupling.json").is_file() and (work / "mine.txt").read_text() == "mine"
+    real = tmp_path / "real"
+    real.mkdir()
+    link = tmp_path / "link"
+    link.symlink_to(real, target_is_directory=True)
+    for sections in (("coupling",), ("table2_scurve",)):
+        assert rp.run(robot, link, rp.Settings.make(quick=True, sections=sections), quiet=True).ok
+    assert link.is_symlink()
+    files = sorted(p.name for p in real.iterdir())
+    assert "table2_scurve.csv" in files and "coupling.json" not in files
+    assert _stray(tmp_path) == []
