@@ -22,6 +22,8 @@ MAX_SEGMENTS = 1_000
 MAX_FREQUENCY_POINTS = 100_000
 #: Simulated time of one closed-loop run [s] (trajectory + settle time; ``simulate``, ``reproduce --tm``).
 MAX_SIMULATED_TIME = 300.0
+#: Size of a trajectory CSV read by ``simulate --trajectory`` [bytes] (read whole into memory).
+MAX_TRAJECTORY_FILE_BYTES = 256 * 2**20
 #: Motion times in one ``reproduce --tm`` list.
 MAX_TM_VALUES = 20
 #: Postures of a ``tune-filters --theta2`` grid (the posture schedule's knot capacity, kMaxScheduleKnots).

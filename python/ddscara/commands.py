@@ -216,6 +216,8 @@ def read_trajectory_csv(path: str) -> dict[str, np.ndarray]:
     """Reads and checks a trajectory CSV (as written by ``ddscara plan --out``)."""
     if not Path(path).is_file():
         raise UserError(f"--trajectory: no such file: {path}")
+    size = Path(path).stat().st_size
+    caps.check(f"--trajectory {path}", size, caps.MAX_TRAJECTORY_FILE_BYTES, "bytes")
     cols = read_csv(path)
     missing = [c for c in TRAJ_COLUMNS if c not in cols]
     if missing:

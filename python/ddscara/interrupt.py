@@ -66,7 +66,11 @@ def remove_tracked() -> None:
 @contextlib.contextmanager
 def deferred() -> Iterator[None]:
     """Holds a Ctrl-C back until the block ends (then raises KeyboardInterrupt): for short steps
-    that must complete or not start, such as a few renames. Only effective under :func:`cli_guard`."""
+    that must complete or not start, such as a few renames. Only effective under :func:`cli_guard`,
+    in the main thread (the one signal handlers run in; elsewhere it does nothing)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     _state["defer"] += 1
     try:
         yield

@@ -91,6 +91,18 @@ def test_simulate_trajectory_file_duration_is_capped(tmp_path: Path, capsys: pyt
     code, _, err = run_cli(capsys, "simulate", "--trajectory", str(f), "--out", str(tmp_path / "s"))
     assert_one_line_error(code, err, "--trajectory", "long.csv", "simulated time", "above the cap of 300")
     assert code == 2
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as fh:  # sparse: no disk used
+        fh.write(cols.encode())
+        fh.truncate(caps.MAX_TRAJECTORY_FILE_BYTES + 1)
+    tracemalloc.start()
+    try:
+        code, _, err = run_cli(capsys, "simulate", "--trajectory", str(big), "--out", str(tmp_path / "s"))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert_one_line_error(code, err, "--trajectory", "big.csv", "bytes", f"above the cap of {caps.MAX_TRAJECTORY_FILE_BYTES}")
+    assert peak < 50e6
 
 
 # ----------------------------------------------------------------------------- S-curve limits
@@ -342,3 +354,21 @@ def test_report_into_the_working_directory_and_through_a_link(tmp_path: Path, mo
     files = sorted(p.name for p in real.iterdir())
     assert "table2_scurve.csv" in files and "coupling.json" not in files
     assert _stray(tmp_path) == []
+
+
+def test_deferred_holds_an_interrupt_until_the_block_ends() -> None:
+    """Under the CLI's guard, a SIGINT inside `deferred()` lets the block finish, then interrupts."""
+    from ddscara import interrupt
+
+    done = []
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        with interrupt.cli_guard():
+            with interrupt.deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)  # the handler has run by now (pending), the block goes on
+                done.append("renamed")
+            done.append("after")  # not reached: the interrupt is raised when the block ends
+    assert done == ["renamed"]
+    assert signal.getsignal(signal.SIGINT) is before, "the guard restored the handler"
+    assert signal.set_wakeup_fd(-1) == -1, "the guard restored the wakeup fd"
