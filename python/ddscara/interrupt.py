@@ -101,7 +101,9 @@ def _watch(sock: socket.socket) -> None:
                 return
             if signal.SIGINT not in data:
                 continue
-            if _taken.wait(GRACE_S):
+            # Event.wait reports a timeout even if the handler ran while this thread waited for the
+            # GIL (the main thread was in a call holding it): look again; never stop during deferred().
+            if _taken.wait(GRACE_S) or _taken.is_set() or _state["defer"] > 0:
                 _taken.clear()
                 continue
             # The main thread is inside native code that does not look at signals.

@@ -133,12 +133,7 @@ def test_servo_and_plant_file_readers_never_crash(kind: str, data: st.DataObject
     load = cfgmod.load_servo if kind == "servo" else cfgmod.load_plant
     try:
         cfg = load(robot, path)
-        validate = getattr(cfg, "validate", None)
-        if validate is not None:
-            try:
-                validate(robot)
-            except TypeError:
-                validate()
+        cfg.validate()  # the C++ range checks (ConfigError, a ValueError)
     except ValueError as e:
         assert str(e).strip()
         event(f"{kind}: refused")
