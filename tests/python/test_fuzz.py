@@ -9,14 +9,14 @@ fuzzing exercises parsing and validation, not the solvers.
 from __future__ import annotations
 
 import io
-import math
 import os
+import signal
 import subprocess
 import sys
 import tomllib
-from contextlib import redirect_stderr, redirect_stdout
+from contextlib import contextmanager, redirect_stderr, redirect_stdout
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import pytest
 
@@ -97,6 +97,25 @@ def mutated_documents(draw: st.DrawFn, kind: str) -> str:
         return text
 
 
+class _Hang(Exception):
+    """An example ran longer than its time limit."""
+
+
+@contextmanager
+def time_limit(seconds: float = 20.0) -> Iterator[None]:
+    """Turns a hang into a failure (SIGALRM; Python code and calls that poll for signals)."""
+    def on_alarm(signum: int, frame: object) -> None:
+        raise _Hang(f"no result within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
 def _write(tmp: Path, name: str, text: str) -> Path:
     p = tmp / name
     p.write_bytes(text.encode("utf-8", "surrogatepass"))
@@ -113,7 +132,8 @@ def fuzz_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_robot_file_reader_never_crashes(doc: str, fuzz_dir: Path) -> None:
     path = _write(fuzz_dir, "robot.toml", doc)
     try:
-        robot = dd.Robot.load(str(path))
+        with time_limit():
+            robot = dd.Robot.load(str(path))
     except ValueError as e:
         assert str(e).strip(), "an error says what is wrong"
         event("refused")
@@ -132,8 +152,9 @@ def test_servo_and_plant_file_readers_never_crash(kind: str, data: st.DataObject
     robot = dd.Robot.paper_ddscara()
     load = cfgmod.load_servo if kind == "servo" else cfgmod.load_plant
     try:
-        cfg = load(robot, path)
-        cfg.validate()  # the C++ range checks (ConfigError, a ValueError)
+        with time_limit():
+            cfg = load(robot, path)
+            cfg.validate()  # the C++ range checks (ConfigError, a ValueError)
     except ValueError as e:
         assert str(e).strip()
         event(f"{kind}: refused")
@@ -152,9 +173,9 @@ _HEAVY = ("plan_ptp", "plan_sequence", "simulate", "frequency_response", "tune_f
 
 NUMBERS = ["0.4", "0.3", "0.02", "1", "0", "-1", "-0.4", "1e6", "1e9", "1e-9", "1e-300", "1e400", "nan", "inf",
            "-inf", "a", "", " ", "0x10", "1_000", "3", "2", "47", "-150", "600", "1.5e1", "१", "0.4s"]
-POINTS = [cli_pt for cli_pt in ["0.18,0.10", "0.275,0.27", "180mm,100mm", "-30,118", "29,31", "0.18", "1,1",
-                                "0.3,-0.3", "30deg,100", "a,b", "0.1m,20", ",", "1e400,0", "nan,0", "0,0",
-                                "0.2rad,0.1rad", "18cm,10cm", "0.18;0.10", "0.18 0.10", "-0.1,-0.1"]]
+POINTS = ["0.18,0.10", "0.275,0.27", "180mm,100mm", "-30,118", "29,31", "0.18", "1,1", "0.3,-0.3", "30deg,100",
+          "a,b", "0.1m,20", ",", "1e400,0", "nan,0", "0,0", "0.2rad,0.1rad", "18cm,10cm", "0.18;0.10", "0.18 0.10",
+          "-0.1,-0.1"]
 GRIDS = ["0:150:11", "-150:150:13", "a:b:3", "0:1:1", "1:0:3", "0:100:100000000", "0:150", "nan:1:3", "0:150:x"]
 
 
@@ -230,7 +251,7 @@ def test_cli_never_raises_or_prints_a_traceback(data: st.DataObject, cli_files: 
         m.setenv("DDSCARA_NO_PROGRESS", "1")
         out, err = io.StringIO(), io.StringIO()
         try:
-            with redirect_stdout(out), redirect_stderr(err):
+            with redirect_stdout(out), redirect_stderr(err), time_limit():
                 code = cli.main(argv)
         except _Reached:
             event(f"{argv[0]}: passed the checks")
@@ -242,7 +263,6 @@ def test_cli_never_raises_or_prints_a_traceback(data: st.DataObject, cli_files: 
     if code != 0:
         lines = [ln for ln in e.splitlines() if ln.strip()]
         assert lines and all(ln.startswith(("ddscara", "usage:")) for ln in lines), (argv, e)
-        assert math.isfinite(len(lines))
 
 
 @pytest.mark.parametrize("argv", [
