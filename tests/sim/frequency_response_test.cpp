@@ -352,7 +352,8 @@ TEST(FrequencyResponse, MarginsAreReadWhereTheyOccur) {
   EXPECT_EQ(on.phase_margin_deg, on.crossing_phase_margins_deg[imin]);
   EXPECT_LT(on.crossover_frequency, on.crossings.back()) << "the smallest margin is not at the highest crossing here";
   FrequencyResponseOptions one;
-  one.frequencies = {on.crossover_frequency};
+  // Two points (the grid check asks for >= 2, increasing): the crossover and a neighbour just above it.
+  one.frequencies = {on.crossover_frequency, on.crossover_frequency * 1.001};
   const auto at = ddscara::sim::frequency_response(m, preset, plant, kTheta47, 1, one);
   EXPECT_NEAR(std::abs(at.open_loop[0]), 1.0, 0.01);
   const double phi = std::arg(at.open_loop[0]) * 180.0 / kPi;  // principal value; lagging here
