@@ -8,6 +8,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
+#include <mutex>
 #include <optional>
 #include <string>
 
@@ -25,10 +26,20 @@ struct PyPlan {
   CollocationTrajectory trajectory;
 };
 
-PyPlan make_plan(const Robot& r, PlanResult res) {
-  CollocationTrajectory tr = res.trajectory(r.model());
+PyPlan make_plan(const ScaraModel& m, PlanResult res) {
+  CollocationTrajectory tr = res.trajectory(m);
   return PyPlan{std::move(res), std::move(tr)};
 }
+PyPlan make_plan(const Robot& r, PlanResult res) { return make_plan(r.model(), std::move(res)); }
+
+//! A reusable planner (one Ipopt application, one transcription) for Python. A Planner is one
+//! object with state: calls on the same object from several threads take turns (this mutex);
+//! different objects run in parallel (up to the planner's process-wide MUMPS lock).
+struct PyPlanner {
+  PyPlanner(const Robot& r, const PlanOptions& o) : planner(r.model(), o) {}
+  Planner planner;
+  std::mutex mutex;
+};
 
 PlanOptions resolve_options(const std::optional<PlanOptions>& options, std::optional<int> segments) {
   PlanOptions o = options.value_or(PlanOptions{});
@@ -93,6 +104,9 @@ void define_planner(py::module_& m) {
       .def_readwrite("cold_newton", &PlanOptions::cold_newton,
                      "Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate")
       .def_readwrite("cold_newton_max_iter", &PlanOptions::cold_newton_max_iter)
+      .def_readwrite("second_start", &PlanOptions::second_start,
+                     "A failed or poor cold solve (objective above the S-curve guess's) is re-solved from the "
+                     "S-curve, then by continuation in tm, before a failure is reported")
       .def_readwrite("infeasible_precheck_factor", &PlanOptions::infeasible_precheck_factor,
                      "Infeasible without Ipopt when tm < factor * estimated minimum tm (0 disables)")
       .def_readwrite("ipopt_string_options", &PlanOptions::ipopt_string_options)
@@ -142,6 +156,9 @@ void define_planner(py::module_& m) {
                              "Estimated shortest feasible tm [s] (NaN unless infeasible)")
       .def_property_readonly("newton_kkt", [](const PyPlan& p) { return p.result.newton_kkt; },
                              "True when a Newton-KKT path (warm, or cold with the inertia certificate; no Ipopt call) produced the plan")
+      .def_property_readonly("path", [](const PyPlan& p) { return p.result.path; },
+                             "Which path produced the plan: newton_cold, newton_warm, ipopt, ipopt_warm, "
+                             "ipopt_scurve_start, ipopt_continuation or precheck")
       .def_property_readonly("derivative_check_errors", [](const PyPlan& p) { return p.result.derivative_check_errors; })
       .def_property_readonly(
           "t",
@@ -205,6 +222,46 @@ segments overrides options.segments (default 50). warm_start: a previous Plan wi
 count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
 Raises ConfigError on bad input; an impossible move returns status Infeasible.)doc");
 
+  py::class_<PyPlanner>(m, "Planner",
+                        "A reusable minimum-copper-loss planner for one robot and one set of options: the Ipopt "
+                        "application and the transcription are built once (plan_ptp builds them per call).")
+      .def(py::init([](const Robot& r, std::optional<PlanOptions> options, std::optional<int> segments) {
+             const PlanOptions o = resolve_options(options, segments);
+             py::gil_scoped_release release;
+             return std::make_unique<PyPlanner>(r, o);
+           }),
+           py::arg("robot"), py::arg("options") = py::none(), py::arg("segments") = py::none(),
+           "Raises ConfigError on bad options; segments overrides options.segments.")
+      .def_property_readonly("options", [](const PyPlanner& p) { return p.planner.options(); }, "A copy of the options")
+      .def(
+          "solve",
+          [](PyPlanner& p, Pair q_start, Pair q_end, double tm) {
+            PlanResult res;
+            {
+              py::gil_scoped_release release;
+              const std::lock_guard<std::mutex> lock(p.mutex);
+              res = p.planner.solve(jv(q_start), jv(q_end), tm);
+            }
+            return make_plan(p.planner.model(), std::move(res));
+          },
+          py::arg("q_start"), py::arg("q_end"), py::arg("tm"),
+          "Cold plan q_start -> q_end [rad] in tm [s] from eq. (33)'s guess (as plan_ptp).")
+      .def(
+          "solve_warm",
+          [](PyPlanner& p, Pair q_start, Pair q_end, double tm, const PyPlan& previous) {
+            PlanResult res;
+            {
+              py::gil_scoped_release release;
+              const std::lock_guard<std::mutex> lock(p.mutex);
+              res = p.planner.solve_warm(jv(q_start), jv(q_end), tm, previous.result);
+            }
+            return make_plan(p.planner.model(), std::move(res));
+          },
+          py::arg("q_start"), py::arg("q_end"), py::arg("tm"), py::arg("previous"),
+          "Warm re-plan from a previous Plan with the same segment count (its points shifted to the new end "
+          "points, its multipliers): Newton on the KKT conditions when no inequality was active, else Ipopt's "
+          "warm start.");
+
   m.def(
       "plan_ptp_xy",
       [](const Robot& r, Pair p_start, Pair p_end, double tm, int elbow, std::optional<int> segments,
@@ -261,6 +318,20 @@ Raises ConfigError on bad input; an impossible move returns status Infeasible.)d
       py::arg("options") = py::none(), py::arg("alpha") = 0.2, py::arg("beta") = 0.2,
       "Plans moves between successive joint waypoints [rad], each in tm [s] followed by a rest [s], and the "
       "S-curve comparison (alpha, beta of Table 5).");
+
+  m.def(
+      "min_motion_time",
+      [](const Robot& r, Pair q_start, Pair q_end, std::optional<int> segments, std::optional<PlanOptions> options,
+         double rel_tol) {
+        const PlanOptions o = resolve_options(options, segments);
+        py::gil_scoped_release release;
+        return min_motion_time(r.model(), jv(q_start), jv(q_end), o, rel_tol);
+      },
+      py::arg("robot"), py::arg("q_start"), py::arg("q_end"), py::arg("segments") = py::none(),
+      py::arg("options") = py::none(), py::arg("rel_tol") = 0.01,
+      "Shortest feasible motion time [s] by a bracketing search on the planner's feasibility (a plan at the "
+      "returned tm succeeds; one at tm / (1 + rel_tol) did not). NaN when nothing up to 130x the bang-bang "
+      "estimate is feasible.");
 
   m.def("estimate_min_motion_time",
         [](const Robot& r, Pair q_start, Pair q_end) { return estimate_min_motion_time(r.model(), jv(q_start), jv(q_end)); },

@@ -95,8 +95,18 @@ def plan(args: argparse.Namespace) -> int:
         info["planner_status"] = name
         if not ok:
             msg = getattr(res, "message", "")
-            est = getattr(res, "estimated_min_tm", float("nan"))
-            hint = f"; the shortest feasible tm is estimated at {est:.3g} s" if est is not None and np.isfinite(est) else ""
+            hint = ""
+            if res.status == dd.PlanStatus.Infeasible and hasattr(dd, "min_motion_time"):
+                # Bracketing search on the planner's own feasibility (same N), not the optimistic
+                # bang-bang estimate.
+                t_min = dd.min_motion_time(robot, q0, q1, segments=args.segments, rel_tol=0.02)
+                if np.isfinite(t_min):
+                    hint = (f"; the shortest feasible tm is {t_min:.3g} s (within 2 %, found by a bracketing search "
+                            f"on feasibility at N = {args.segments})")
+            if not hint:
+                est = getattr(res, "estimated_min_tm", float("nan"))
+                if est is not None and np.isfinite(est):
+                    hint = f"; the shortest feasible tm is estimated at {est:.3g} s (bang-bang estimate, optimistic)"
             print(f"ddscara plan: error: the planner found no trajectory: {name}"
                   f"{(' (' + msg + ')') if msg else ''}{hint}", file=sys.stderr)
             return EXIT_FAILED

@@ -17,8 +17,10 @@
 #include <IpTNLP.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <optional>
 #include <sstream>
 
@@ -39,6 +41,22 @@ constexpr int kV = HermiteSimpson::kVarsPerPoint;
   m.precision(12);
   m << "planner: " << field << " = " << value << " is invalid: must be " << limit;
   throw ConfigError(m.str());
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// Debian's sequential MUMPS (behind Ipopt 3.11) keeps global Fortran state: two MUMPS calls in two
+// threads crash (dmumps_reorder_tree_). Every call that can reach MUMPS - Ipopt's OptimizeTNLP /
+// ReOptimizeTNLP (which create, analyse, factor and free MUMPS instances), the release of an
+// IpoptApplication (its MUMPS instance is freed then) and the inertia check of the Newton-KKT path -
+// runs under this one process-wide lock. Everything else (problem setup, the banded Newton-KKT
+// iterations, result assembly) runs in parallel.
+std::mutex& mumps_mutex() {
+  static std::mutex m;
+  return m;
 }
 
 std::string fmt(double v) {
@@ -208,6 +226,26 @@ std::vector<double> z_from_points(const CollocationPoints& P) {
   return z;
 }
 
+// A plan for a longer (or shorter) time stretched to tm_new: the same path at the same fraction of
+// the move, rates x s, accelerations x s² (s = plan.tm / tm_new), torques from the inverse dynamics
+// (eqs. 21-22). The continuation of the second start and the min_motion_time search start from it.
+std::vector<double> stretched(const ScaraModel& model, const PlanResult& plan, double tm_new, double width) {
+  const double s = plan.tm / tm_new;
+  std::vector<double> z = z_from_points(plan.points);
+  for (std::size_t p = 0; p < z.size() / kV; ++p) {
+    double* zp = z.data() + kV * p;
+    const JointVec<> q(zp[0], zp[1]), v(zp[2], zp[3]), tau(zp[4], zp[5]);
+    const JointVec<> a = forward_dynamics<double>(model, q, v, tau, width);
+    const JointVec<> v2 = s * v;
+    const JointVec<> tau2 = motor_torque<double>(model, q, v2, JointVec<>(s * s * a), width);
+    for (int i = 0; i < 2; ++i) {
+      zp[2 + i] = v2(i);
+      zp[4 + i] = tau2(i);
+    }
+  }
+  return z;
+}
+
 }  // namespace
 
 // ---- options ---------------------------------------------------------------------------------
@@ -223,10 +261,11 @@ void PlanOptions::validate() const {
   if (max_iter < 0) fail("max_iter", max_iter, ">= 0");
   if (!(max_cpu_time > 0.0)) fail("max_cpu_time", max_cpu_time, "> 0 s");
   if (print_level < 0 || print_level > 12) fail("print_level", print_level, "in [0, 12]");
-  const std::vector<std::string> solvers{"mumps", "ma27", "ma57", "ma77", "ma86", "pardiso", "wsmp", "custom"};
-  if (linear_solver == "ma97" || std::find(solvers.begin(), solvers.end(), linear_solver) == solvers.end())
+  // Ipopt compares option values case-insensitively ("MA97" selects ma97, which aborts the process):
+  // compare the same way, against the one solver this build has.
+  if (lower(linear_solver) != "mumps")
     throw ConfigError("planner: linear_solver = \"" + linear_solver +
-                      "\" is invalid: must be \"mumps\" (the only solver in this Ipopt build; ma97 aborts the process)");
+                      "\" is invalid: must be \"mumps\" (the only linear solver in this Ipopt build)");
   if (hessian_approximation != "exact" && hessian_approximation != "limited-memory")
     throw ConfigError("planner: hessian_approximation = \"" + hessian_approximation +
                       "\" is invalid: must be \"exact\" or \"limited-memory\"");
@@ -241,9 +280,13 @@ void PlanOptions::validate() const {
   if (!(std::isfinite(infeasible_precheck_factor) && infeasible_precheck_factor >= 0.0 &&
         infeasible_precheck_factor <= 1.0))
     fail("infeasible_precheck_factor", infeasible_precheck_factor, "in [0, 1] (0 disables the pre-check)");
-  auto it = ipopt_string_options.find("linear_solver");
-  if (it != ipopt_string_options.end() && it->second == "ma97")
-    throw ConfigError("planner: ipopt_string_options[linear_solver] = \"ma97\" is invalid: aborts the process");
+  for (const auto& [k, v] : ipopt_string_options) {
+    if (lower(k) == "linear_solver" && lower(v) != "mumps")
+      throw ConfigError("planner: ipopt_string_options[linear_solver] = \"" + v +
+                        "\" is invalid: must be \"mumps\" (the only linear solver in this Ipopt build)");
+  }
+  for (const auto& [k, v] : ipopt_num_options)
+    if (!std::isfinite(v)) fail("ipopt_num_options[" + k + "]", v, "finite");
 }
 
 // ---- results ---------------------------------------------------------------------------------
@@ -266,6 +309,10 @@ CollocationTrajectory PlanResult::trajectory(const ScaraModel& model) const {
 }
 
 double estimate_min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end) {
+  for (int i = 0; i < 2; ++i) {
+    if (!std::isfinite(q_start(i))) fail("q_start[" + std::to_string(i) + "]", q_start(i), "finite");
+    if (!std::isfinite(q_end(i))) fail("q_end[" + std::to_string(i) + "]", q_end(i), "finite");
+  }
   const JointVec<> d = (q_end - q_start).cwiseAbs();
   JointVec<> amax = JointVec<>::Constant(std::numeric_limits<double>::infinity());
   // a_max,i(θ2) = Σ_j |(A^-1)_ij N_j| τmax_j; take the largest over a grid of θ2 between the ends
@@ -299,6 +346,14 @@ struct Planner::Impl {
   std::vector<char> fixed_signature;  // which variables were fixed in the last solve
   bool last_warm{false};
 
+  // The application owns a MUMPS instance once it has solved: free it under the lock.
+  ~Impl() {
+    const std::lock_guard<std::mutex> lock(mumps_mutex());
+    app = nullptr;
+  }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
   Impl(const ScaraModel& m, PlanOptions o) : model(m), opt(std::move(o)) {
     opt.validate();
     app = IpoptApplicationFactory();
@@ -320,9 +375,17 @@ struct Planner::Impl {
       j->SetPrintLevel(Ipopt::J_DBG, Ipopt::J_NONE);
       app->Jnlst()->AddJournal(Ipopt::GetRawPtr(j));
     }
-    for (const auto& [k, v] : opt.ipopt_string_options) O.SetStringValue(k, v);
-    for (const auto& [k, v] : opt.ipopt_int_options) O.SetIntegerValue(k, v);
-    for (const auto& [k, v] : opt.ipopt_num_options) O.SetNumericValue(k, v);
+    // Ipopt returns false for an unknown option or a value out of its range: say which one.
+    for (const auto& [k, v] : opt.ipopt_string_options)
+      if (!O.SetStringValue(k, v, true, true))
+        throw ConfigError("planner: ipopt_string_options[" + k + "] = \"" + v +
+                          "\" is invalid: not an option of this Ipopt build or not one of its values");
+    for (const auto& [k, v] : opt.ipopt_int_options)
+      if (!O.SetIntegerValue(k, v, true, true))
+        fail("ipopt_int_options[" + k + "]", v, "an integer option of this Ipopt build, within its range");
+    for (const auto& [k, v] : opt.ipopt_num_options)
+      if (!O.SetNumericValue(k, v, true, true))
+        fail("ipopt_num_options[" + k + "]", v, "a numeric option of this Ipopt build, within its range");
     const Ipopt::ApplicationReturnStatus s = app->Initialize();
     if (s != Ipopt::Solve_Succeeded)
       throw ConfigError(std::string("planner: Ipopt rejected the options (") + ipopt_name(s) + ")");
@@ -425,6 +488,7 @@ struct Planner::Impl {
     if (opt.infeasible_precheck_factor > 0.0 && tm < opt.infeasible_precheck_factor * est) {
       r.status = PlanStatus::Infeasible;
       r.estimated_min_tm = est;
+      r.path = "precheck";
       r.message = "tm = " + fmt(tm) + " s is far below the estimated shortest motion time " + fmt(est) +
                   " s for the torque limits (bang-bang estimate); Ipopt not run";
       finish(r, z0, t_start);
@@ -448,16 +512,16 @@ struct Planner::Impl {
     journal_text.str("");
     const auto t_ip = std::chrono::steady_clock::now();
     Ipopt::ApplicationReturnStatus s;
-    if (optimized_once && sig == fixed_signature) {
-      s = app->ReOptimizeTNLP(nlp);
-    } else {
-      s = app->OptimizeTNLP(nlp);
+    {
+      const std::lock_guard<std::mutex> lock(mumps_mutex());
+      s = optimized_once && sig == fixed_signature ? app->ReOptimizeTNLP(nlp) : app->OptimizeTNLP(nlp);
     }
     r.ipopt_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_ip).count();
     optimized_once = true;
     fixed_signature = sig;
     r.status = map_status(s);
     r.message = std::string("Ipopt: ") + ipopt_name(s);
+    r.path = warm ? "ipopt_warm" : "ipopt";
     if (Ipopt::IsValid(app->Statistics())) r.iterations = app->Statistics()->IterationCount();
     if (opt.derivative_test != "none") {
       const std::string text = journal_text.str();
@@ -643,6 +707,7 @@ struct Planner::Impl {
     r.status = PlanStatus::Solved;
     r.iterations = it;
     r.newton_kkt = true;
+    r.path = std::string("newton_") + what;
     r.message = std::string(what) + " Newton-KKT solve (no active inequality" +
                 (certify ? ", KKT inertia certified" : "") + "), " + std::to_string(it) + " steps";
     r.z = z;
@@ -683,6 +748,7 @@ struct Planner::Impl {
       if (c >= 0) push(pos_con[static_cast<std::size_t>(jr[sk])], c, jv[sk]);
     }
     for (int i = 0; i < dim; ++i) push(i, i, 0.0);
+    const std::lock_guard<std::mutex> lock(mumps_mutex());
     DMUMPS_STRUC_C id{};
     id.comm_fortran = -987654;  // USE_COMM_WORLD (sequential MUMPS)
     id.par = 1;
@@ -705,6 +771,86 @@ struct Planner::Impl {
     id.job = -2;
     dmumps_c(&id);
     return ok;
+  }
+
+  // Second guess: the S-curve move (Table 5, α = β = 0.2) at the collocation points, its motor
+  // torques from the inverse dynamics (eqs. 21-22), clipped into eq. (32) by run().
+  std::vector<double> scurve_guess(const JointVec<>& q0, const JointVec<>& q1) const {
+    const HermiteSimpson& tr = *nlp->tr;
+    const ScurveTrajectory s(q0, q1, tr.tm(), 0.2, 0.2);
+    std::vector<double> z(static_cast<std::size_t>(tr.num_vars()), 0.0);
+    for (int p = 0; p < tr.num_points(); ++p) {
+      const TrajectorySample x = s.sample(tr.time(p));
+      const JointVec<> tau = motor_torque<double>(model, x.q, x.v, x.a, opt.coulomb_width);
+      double* zp = z.data() + kV * p;
+      for (int i = 0; i < 2; ++i) {
+        zp[i] = x.q(i);
+        zp[2 + i] = x.v(i);
+        zp[4 + i] = tau(i);
+      }
+    }
+    return z;
+  }
+
+  double elapsed(std::chrono::steady_clock::time_point t0) const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  // The second start and the continuation of PlanOptions::second_start, after a cold first result.
+  PlanResult second_start(const JointVec<>& q0, const JointVec<>& q1, double tm, PlanResult first,
+                          std::chrono::steady_clock::time_point t0) {
+    if (!opt.second_start || opt.derivative_test != "none" || first.path == "precheck" ||
+        first.status == PlanStatus::InvalidOption || first.status == PlanStatus::Timeout)
+      return first;
+    std::vector<double> zs = scurve_guess(q0, q1);
+    clip_to_bounds(&zs);
+    const double j_scurve = nlp->tr->objective(zs.data());
+    const bool poor = first.ok() && first.objective > j_scurve;
+    if (first.ok() && !poor) return first;
+    PlanResult second = run(q0, q1, tm, zs, false, nullptr, t0);
+    if (second.ok() && (!first.ok() || second.objective < first.objective)) {
+      second.path = "ipopt_scurve_start";
+      second.message += " (second start from the S-curve: the first start " +
+                        (first.ok() ? "reached J = " + fmt(first.objective) + " J, above the S-curve guess's " +
+                                          fmt(j_scurve) + " J"
+                                    : "ended " + std::string(to_string(first.status))) +
+                        ")";
+      return second;
+    }
+    if (first.ok()) {
+      first.message += "; a second start from the S-curve " +
+                       (second.ok() ? "reached J = " + fmt(second.objective) + " J" : std::string("failed")) +
+                       ", the first result is kept";
+      first.solve_time = elapsed(t0);
+      return first;
+    }
+    // Continuation: a longer tm first, then back down to tm in steps.
+    constexpr double kStretch = 1.3;
+    constexpr int kUp = 4, kDown = 3;
+    double tm_hi = tm;
+    PlanResult cur;
+    for (int k = 0; k < kUp && !cur.ok(); ++k) {
+      tm_hi *= kStretch;
+      prepare(q0, q1, tm_hi);
+      cur = run(q0, q1, tm_hi, default_guess(q0, q1), false, nullptr, t0);
+    }
+    for (int j = 1; j <= kDown && cur.ok() && cur.tm != tm; ++j) {
+      const double tj = j == kDown ? tm : tm_hi * std::pow(tm / tm_hi, static_cast<double>(j) / kDown);
+      prepare(q0, q1, tj);
+      PlanResult next = run(q0, q1, tj, stretched(model, cur, tj, opt.coulomb_width), false, nullptr, t0);
+      if (!next.ok()) break;
+      cur = std::move(next);
+    }
+    if (cur.ok() && cur.tm == tm) {
+      cur.path = "ipopt_continuation";
+      cur.message += " (continuation in tm from " + fmt(tm_hi) + " s; eq. (33) and the S-curve starts ended " +
+                     std::string(to_string(first.status)) + ")";
+      return cur;
+    }
+    prepare(q0, q1, tm);
+    first.message += "; also from the S-curve guess and by continuation from tm = " + fmt(tm_hi) + " s";
+    first.solve_time = elapsed(t0);
+    return first;
   }
 
   void prepare(const JointVec<>& q0, const JointVec<>& q1, double tm) {
@@ -735,9 +881,10 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
     impl_->clip_to_bounds(&zc);
     if (impl_->newton(zc, std::vector<double>(static_cast<std::size_t>(impl_->nlp->tr->num_constraints()), 0.0),
                       o.cold_newton_max_iter, true, "cold", r, t0))
-      return r;
+      return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
   }
-  return impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0);
+  return impl_->second_start(q_start, q_end, tm, impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0),
+                             t0);
 }
 
 PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, double tm,
@@ -802,6 +949,49 @@ PlanResult plan_ptp_xy(const ScaraModel& model, const PlanarVec<>& p_start, cons
     return s.q;
   };
   return plan_ptp(model, ik(p_start, "p_start"), ik(p_end, "p_end"), tm, options);
+}
+
+double min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end,
+                       const PlanOptions& options, double rel_tol) {
+  if (!(rel_tol >= 1e-4 && rel_tol <= 0.5)) fail("rel_tol", rel_tol, "in [1e-4, 0.5]");
+  const double est = estimate_min_motion_time(model, q_start, q_end);
+  if (est == 0.0) return 0.0;
+  PlanOptions o = options;
+  o.second_start = false;  // the search is its own continuation
+  Planner p(model, o);
+  const auto from = [&](const PlanResult& feasible, double tm) {
+    return p.solve(q_start, q_end, tm, points_from_z(stretched(model, feasible, tm, o.coulomb_width), o.segments));
+  };
+  double lo = 0.0, hi = est;
+  PlanResult feasible = p.solve(q_start, q_end, hi);
+  for (int k = 0; k < 12 && !feasible.ok(); ++k) {
+    lo = hi;
+    hi *= 1.5;
+    feasible = p.solve(q_start, q_end, hi);
+  }
+  if (!feasible.ok()) return std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < 12 && lo == 0.0; ++k) {  // the estimate was feasible: find an infeasible tm below
+    const double t = hi / 1.25;
+    PlanResult r = from(feasible, t);
+    if (!r.ok()) r = p.solve(q_start, q_end, t);
+    if (r.ok()) {
+      hi = t;
+      feasible = std::move(r);
+    } else {
+      lo = t;
+    }
+  }
+  while (lo > 0.0 && hi / lo - 1.0 > rel_tol) {
+    const double mid = std::sqrt(lo * hi);
+    PlanResult r = from(feasible, mid);
+    if (r.ok()) {
+      hi = mid;
+      feasible = std::move(r);
+    } else {
+      lo = mid;
+    }
+  }
+  return hi;
 }
 
 SequencePlan plan_sequence(const ScaraModel& model, const std::vector<JointVec<>>& waypoints, double tm, double rest,

@@ -9,7 +9,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <random>
+#include <thread>
+#include <vector>
 
 using namespace ddscara;           // NOLINT: test file
 using namespace ddscara::planner;  // NOLINT
@@ -285,4 +288,180 @@ TEST(Planner, SquareTaskSequenceBeatsTheScurve) {
   co.coulomb_width = 0.1;
   EXPECT_NEAR(copper_loss(m, s.trajectory, co).total, s.loss_per_axis.sum(), 5e-3 * s.loss_per_axis.sum());
   EXPECT_THROW(plan_sequence(m, {w[0]}, 0.4), ConfigError);
+}
+
+namespace {
+// Random reachable rest-to-rest moves inside the joint limits (seeded), tm in [0.3, 0.6] s.
+struct Move {
+  JointVec<> a, b;
+  double tm;
+};
+std::vector<Move> random_moves(const ScaraModel& m, int count, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<Move> out;
+  const auto& j = m.params().joints;
+  std::uniform_real_distribution<double> q0(0.8 * j[0].position_min, 0.8 * j[0].position_max),
+      q1(0.8 * j[1].position_min, 0.8 * j[1].position_max), T(0.3, 0.6);
+  for (int k = 0; k < count; ++k) out.push_back({JointVec<>(q0(rng), q1(rng)), JointVec<>(q0(rng), q1(rng)), T(rng)});
+  return out;
+}
+}  // namespace
+
+TEST(PlannerThreads, ConcurrentPlansEqualSerialPlans) {
+  // Debian's sequential MUMPS keeps global state: before the process-wide lock two solves in two
+  // threads crashed. Four threads, each planning its own moves on both presets (the DDSCARA moves
+  // take the Newton-KKT path with its MUMPS inertia check, the reducer moves Ipopt), plus
+  // plan_sequence; every result must equal the serial one.
+  // Without the lock, sequential MUMPS' fake MPI layer also ends the process from a second thread with
+  // exit status 0 ("MPI_PACK_SIZE should not be called", a Fortran STOP), which ctest would count as a
+  // pass: make any exit while this test runs a failure.
+  static bool running = false;
+  running = true;
+  std::atexit([] {
+    if (running) std::_Exit(3);
+  });
+  const ScaraModel dds(paper_ddscara()), red(paper_reducer(100.0));
+  const std::vector<Move> moves = random_moves(dds, 24, 11);
+  PlanOptions o = with_segments(20);
+  auto plan_one = [&](std::size_t k) {
+    const ScaraModel& m = k % 2 == 0 ? dds : red;
+    return plan_ptp(m, moves[k].a, moves[k].b, moves[k].tm, o);
+  };
+  std::vector<PlanResult> serial;
+  for (std::size_t k = 0; k < moves.size(); ++k) serial.push_back(plan_one(k));
+  const std::vector<JointVec<>> w{moves[0].a, moves[0].b, moves[1].b};
+  const SequencePlan seq_serial = plan_sequence(dds, w, 0.4, 0.1, o);
+  std::vector<PlanResult> parallel(moves.size());
+  std::vector<SequencePlan> seqs(4);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (std::size_t k = t; k < moves.size(); k += 4) parallel[k] = plan_one(k);
+      seqs[t] = plan_sequence(dds, w, 0.4, 0.1, o);
+    });
+  }
+  for (auto& th : threads) th.join();
+  int newton = 0, ipopt = 0;
+  for (std::size_t k = 0; k < moves.size(); ++k) {
+    EXPECT_EQ(parallel[k].status, serial[k].status) << k;
+    EXPECT_EQ(parallel[k].iterations, serial[k].iterations) << k;
+    EXPECT_EQ(parallel[k].objective, serial[k].objective) << k;
+    EXPECT_EQ(parallel[k].z, serial[k].z) << k;
+    (serial[k].newton_kkt ? newton : ipopt) += 1;
+  }
+  EXPECT_GT(newton, 0);  // both paths exercised
+  EXPECT_GT(ipopt, 0);
+  for (const SequencePlan& s : seqs) {
+    ASSERT_EQ(s.moves.size(), seq_serial.moves.size());
+    for (std::size_t k = 0; k < s.moves.size(); ++k) EXPECT_EQ(s.moves[k].z, seq_serial.moves[k].z);
+  }
+  running = false;
+}
+
+TEST(Planner, LinearSolverIsCheckedCaseInsensitively) {
+  // Ipopt reads option values case-insensitively: "MA97" selected ma97, which aborts the process.
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  for (const char* name : {"MA97", "ma97", "Ma97", "ma27", "PARDISO", "nonsense"}) {
+    PlanOptions o = with_segments(10);
+    o.cold_newton = false;
+    o.linear_solver = name;
+    try {
+      plan_ptp(m, a, b, 0.4, o);
+      ADD_FAILURE() << name << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("linear_solver = \"" + std::string(name) + "\""), std::string::npos)
+          << e.what();
+    }
+    PlanOptions o2 = with_segments(10);
+    o2.ipopt_string_options["linear_solver"] = name;
+    EXPECT_THROW(Planner(m, o2), ConfigError) << name;
+  }
+  PlanOptions ok = with_segments(10);
+  ok.linear_solver = "MUMPS";
+  EXPECT_TRUE(plan_ptp(m, a, b, 0.4, ok).ok());
+}
+
+TEST(Planner, InvalidIpoptOptionsAreConfigErrorsNamingTheOption) {
+  const ScaraModel m(paper_ddscara());
+  auto message = [&](const PlanOptions& o) {
+    try {
+      Planner p(m, o);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  PlanOptions o;
+  o.tol = std::nan("");
+  EXPECT_NE(message(o).find("tol = nan"), std::string::npos) << message(o);
+  o = PlanOptions{};
+  o.ipopt_num_options["tol"] = std::nan("");
+  EXPECT_NE(message(o).find("ipopt_num_options[tol]"), std::string::npos) << message(o);
+  o = PlanOptions{};
+  o.ipopt_num_options["bound_push"] = -1.0;  // out of Ipopt's range (> 0)
+  EXPECT_NE(message(o).find("ipopt_num_options[bound_push]"), std::string::npos) << message(o);
+  o = PlanOptions{};
+  o.ipopt_int_options["no_such_option"] = 3;
+  EXPECT_NE(message(o).find("ipopt_int_options[no_such_option]"), std::string::npos) << message(o);
+  o = PlanOptions{};
+  o.ipopt_string_options["mu_strategy"] = "sideways";
+  EXPECT_NE(message(o).find("ipopt_string_options[mu_strategy]"), std::string::npos) << message(o);
+  o = PlanOptions{};
+  o.ipopt_string_options["mu_strategy"] = "ADAPTIVE";  // a valid value, any case
+  EXPECT_EQ(message(o), "(accepted)");
+}
+
+TEST(Planner, EstimateRejectsNonFiniteEndPoints) {
+  const ScaraModel m(paper_ddscara());
+  EXPECT_THROW(estimate_min_motion_time(m, JointVec<>(std::nan(""), 0.0), JointVec<>(1.0, 1.0)), ConfigError);
+  EXPECT_THROW(estimate_min_motion_time(m, JointVec<>(0.0, 0.0), JointVec<>(1.0, INFINITY)), ConfigError);
+}
+
+TEST(Planner, InfeasibleIsClaimedOnlyAfterASecondStartAndContinuation) {
+  // A random move (found by a search over 40 moves: the first start from eq. (33) ends
+  // Infeasible_Problem_Detected at tm = 0.2 s, and so does the S-curve start) that continuation in tm
+  // solves. Before the second start the planner reported Infeasible here.
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a(-0.8014, -1.3017), b(0.118, 0.6653);
+  const double tm = 0.2;
+  PlanOptions one = with_segments(20);
+  one.second_start = false;
+  const PlanResult first = plan_ptp(m, a, b, tm, one);
+  ASSERT_EQ(first.status, PlanStatus::Infeasible) << first.message;
+  const PlanResult r = plan_ptp(m, a, b, tm, with_segments(20));
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.path, "ipopt_continuation") << r.message;
+  EXPECT_EQ(r.tm, tm);
+  // A genuine solution of the problem at tm: small defects, inside the torque box, rest to rest, and
+  // the independent evaluator (core copper_loss on the interpolant) sees the planned loss.
+  EXPECT_LT(r.max_defect, 1e-6);
+  EXPECT_LE(r.max_bound_violation, 1e-6);
+  EXPECT_NEAR(r.points.x_knot(20, 0), b(0), 1e-12);
+  EXPECT_NEAR(r.points.x_knot(20, 3), 0.0, 1e-12);
+  CopperLossOptions co;
+  co.coulomb_width = 0.1;
+  EXPECT_NEAR(copper_loss(m, r.trajectory(m), co).total, r.objective, 2e-2 * r.objective);
+  // A move that really is infeasible is still reported so, with the estimate.
+  const PlanResult inf = plan_ptp(m, a, b, 0.8 * tm, with_segments(20));
+  EXPECT_EQ(inf.status, PlanStatus::Infeasible) << inf.message;
+  EXPECT_NE(inf.message.find("continuation"), std::string::npos) << inf.message;
+}
+
+TEST(Planner, MinMotionTimeBracketsTheFeasibilityEdge) {
+  // Bracketing search on feasibility: a plan at the returned tm succeeds, one 2 % below does not
+  // (with the planner's second start and continuation). The bang-bang estimate is optimistic: the
+  // search finds 0.102 s on the Table-2 task against the estimate's 0.078 s (measured, N = 20).
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  const PlanOptions o = with_segments(20);
+  const double t = min_motion_time(m, a, b, o, 0.01);
+  const double est = estimate_min_motion_time(m, a, b);
+  ASSERT_TRUE(std::isfinite(t));
+  EXPECT_GT(t, 1.1 * est);
+  EXPECT_TRUE(plan_ptp(m, a, b, t, o).ok());
+  EXPECT_EQ(plan_ptp(m, a, b, t / 1.02, o).status, PlanStatus::Infeasible);
+  EXPECT_EQ(min_motion_time(m, a, a, o), 0.0);
+  EXPECT_THROW(min_motion_time(m, a, b, o, 0.0), ConfigError);
+  EXPECT_THROW(min_motion_time(m, JointVec<>(std::nan(""), 0.0), b, o), ConfigError);
 }

@@ -138,3 +138,130 @@ def test_square_sequence_beats_scurve():
     assert math.isclose(seq.trajectory.duration, 2.0)
     # The S-curve side re-evaluated through the generic evaluator.
     assert np.allclose(dd.copper_loss(robot, seq.scurve), seq.scurve_loss_per_axis, rtol=5e-3)
+
+
+def _random_moves(robot, count, seed):
+    rng = np.random.default_rng(seed)
+    lo = 0.8 * np.array([robot.params.joints[i].position_min for i in range(2)])
+    hi = 0.8 * np.array([robot.params.joints[i].position_max for i in range(2)])
+    return [(rng.uniform(lo, hi), rng.uniform(lo, hi), float(rng.uniform(0.3, 0.6))) for _ in range(count)]
+
+
+def test_plans_from_four_threads_equal_serial_plans():
+    # Debian's sequential MUMPS is not thread-safe; the planner serializes its MUMPS calls behind a
+    # process-wide lock and releases the GIL. Before that, this crashed the interpreter.
+    import threading
+    robots = [dd.Robot.paper_ddscara(), dd.Robot.paper_reducer(100.0)]
+    moves = _random_moves(robots[0], 24, 5)
+
+    def one(k):
+        a, b, tm = moves[k]
+        return dd.plan_ptp(robots[k % 2], a, b, tm, segments=20)
+
+    serial = [one(k) for k in range(len(moves))]
+    wq = [moves[0][0], moves[0][1], moves[1][1]]
+    seq_serial = dd.plan_sequence(robots[0], wq, 0.4, segments=20)
+    out = [None] * len(moves)
+    seqs = [None] * 4
+    errors = []
+
+    def worker(t):
+        try:
+            for k in range(t, len(moves), 4):
+                out[k] = one(k)
+            seqs[t] = dd.plan_sequence(robots[0], wq, 0.4, segments=20)
+        except Exception as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=worker, args=(t,)) for t in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
+    for s, p in zip(serial, out):
+        assert p.status == s.status and p.iterations == s.iterations and p.newton_kkt == s.newton_kkt
+        assert np.array_equal(p.z, s.z)
+    assert {p.newton_kkt for p in serial} == {True, False}  # both solve paths ran in parallel
+    for s in seqs:
+        assert s.move_losses == seq_serial.move_losses
+
+
+def test_bad_options_and_estimate_are_errors():
+    robot = dd.Robot.paper_ddscara()
+    qa, qb = table2(robot)
+    for name in ("MA97", "Ma97", "ma27"):
+        o = dd.PlanOptions()
+        o.linear_solver = name
+        with pytest.raises(dd.ConfigError, match=f'linear_solver = "{name}"'):
+            dd.plan_ptp(robot, qa, qb, 0.4, options=o)
+    o = dd.PlanOptions()
+    o.tol = float("nan")
+    with pytest.raises(dd.ConfigError, match="tol = nan"):
+        dd.plan_ptp(robot, qa, qb, 0.4, options=o)
+    o = dd.PlanOptions()
+    o.ipopt_num_options = {"tol": float("nan")}
+    with pytest.raises(dd.ConfigError, match=r"ipopt_num_options\[tol\]"):
+        dd.plan_ptp(robot, qa, qb, 0.4, options=o)
+    with pytest.raises(dd.ConfigError, match="q_start"):
+        dd.estimate_min_motion_time(robot, (float("nan"), 0.0), qb)
+
+
+def test_reusable_planner_solve_and_warm():
+    robot = dd.Robot.paper_ddscara()
+    qa, qb = table2(robot)
+    qb2 = robot.inverse_kinematics((0.278, 0.266), 1)
+    planner = dd.Planner(robot, segments=30)
+    assert planner.options.segments == 30
+    first = planner.solve(qa, qb, 0.4)
+    assert first.ok and first.path == "newton_cold"
+    assert math.isclose(first.loss, dd.plan_ptp(robot, qa, qb, 0.4, segments=30).loss, rel_tol=1e-12)
+    o = dd.PlanOptions()
+    o.cold_newton = False
+    cold = dd.plan_ptp(robot, qa, qb2, 0.4, segments=30, options=o)
+    for _ in range(3):  # the same object re-used
+        warm = planner.solve_warm(qa, qb2, 0.4, first)
+        assert warm.ok and warm.path == "newton_warm"
+        assert math.isclose(warm.loss, cold.loss, rel_tol=1e-8)
+        assert np.allclose(warm.q[-1], qb2, atol=1e-12)
+    with pytest.raises(dd.ConfigError, match="segments"):
+        dd.Planner(robot, segments=20).solve_warm(qa, qb2, 0.4, first)
+    with pytest.raises(dd.ConfigError, match="linear_solver"):
+        bad = dd.PlanOptions()
+        bad.linear_solver = "MA97"
+        dd.Planner(robot, options=bad)
+
+
+def test_plan_and_simulate_in_threads():
+    # Planning (Ipopt + MUMPS) and simulating (SUNDIALS) at once in separate threads.
+    import threading
+    robot = dd.Robot.paper_ddscara()
+    qa, qb = table2(robot)
+    move = dd.scurve(qa, qb, 0.3)
+    ref_sim = dd.simulate(robot, move, settle_time=0.02)
+    o = dd.PlanOptions()
+    o.cold_newton = False
+    ref_plan = dd.plan_ptp(robot, qa, qb, 0.4, segments=20, options=o)
+    out, errors = {}, []
+
+    def plan(k):
+        try:
+            out[k] = [dd.plan_ptp(robot, qa, qb, 0.4, segments=20, options=o) for _ in range(4)]
+        except Exception as e:  # pragma: no cover
+            errors.append(e)
+
+    def sim(k):
+        try:
+            out[k] = [dd.simulate(robot, move, settle_time=0.02) for _ in range(2)]
+        except Exception as e:  # pragma: no cover
+            errors.append(e)
+
+    threads = [threading.Thread(target=f, args=(k,)) for k, f in enumerate((plan, plan, sim, sim))]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
+    for k in (0, 1):
+        assert all(np.array_equal(p.z, ref_plan.z) for p in out[k])
+    assert all(len(s.t) == len(ref_sim.t) for k in (2, 3) for s in out[k])

@@ -69,6 +69,13 @@ struct PlanOptions {
   //! MUMPS symmetric indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
   bool cold_newton{true};
   int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
+  //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
+  //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
+  //! guess, the S-curve of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is
+  //! kept. If that fails too, continuation in tm (solve at 1.3^k tm, then step back down to tm, each
+  //! step started from the previous solution stretched in time) runs before a failure such as
+  //! Infeasible is reported. False: one start from eq. (33) only.
+  bool second_start{true};
   std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
@@ -107,6 +114,10 @@ struct PlanResult {
   int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
   bool newton_kkt{false};       ///< True when a Newton-KKT path (warm or cold) produced this plan (no Ipopt call);
                                 ///< iterations then counts Newton steps.
+  //! Which path produced the plan: "newton_cold", "newton_warm", "ipopt" (from eq. 33 or the user's
+  //! guess), "ipopt_warm", "ipopt_scurve_start" (second start), "ipopt_continuation" (continuation in
+  //! tm), "precheck" (infeasible by the pre-check, nothing solved).
+  std::string path;
   // Multipliers for a warm start (Ipopt's z_L, z_U, λ at the last iterate).
   std::vector<double> z, z_lower, z_upper, lambda;
   double coulomb_width{0.1};    ///< The smoothing width the plan was computed with [rad/s, motor side].
@@ -125,6 +136,19 @@ struct PlanResult {
 //! between the end points. Ignores friction (which slows) and the velocity terms (which can help),
 //! so it is an estimate, not a bound.
 double estimate_min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end);
+
+//! Shortest motion time [s] for q_start -> q_end found by a bracketing search on feasibility (issue
+//! 14 item 6; the bang-bang estimate above is 1.2-3x optimistic): from the estimate, tm grows by 1.5x
+//! until a plan is found, then (or, when the estimate itself is feasible, after stepping down by 1.25x
+//! until a plan fails) bisects geometrically, each trial started from the last feasible plan stretched
+//! in time, until the bracket [infeasible, feasible] is within rel_tol. Returns the feasible end: a plan
+//! with these options at the returned tm succeeds. "Infeasible" is the planner's verdict (a local
+//! solver), so the value is an upper bound on the true minimum up to that. NaN when no tm up to 1.5^12
+//! x the estimate is feasible; 0 for q_start == q_end. Options as for plan_ptp (segments, limits,
+//! tolerances; second_start is not used inside the search). Throws ConfigError on bad input
+//! (rel_tol must be in [1e-4, 0.5]).
+double min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end,
+                       const PlanOptions& options = {}, double rel_tol = 0.01);
 
 //! A reusable planner for one arm and one set of options. Keeps its Ipopt application (options
 //! parsed once) and re-uses Ipopt's symbolic structures between solves of the same size.

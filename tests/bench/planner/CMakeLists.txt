@@ -15,3 +15,15 @@ if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
   set_tests_properties(planner_figures PROPERTIES LABELS bench TIMEOUT 300
     ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
 endif()
+# Random-move set against CasADi (fast-path share, time ratios, objective gaps; issue 14) and the
+# warm re-solve from Python through a reusable dd.Planner.
+if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
+  add_test(NAME planner_random_moves_bench
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/random_moves_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_random_moves.json)
+  set_tests_properties(planner_random_moves_bench PROPERTIES LABELS bench TIMEOUT 600 SKIP_RETURN_CODE 77
+    ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python:${PROJECT_SOURCE_DIR}/tests/python")
+  add_test(NAME planner_warm_python_bench
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/warm_python_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_warm_python.json)
+  set_tests_properties(planner_warm_python_bench PROPERTIES LABELS bench TIMEOUT 300
+    ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+endif()

@@ -1,0 +1,132 @@
+"""Random-move benchmark of the planner against the CasADi reference, in one run (issue 14).
+
+Moves: paper_ddscara(), start and end angles uniform in 0.9 x the joint limits (seeded), tm uniform
+in [0.25, 0.6] s, N = 50, tol 1e-9. Per move, in the same process:
+- CasADi 3.8 + its Ipopt 3.14 (tests/python/casadi_hs_reference.py) from eq. (33): solve time only
+  (its graph construction is reported apart), objective, status;
+- ddscara default (`plan_ptp`, planner construction included): path taken, time, objective;
+- ddscara Ipopt only (cold_newton = False, second_start = False): the like-for-like Ipopt comparison.
+Times are process CPU time (time.process_time; OPENBLAS_NUM_THREADS=1), as in the issue, with wall
+time beside them. Prints a table and a summary (fast-path share, time ratios, objective gaps vs
+CasADi) and writes JSON (--out). Exit 77 without casadi.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import ddscara as dd
+
+try:
+    import casadi_hs_reference as ref
+except ImportError as e:  # casadi is a test-only dependency
+    print(f"skipped: {e}", file=sys.stderr)
+    sys.exit(77)
+
+
+def random_moves(robot, count, seed, tm_range=(0.25, 0.6), limit_fraction=0.9):
+    rng = np.random.default_rng(seed)
+    lo = limit_fraction * np.array([robot.params.joints[i].position_min for i in range(2)])
+    hi = limit_fraction * np.array([robot.params.joints[i].position_max for i in range(2)])
+    return [(rng.uniform(lo, hi), rng.uniform(lo, hi), float(rng.uniform(*tm_range))) for _ in range(count)]
+
+
+def timed(fn):
+    c0, w0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.process_time() - c0, time.perf_counter() - w0
+
+
+def run_moves(robot, moves, segments=50, tol=1e-9):
+    rows = []
+    for k, (a, b, tm) in enumerate(moves):
+        prob = ref.build(robot, a, b, tm, segments, width=0.1, tol=tol)
+        c, c_cpu, c_wall = timed(lambda: ref.run(prob))
+        o = dd.PlanOptions()
+        o.segments = segments
+        o.tol = o.constr_viol_tol = tol
+        d, d_cpu, d_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=o))
+        oi = dd.PlanOptions()
+        oi.segments = segments
+        oi.tol = oi.constr_viol_tol = tol
+        oi.cold_newton = False
+        oi.second_start = False
+        di, di_cpu, di_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=oi))
+        c_ok = c["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        gap = (d.loss - c["objective"]) / c["objective"] if (c_ok and d.ok) else float("nan")
+        gap_i = (di.loss - c["objective"]) / c["objective"] if (c_ok and di.ok) else float("nan")
+        rows.append({"move": k, "q_start": list(map(float, a)), "q_end": list(map(float, b)), "tm": tm,
+                     "dq": [float(abs(b[i] - a[i])) for i in range(2)],
+                     "casadi_status": c["status"], "casadi_iterations": c["iterations"],
+                     "casadi_objective": c["objective"], "casadi_cpu_s": c_cpu, "casadi_wall_s": c_wall,
+                     "dd_status": str(d.status), "dd_path": d.path, "dd_iterations": d.iterations,
+                     "dd_objective": d.loss, "dd_cpu_s": d_cpu, "dd_wall_s": d_wall, "dd_gap": gap,
+                     "ipopt_status": str(di.status), "ipopt_iterations": di.iterations, "ipopt_objective": di.loss,
+                     "ipopt_cpu_s": di_cpu, "ipopt_wall_s": di_wall, "ipopt_gap": gap_i})
+    return rows
+
+
+def summary(rows):
+    both = [r for r in rows if r["casadi_status"] == "Solve_Succeeded" and r["dd_status"].startswith("solved")]
+    fast = [r for r in rows if r["dd_path"].startswith("newton")]
+    s = {"moves": len(rows), "solved_by_both": len(both),
+         "casadi_failed": sum(r["casadi_status"] != "Solve_Succeeded" for r in rows),
+         "dd_failed": sum(not r["dd_status"].startswith("solved") for r in rows),
+         "fast_path_share": len(fast) / max(1, len(rows)),
+         "paths": {p: sum(r["dd_path"] == p for r in rows) for p in sorted({r["dd_path"] for r in rows})}}
+    for key in ("cpu", "wall"):
+        cas = sum(r[f"casadi_{key}_s"] for r in rows)
+        s[f"casadi_total_{key}_s"] = cas
+        s[f"dd_total_{key}_s"] = sum(r[f"dd_{key}_s"] for r in rows)
+        s[f"ipopt_total_{key}_s"] = sum(r[f"ipopt_{key}_s"] for r in rows)
+        s[f"ratio_dd_total_vs_casadi_{key}"] = s[f"dd_total_{key}_s"] / cas
+        s[f"ratio_ipopt_total_vs_casadi_{key}"] = s[f"ipopt_total_{key}_s"] / cas
+    gaps = [r["dd_gap"] for r in both]
+    s["max_gap_default"] = max(gaps) if gaps else float("nan")
+    s["min_gap_default"] = min(gaps) if gaps else float("nan")
+    gi = [r["ipopt_gap"] for r in rows if np.isfinite(r["ipopt_gap"])]
+    s["max_gap_ipopt_only"] = max(gi) if gi else float("nan")
+    s["worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gaps)
+    return s
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--moves", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=14)
+    ap.add_argument("--segments", type=int, default=50)
+    args = ap.parse_args()
+    robot = dd.Robot.paper_ddscara()
+    rows = run_moves(robot, random_moves(robot, args.moves, args.seed), args.segments)
+    print("{:>3} {:>6} {:>6} {:>5} {:>18} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9}".format(
+        "k", "dq0", "dq1", "tm", "dd path", "J cas", "J dd", "gap", "cas ms", "dd ms", "ipopt ms", "cas it",
+        "ipopt it"))
+    for r in rows:
+        print("{:>3} {:>6.2f} {:>6.2f} {:>5.2f} {:>18} {:>9.4g} {:>9.4g} {:>8.1e} {:>9.1f} {:>9.1f} {:>9.1f} "
+              "{:>9} {:>9}".format(r["move"], r["dq"][0], r["dq"][1], r["tm"],
+                                   r["dd_path"] if r["dd_status"].startswith("solved") else r["dd_status"],
+                                   r["casadi_objective"], r["dd_objective"], r["dd_gap"], 1e3 * r["casadi_cpu_s"],
+                                   1e3 * r["dd_cpu_s"], 1e3 * r["ipopt_cpu_s"], r["casadi_iterations"],
+                                   r["ipopt_iterations"]))
+    s = summary(rows)
+    print(json.dumps(s, indent=1))
+    if args.out:
+        os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(args.out)), suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump({"summary": s, "rows": rows}, f, indent=1)
+        os.replace(tmp, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    import warnings
+    warnings.simplefilter("ignore", FutureWarning)
+    sys.exit(main())
