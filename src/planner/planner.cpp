@@ -573,8 +573,8 @@ struct Planner::Impl {
 
   // Newton on the KKT system from (z, λ). Returns true (and fills r) when it converged without
   // touching a bound and, if certify, the KKT matrix has the inertia of a strict local minimum.
-  bool newton(std::vector<double> z, std::vector<double> lam, int max_iter, bool certify, const char* what,
-              PlanResult& r, std::chrono::steady_clock::time_point t_start) {
+  bool newton(std::vector<double> z, std::vector<double> lam, int max_iter, bool certify, bool iterates_inside,
+              const char* what, PlanResult& r, std::chrono::steady_clock::time_point t_start) {
     HermiteSimpson& tr = *nlp->tr;
     const int n = tr.num_vars(), m = tr.num_constraints(), np = tr.num_points();
     const auto un = static_cast<std::size_t>(n);
@@ -599,7 +599,7 @@ struct Planner::Impl {
       place_point(2 * k + 2);
     }
     (void)np;
-    for (std::size_t j = 0; j < un; ++j)
+    for (std::size_t j = 0; j < un && iterates_inside; ++j)
       if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
     const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
     jr.resize(static_cast<std::size_t>(nnzj));
@@ -698,11 +698,15 @@ struct Planner::Impl {
         const double d = res[static_cast<std::size_t>(pos_var[j])];
         if (!std::isfinite(d)) return false;
         z[j] += d;
-        if (!(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;  // a bound would become active
+        if (iterates_inside && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;  // a bound would become active
       }
       for (int i = 0; i < m; ++i) lam[static_cast<std::size_t>(i)] += res[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
     }
     if (!converged) return false;
+    // The KKT point of the equality-constrained problem is one of the bounded NLP only if no bound is
+    // active or violated there (inactive bounds then carry zero multipliers).
+    for (std::size_t j = 0; j < un; ++j)
+      if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
     if (certify && !inertia_is_minimum(z, lam, pos_var, pos_con, dim)) return false;
     r.status = PlanStatus::Solved;
     r.iterations = it;
@@ -880,8 +884,17 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
     std::vector<double> zc = z;
     impl_->clip_to_bounds(&zc);
     if (impl_->newton(zc, std::vector<double>(static_cast<std::size_t>(impl_->nlp->tr->num_constraints()), 0.0),
-                      o.cold_newton_max_iter, true, "cold", r, t0))
+                      o.cold_newton_max_iter, true, false, "cold", r, t0))
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+    // From eq. (33)'s zero torques the linearization of the tanh Coulomb term is poor and Newton
+    // often diverges; the S-curve guess (inverse-dynamics torques) is nearly feasible: try it too.
+    std::vector<double> zs = impl_->scurve_guess(q_start, q_end);
+    impl_->clip_to_bounds(&zs);
+    if (impl_->newton(zs, std::vector<double>(static_cast<std::size_t>(impl_->nlp->tr->num_constraints()), 0.0),
+                      o.cold_newton_max_iter, true, false, "cold", r, t0)) {
+      r.message += " from the S-curve guess";
+      return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+    }
   }
   return impl_->second_start(q_start, q_end, tm, impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0),
                              t0);
@@ -925,7 +938,7 @@ PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_en
       if (impl_->nlp->x_l[j] != impl_->nlp->x_u[j] &&
           (std::abs(previous.z_lower[j]) > 1e-6 || std::abs(previous.z_upper[j]) > 1e-6))
         inactive = false;
-    if (inactive && impl_->newton(z, previous.lambda, impl_->opt.warm_newton_max_iter, impl_->opt.warm_newton_certify,
+    if (inactive && impl_->newton(z, previous.lambda, impl_->opt.warm_newton_max_iter, impl_->opt.warm_newton_certify, true,
                                   "warm", r, t0))
       return r;
   }

@@ -265,3 +265,27 @@ def test_plan_and_simulate_in_threads():
     for k in (0, 1):
         assert all(np.array_equal(p.z, ref_plan.z) for p in out[k])
     assert all(len(s.t) == len(ref_sim.t) for k in (2, 3) for s in out[k])
+
+
+def test_random_moves_never_worse_than_casadi():
+    # Issue 14 item 2: on random moves the default planner (whatever path solves: certified
+    # Newton-KKT from eq. (33) or the S-curve, Ipopt, second start) ends at an objective no worse than
+    # the CasADi reference from eq. (33); the gaps are printed (pytest -s).
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "bench", "planner"))
+    import random_moves_bench as rmb
+    robot = dd.Robot.paper_ddscara()
+    moves = rmb.random_moves(robot, 8, 3)
+    gaps, paths = [], []
+    for a, b, tm in moves:
+        c = ref.solve(robot, a, b, tm, segments=20, width=0.1, tol=1e-9)
+        p = dd.plan_ptp(robot, a, b, tm, segments=20)
+        if c["status"] != "Solve_Succeeded":
+            continue
+        assert p.ok, p.message
+        gaps.append((p.loss - c["objective"]) / c["objective"])
+        paths.append(p.path)
+        # The same problem (same bounds, same end points): the plan is feasible for the reference too.
+        assert p.max_defect < 1e-6
+    print("objective gaps vs CasADi:", ["%.1e" % g for g in gaps], paths)
+    assert len(gaps) >= 6
+    assert max(gaps) <= 1e-6

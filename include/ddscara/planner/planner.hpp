@@ -62,11 +62,13 @@ struct PlanOptions {
   //! Also certify a warm Newton result by the inertia of its KKT matrix (see cold_newton); off by
   //! default: the previous plan was a certified minimum and the end points moved little.
   bool warm_newton_certify{false};
-  //! Cold solves from eq. (33) first try the same Newton-KKT iteration (λ = 0, at most
-  //! cold_newton_max_iter steps). Its result is accepted only if no bound is touched, the KKT
-  //! residuals meet tol / constr_viol_tol, and the KKT matrix has the inertia of a strict local
-  //! minimum (exactly m negative eigenvalues: reduced Hessian positive definite), computed by a
-  //! MUMPS symmetric indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
+  //! Cold solves first try the same Newton-KKT iteration (λ = 0, at most cold_newton_max_iter
+  //! steps) from eq. (33), then from the S-curve guess (see second_start). The iterates may leave the
+  //! bounds; the result is accepted only if it lies strictly inside every bound (so no inequality is
+  //! active and it is a KKT point of the bounded problem), the KKT residuals meet tol /
+  //! constr_viol_tol, and the KKT matrix has the inertia of a strict local minimum (exactly m
+  //! negative eigenvalues: reduced Hessian positive definite), computed by a MUMPS symmetric
+  //! indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
   bool cold_newton{true};
   int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
   //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local

@@ -87,6 +87,15 @@ def summary(rows):
         s[f"ipopt_total_{key}_s"] = sum(r[f"ipopt_{key}_s"] for r in rows)
         s[f"ratio_dd_total_vs_casadi_{key}"] = s[f"dd_total_{key}_s"] / cas
         s[f"ratio_ipopt_total_vs_casadi_{key}"] = s[f"ipopt_total_{key}_s"] / cas
+        # Over the moves both solved (an infeasible move costs ddscara its second start and continuation).
+        cas_b = sum(r[f"casadi_{key}_s"] for r in both)
+        s[f"solved_casadi_total_{key}_s"] = cas_b
+        s[f"solved_ratio_dd_total_vs_casadi_{key}"] = sum(r[f"dd_{key}_s"] for r in both) / cas_b
+        s[f"solved_ratio_ipopt_total_vs_casadi_{key}"] = sum(r[f"ipopt_{key}_s"] for r in both) / cas_b
+        ip = [r for r in both if not r["dd_path"].startswith("newton")]
+        if ip:
+            s[f"ipopt_path_moves_ratio_dd_vs_casadi_{key}"] = (sum(r[f"dd_{key}_s"] for r in ip) /
+                                                               sum(r[f"casadi_{key}_s"] for r in ip))
     gaps = [r["dd_gap"] for r in both]
     s["max_gap_default"] = max(gaps) if gaps else float("nan")
     s["min_gap_default"] = min(gaps) if gaps else float("nan")
