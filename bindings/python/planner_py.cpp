@@ -159,6 +159,10 @@ void define_planner(py::module_& m) {
       .def_property_readonly("path", [](const PyPlan& p) { return p.result.path; },
                              "Which path produced the plan: newton_cold, newton_warm, ipopt, ipopt_warm, "
                              "ipopt_scurve_start, ipopt_continuation or precheck")
+      .def_property_readonly("kkt_residual", [](const PyPlan& p) { return p.result.kkt_residual; },
+                             "max |dJ/dz + J^T lambda - z_L + z_U| over the free variables (NaN on failure)")
+      .def_property_readonly("inertia_certified", [](const PyPlan& p) { return p.result.inertia_certified; },
+                             "KKT matrix (active bounds removed) has the inertia of a strict local minimum")
       .def_property_readonly("derivative_check_errors", [](const PyPlan& p) { return p.result.derivative_check_errors; })
       .def_property_readonly(
           "t",

@@ -1651,6 +1651,11 @@ class Plan:
         Estimated shortest feasible tm [s] (NaN unless infeasible)
         """
     @property
+    def inertia_certified(self) -> bool:
+        """
+        KKT matrix (active bounds removed) has the inertia of a strict local minimum
+        """
+    @property
     def ipopt_time(self) -> float:
         """
         [s]
@@ -1658,6 +1663,11 @@ class Plan:
     @property
     def iterations(self) -> int:
         ...
+    @property
+    def kkt_residual(self) -> float:
+        """
+        max |dJ/dz + J^T lambda - z_L + z_U| over the free variables (NaN on failure)
+        """
     @property
     def loss(self) -> float:
         """

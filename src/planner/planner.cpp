@@ -548,6 +548,43 @@ struct Planner::Impl {
     return r;
   }
 
+  // The certificate of PlanResult (kkt_residual, inertia_certified), the same for every path.
+  void certify(PlanResult& r, bool inertia) {
+    HermiteSimpson& tr = *nlp->tr;
+    const int n = tr.num_vars(), m = tr.num_constraints();
+    const auto un = static_cast<std::size_t>(n);
+    if (!r.ok() || r.z.size() != un || r.lambda.size() != static_cast<std::size_t>(m)) return;
+    const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
+    jr.resize(static_cast<std::size_t>(nnzj));
+    jc.resize(static_cast<std::size_t>(nnzj));
+    jv.resize(static_cast<std::size_t>(nnzj));
+    hr.resize(static_cast<std::size_t>(nnzh));
+    hc.resize(static_cast<std::size_t>(nnzh));
+    hv.resize(static_cast<std::size_t>(nnzh));
+    tr.jacobian_structure(jr.data(), jc.data());
+    tr.hessian_structure(hr.data(), hc.data());
+    tr.jacobian_values(r.z.data(), jv.data());
+    std::vector<double> g(un);
+    tr.objective_gradient(r.z.data(), g.data());
+    for (int k = 0; k < nnzj; ++k) {
+      const auto sk = static_cast<std::size_t>(k);
+      g[static_cast<std::size_t>(jc[sk])] += jv[sk] * r.lambda[static_cast<std::size_t>(jr[sk])];
+    }
+    const bool have_z = r.z_lower.size() == un && r.z_upper.size() == un;
+    std::vector<int> pos_var(un, -1), pos_con(static_cast<std::size_t>(m), -1);
+    int dim = 0;
+    double res = 0.0;
+    for (std::size_t j = 0; j < un; ++j) {
+      if (nlp->x_l[j] == nlp->x_u[j]) continue;  // fixed (eq. 30): a parameter
+      const double zl = have_z ? r.z_lower[j] : 0.0, zu = have_z ? r.z_upper[j] : 0.0;
+      res = std::max(res, std::abs(g[j] - zl + zu));
+      if (!(zl > 1e-6 || zu > 1e-6)) pos_var[j] = dim++;  // active bounds are removed
+    }
+    for (int i = 0; i < m; ++i) pos_con[static_cast<std::size_t>(i)] = dim++;
+    r.kkt_residual = res;
+    if (inertia) r.inertia_certified = inertia_is_minimum(r.z, r.lambda, pos_var, pos_con, dim);
+  }
+
   void finish(PlanResult& r, const std::vector<double>& z, std::chrono::steady_clock::time_point t_start) {
     HermiteSimpson& tr = *nlp->tr;
     r.points = points_from_z(z, opt.segments);
@@ -561,6 +598,7 @@ struct Planner::Impl {
     r.max_bound_violation = 0.0;
     for (std::size_t i = 0; i < z.size(); ++i)
       r.max_bound_violation = std::max({r.max_bound_violation, nlp->x_l[i] - z[i], z[i] - nlp->x_u[i]});
+    certify(r, !(r.newton_kkt && (r.inertia_certified || r.path == "newton_warm")));
     r.solve_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   }
 
@@ -711,6 +749,7 @@ struct Planner::Impl {
     r.status = PlanStatus::Solved;
     r.iterations = it;
     r.newton_kkt = true;
+    r.inertia_certified = certify;  // checked above
     r.path = std::string("newton_") + what;
     r.message = std::string(what) + " Newton-KKT solve (no active inequality" +
                 (certify ? ", KKT inertia certified" : "") + "), " + std::to_string(it) + " steps";

@@ -465,3 +465,33 @@ TEST(Planner, MinMotionTimeBracketsTheFeasibilityEdge) {
   EXPECT_THROW(min_motion_time(m, a, b, o, 0.0), ConfigError);
   EXPECT_THROW(min_motion_time(m, JointVec<>(std::nan(""), 0.0), b, o), ConfigError);
 }
+
+TEST(Planner, EveryPathIsCertifiedTheSameWay) {
+  // kkt_residual and the inertia certificate are computed from the returned point whatever path
+  // produced it (Newton-KKT, Ipopt, Ipopt with an active torque limit).
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  PlanOptions newton = with_segments(30), ipopt = with_segments(30);
+  ipopt.cold_newton = false;
+  const PlanResult rn = plan_ptp(m, a, b, 0.4, newton), ri = plan_ptp(m, a, b, 0.4, ipopt);
+  ASSERT_EQ(rn.path, "newton_cold");
+  ASSERT_EQ(ri.path, "ipopt");
+  for (const PlanResult* r : {&rn, &ri}) {
+    EXPECT_TRUE(r->inertia_certified) << r->path;
+    EXPECT_LT(r->kkt_residual, 1e-6) << r->path;
+  }
+  // Active shoulder torque limit (1.5x the estimate): the bound is removed from the KKT matrix.
+  PlanOptions o = with_segments(30);
+  o.infeasible_precheck_factor = 0.0;
+  const PlanResult rt = plan_ptp(m, a, b, 1.5 * estimate_min_motion_time(m, a, b), o);
+  ASSERT_TRUE(rt.ok()) << rt.message;
+  EXPECT_EQ(rt.path, "ipopt");
+  EXPECT_TRUE(rt.inertia_certified);
+  EXPECT_LT(rt.kkt_residual, 1e-5);
+  // A failure carries no certificate.
+  PlanOptions one = with_segments(20);
+  one.second_start = false;
+  const PlanResult inf = plan_ptp(m, JointVec<>(-0.8014, -1.3017), JointVec<>(0.118, 0.6653), 0.2, one);
+  EXPECT_FALSE(inf.inertia_certified);
+  EXPECT_TRUE(std::isnan(inf.kkt_residual));
+}

@@ -120,6 +120,14 @@ struct PlanResult {
   //! guess), "ipopt_warm", "ipopt_scurve_start" (second start), "ipopt_continuation" (continuation in
   //! tm), "precheck" (infeasible by the pre-check, nothing solved).
   std::string path;
+  //! Certificate of a successful plan, computed the same way whatever path produced it: the KKT
+  //! residual max_j |∂J/∂z_j + (Jᵀλ)_j - z_L,j + z_U,j| over the variables that are not fixed (NaN on
+  //! failure) [units of the objective gradient], and whether the KKT matrix over the free variables
+  //! (fixed ones and bounds with a multiplier > 1e-6 removed) has the inertia of a strict local minimum
+  //! (exactly m negative eigenvalues; MUMPS LDLᵀ). The inertia is not computed for a warm Newton-KKT
+  //! plan unless warm_newton_certify (false then).
+  double kkt_residual{std::numeric_limits<double>::quiet_NaN()};
+  bool inertia_certified{false};
   // Multipliers for a warm start (Ipopt's z_L, z_U, λ at the last iterate).
   std::vector<double> z, z_lower, z_upper, lambda;
   double coulomb_width{0.1};    ///< The smoothing width the plan was computed with [rad/s, motor side].
