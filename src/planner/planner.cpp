@@ -24,13 +24,6 @@
 #include <optional>
 #include <sstream>
 
-// LAPACK banded LU (liblapack comes with Ipopt's pkg-config link line).
-extern "C" {
-void dgbtrf_(const int* m, const int* n, const int* kl, const int* ku, double* ab, const int* ldab, int* ipiv, int* info);
-void dgbtrs_(const char* trans, const int* n, const int* kl, const int* ku, const int* nrhs, const double* ab,
-             const int* ldab, const int* ipiv, double* b, const int* ldb, int* info, std::size_t trans_len);
-}
-
 namespace ddscara::planner {
 namespace {
 
@@ -224,6 +217,65 @@ std::vector<double> z_from_points(const CollocationPoints& P) {
     for (int j = 0; j < 2; ++j) x[4 + j] = p % 2 == 0 ? P.u_knot(k, j) : P.u_mid(k, j);
   }
   return z;
+}
+
+// Banded LU with partial pivoting, in LAPACK's dgbtrf storage (column j holds rows j - kl - ku .. j + kl
+// at ab[kl + ku + i - j + ldab j], ldab = 2 kl + ku + 1, the top kl rows for fill-in; ipiv 0-based).
+// Written out instead of calling LAPACK: at this bandwidth (~25) dgbtrf runs its unblocked dgbtf2,
+// whose per-column BLAS calls (dger, idamax, dswap) cost more than the arithmetic (perf: 40 % of a warm
+// re-solve). Returns false for an exactly singular pivot.
+bool band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept {
+  const int kv = kl + ku;
+  auto at = [&](int i, int j) -> double& {
+    return ab[static_cast<std::size_t>(kv + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)];
+  };
+  int ju = 0;  // last column touched by the row interchanges so far
+  for (int j = 0; j < n; ++j) {
+    const int km = std::min(kl, n - 1 - j);
+    int p = j;
+    double best = std::abs(at(j, j));
+    for (int i = j + 1; i <= j + km; ++i)
+      if (std::abs(at(i, j)) > best) {
+        best = std::abs(at(i, j));
+        p = i;
+      }
+    ipiv[j] = p;
+    if (best == 0.0) return false;
+    ju = std::max(ju, std::min(p + ku, n - 1));
+    if (p != j)
+      for (int c = j; c <= ju; ++c) std::swap(at(p, c), at(j, c));
+    const double inv = 1.0 / at(j, j);
+    double* lcol = &at(j + 1, j);  // contiguous: rows j+1 .. j+km of column j
+    for (int i = 0; i < km; ++i) lcol[i] *= inv;
+    for (int c = j + 1; c <= ju; ++c) {
+      const double t = at(j, c);
+      if (t == 0.0) continue;
+      double* col = &at(j + 1, c);
+      for (int i = 0; i < km; ++i) col[i] -= lcol[i] * t;
+    }
+  }
+  return true;
+}
+
+// Solves A x = b in place with band_lu's factors.
+void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv, double* b) noexcept {
+  const int kv = kl + ku;
+  auto at = [&](int i, int j) {
+    return ab[static_cast<std::size_t>(kv + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)];
+  };
+  for (int j = 0; j < n; ++j) {
+    const int km = std::min(kl, n - 1 - j);
+    if (ipiv[j] != j) std::swap(b[j], b[ipiv[j]]);
+    const double t = b[j];
+    if (t != 0.0)
+      for (int i = j + 1; i <= j + km; ++i) b[i] -= at(i, j) * t;
+  }
+  for (int j = n - 1; j >= 0; --j) {
+    b[j] /= at(j, j);
+    const double t = b[j];
+    if (t != 0.0)
+      for (int i = std::max(0, j - kv); i < j; ++i) b[i] -= at(i, j) * t;
+  }
 }
 
 // A plan for a longer (or shorter) time stretched to tm_new: the same path at the same fraction of
@@ -721,16 +773,11 @@ struct Planner::Impl {
         add(row, c, jv[sk]);
         add(c, row, jv[sk]);
       }
-      int info = 0;
-      dgbtrf_(&dim, &dim, &kl, &ku, ab.data(), &ldab, ipiv.data(), &info);
-      if (info != 0) return false;  // singular KKT matrix: let Ipopt handle it
+      if (!band_lu(dim, kl, ku, ab.data(), ldab, ipiv.data())) return false;  // singular KKT matrix: Ipopt's job
       have_factor = true;
       }
-      int info = 0;
       for (double& v : res) v = -v;
-      const int one = 1;
-      dgbtrs_("N", &dim, &kl, &ku, &one, ab.data(), &ldab, ipiv.data(), res.data(), &dim, &info, 1);
-      if (info != 0) return false;
+      band_solve(dim, kl, ku, ab.data(), ldab, ipiv.data(), res.data());
       for (std::size_t j = 0; j < un; ++j) {
         if (pos_var[j] < 0) continue;
         const double d = res[static_cast<std::size_t>(pos_var[j])];
