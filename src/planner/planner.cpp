@@ -656,8 +656,8 @@ struct Planner::Impl {
 
   // ---- warm Newton-KKT path ----
   // The KKT matrix [H Jᵀ; J 0] over the free variables is banded when unknowns are ordered in time
-  // (point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...): LAPACK's banded LU
-  // (dgbtrf/dgbtrs, partial pivoting) solves it in O(N).
+  // (point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...): a banded LU with partial
+  // pivoting (band_lu / band_solve) solves it in O(N).
   std::vector<int> jr, jc, hr, hc, ipiv;
   std::vector<double> jv, hv, grad, g_val, res, ab;
 
