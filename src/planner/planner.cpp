@@ -625,15 +625,15 @@ struct Planner::Impl {
     const bool have_z = r.z_lower.size() == un && r.z_upper.size() == un;
     std::vector<int> pos_var(un, -1), pos_con(static_cast<std::size_t>(m), -1);
     int dim = 0;
-    double res = 0.0;
+    double residual = 0.0;
     for (std::size_t j = 0; j < un; ++j) {
       if (nlp->x_l[j] == nlp->x_u[j]) continue;  // fixed (eq. 30): a parameter
       const double zl = have_z ? r.z_lower[j] : 0.0, zu = have_z ? r.z_upper[j] : 0.0;
-      res = std::max(res, std::abs(g[j] - zl + zu));
+      residual = std::max(residual, std::abs(g[j] - zl + zu));
       if (!(zl > 1e-6 || zu > 1e-6)) pos_var[j] = dim++;  // active bounds are removed
     }
     for (int i = 0; i < m; ++i) pos_con[static_cast<std::size_t>(i)] = dim++;
-    r.kkt_residual = res;
+    r.kkt_residual = residual;
     if (inertia) r.inertia_certified = inertia_is_minimum(r.z, r.lambda, pos_var, pos_con, dim);
   }
 
