@@ -104,6 +104,9 @@ void define_planner(py::module_& m) {
       .def_readwrite("cold_newton", &PlanOptions::cold_newton,
                      "Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate")
       .def_readwrite("cold_newton_max_iter", &PlanOptions::cold_newton_max_iter)
+      .def_readwrite("best_of_two_starts", &PlanOptions::best_of_two_starts,
+                     "With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the "
+                     "lower objective kept")
       .def_readwrite("second_start", &PlanOptions::second_start,
                      "A failed or poor cold solve (objective above the S-curve guess's) is re-solved from the "
                      "S-curve, then by continuation in tm, before a failure is reported")

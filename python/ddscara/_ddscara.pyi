@@ -1454,6 +1454,14 @@ class PlanOptions:
     def validate(self) -> None:
         ...
     @property
+    def best_of_two_starts(self) -> bool:
+        """
+        With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the lower objective kept
+        """
+    @best_of_two_starts.setter
+    def best_of_two_starts(self, arg0: bool) -> None:
+        ...
+    @property
     def cold_newton(self) -> bool:
         """
         Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate

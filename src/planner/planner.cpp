@@ -896,13 +896,15 @@ struct Planner::Impl {
     clip_to_bounds(&zs);
     const double j_scurve = nlp->tr->objective(zs.data());
     const bool poor = first.ok() && first.objective > j_scurve;
-    if (first.ok() && !poor) return first;
+    const bool always = first.ok() && opt.best_of_two_starts && !first.newton_kkt;
+    if (first.ok() && !poor && !always) return first;
     PlanResult second = run(q0, q1, tm, zs, false, nullptr, t0);
-    if (second.ok() && (!first.ok() || second.objective < first.objective)) {
+    // Kept only if clearly better (the same optimum reached from both starts differs by round-off).
+    if (second.ok() && (!first.ok() || second.objective < first.objective - 1e-9 * std::abs(first.objective))) {
       second.path = "ipopt_scurve_start";
       second.message += " (second start from the S-curve: the first start " +
-                        (first.ok() ? "reached J = " + fmt(first.objective) + " J, above the S-curve guess's " +
-                                          fmt(j_scurve) + " J"
+                        (first.ok() ? "reached J = " + fmt(first.objective) + " J" +
+                                          (poor ? ", above the S-curve guess's " + fmt(j_scurve) + " J" : "")
                                     : "ended " + std::string(to_string(first.status))) +
                         ")";
       return second;

@@ -289,3 +289,27 @@ def test_random_moves_never_worse_than_casadi():
     print("objective gaps vs CasADi:", ["%.1e" % g for g in gaps], paths)
     assert len(gaps) >= 6
     assert max(gaps) <= 1e-6
+
+
+@pytest.mark.parametrize("move", [
+    ((1.0293859530067109, 1.4882530752769618), (-0.830977997332504, -2.1448995651682625), 0.45005903996180585),
+    ((1.6754309748990823, 2.3461764807337335), (-0.22712846667258724, -1.4103613948056415), 0.34038075863882344),
+])
+def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enough(move):
+    # Two random moves (seed 15 of random_moves_bench.py) where Ipopt 3.11 from eq. (33) ends in a
+    # slightly worse local optimum than CasADi's Ipopt 3.14 from the same start (measured 7e-5 and
+    # 3e-4 relative); the second Ipopt start from the S-curve (best_of_two_starts) reaches the reference's.
+    robot = dd.Robot.paper_ddscara()
+    a, b, tm = move
+    c = ref.solve(robot, a, b, tm, segments=50, width=0.1, tol=1e-9)
+    assert c["status"] == "Solve_Succeeded"
+    o = dd.PlanOptions()
+    o.tol = o.constr_viol_tol = 1e-9
+    one = dd.PlanOptions()
+    one.tol = one.constr_viol_tol = 1e-9
+    one.best_of_two_starts = False
+    first = dd.plan_ptp(robot, a, b, tm, segments=50, options=one)
+    plan = dd.plan_ptp(robot, a, b, tm, segments=50, options=o)
+    assert first.ok and first.loss > c["objective"] * (1 + 1e-5)  # the single start is worse
+    assert plan.ok and plan.path == "ipopt_scurve_start" and plan.inertia_certified
+    assert plan.loss <= c["objective"] * (1 + 1e-9)

@@ -78,6 +78,11 @@ struct PlanOptions {
   //! step started from the previous solution stretched in time) runs before a failure such as
   //! Infeasible is reported. False: one start from eq. (33) only.
   bool second_start{true};
+  //! With second_start: a cold solve that Ipopt produced (not the certified Newton path) is always
+  //! solved again from the S-curve guess and the lower objective kept (Ipopt 3.11 from eq. 33 ends in a
+  //! slightly worse local optimum than the reference on some moves, measured 7e-5 and 3e-4 relative;
+  //! from the S-curve it reaches the reference's). Costs a second Ipopt solve (about 60 % of the first).
+  bool best_of_two_starts{true};
   std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
