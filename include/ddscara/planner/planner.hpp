@@ -62,13 +62,27 @@ struct PlanOptions {
   //! Also certify a warm Newton result by the inertia of its KKT matrix (see cold_newton); off by
   //! default: the previous plan was a certified minimum and the end points moved little.
   bool warm_newton_certify{false};
-  //! Cold solves from eq. (33) first try the same Newton-KKT iteration (λ = 0, at most
-  //! cold_newton_max_iter steps). Its result is accepted only if no bound is touched, the KKT
-  //! residuals meet tol / constr_viol_tol, and the KKT matrix has the inertia of a strict local
-  //! minimum (exactly m negative eigenvalues: reduced Hessian positive definite), computed by a
-  //! MUMPS symmetric indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
+  //! Cold solves first try the same Newton-KKT iteration (λ = 0, at most cold_newton_max_iter
+  //! steps) from eq. (33), then from the S-curve guess (see second_start). The iterates may leave the
+  //! bounds; the result is accepted only if it lies strictly inside every bound (so no inequality is
+  //! active and it is a KKT point of the bounded problem), the KKT residuals meet tol /
+  //! constr_viol_tol, and the KKT matrix has the inertia of a strict local minimum (exactly m
+  //! negative eigenvalues: reduced Hessian positive definite), computed by a MUMPS symmetric
+  //! indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
   bool cold_newton{true};
   int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
+  //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
+  //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
+  //! guess, the S-curve of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is
+  //! kept. If that fails too, continuation in tm (solve at 1.3^k tm, then step back down to tm, each
+  //! step started from the previous solution stretched in time) runs before a failure such as
+  //! Infeasible is reported. False: one start from eq. (33) only.
+  bool second_start{true};
+  //! With second_start: a cold solve that Ipopt produced (not the certified Newton path) is always
+  //! solved again from the S-curve guess and the lower objective kept (Ipopt 3.11 from eq. 33 ends in a
+  //! slightly worse local optimum than the reference on some moves, measured 7e-5 and 3e-4 relative;
+  //! from the S-curve it reaches the reference's). Costs a second Ipopt solve (about 60 % of the first).
+  bool best_of_two_starts{true};
   std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
@@ -107,6 +121,18 @@ struct PlanResult {
   int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
   bool newton_kkt{false};       ///< True when a Newton-KKT path (warm or cold) produced this plan (no Ipopt call);
                                 ///< iterations then counts Newton steps.
+  //! Which path produced the plan: "newton_cold", "newton_warm", "ipopt" (from eq. 33 or the user's
+  //! guess), "ipopt_warm", "ipopt_scurve_start" (second start), "ipopt_continuation" (continuation in
+  //! tm), "precheck" (infeasible by the pre-check, nothing solved).
+  std::string path;
+  //! Certificate of a successful plan, computed the same way whatever path produced it: the KKT
+  //! residual max_j |∂J/∂z_j + (Jᵀλ)_j - z_L,j + z_U,j| over the variables that are not fixed (NaN on
+  //! failure) [units of the objective gradient], and whether the KKT matrix over the free variables
+  //! (fixed ones and bounds with a multiplier > 1e-6 removed) has the inertia of a strict local minimum
+  //! (exactly m negative eigenvalues; MUMPS LDLᵀ). The inertia is not computed for a warm Newton-KKT
+  //! plan unless warm_newton_certify (false then).
+  double kkt_residual{std::numeric_limits<double>::quiet_NaN()};
+  bool inertia_certified{false};
   // Multipliers for a warm start (Ipopt's z_L, z_U, λ at the last iterate).
   std::vector<double> z, z_lower, z_upper, lambda;
   double coulomb_width{0.1};    ///< The smoothing width the plan was computed with [rad/s, motor side].
@@ -125,6 +151,19 @@ struct PlanResult {
 //! between the end points. Ignores friction (which slows) and the velocity terms (which can help),
 //! so it is an estimate, not a bound.
 double estimate_min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end);
+
+//! Shortest motion time [s] for q_start -> q_end found by a bracketing search on feasibility (issue
+//! 14 item 6; the bang-bang estimate above is 1.2-3x optimistic): from the estimate, tm grows by 1.5x
+//! until a plan is found, then (or, when the estimate itself is feasible, after stepping down by 1.25x
+//! until a plan fails) bisects geometrically, each trial started from the last feasible plan stretched
+//! in time, until the bracket [infeasible, feasible] is within rel_tol. Returns the feasible end: a plan
+//! with these options at the returned tm succeeds. "Infeasible" is the planner's verdict (a local
+//! solver), so the value is an upper bound on the true minimum up to that. NaN when no tm up to 1.5^12
+//! x the estimate is feasible; 0 for q_start == q_end. Options as for plan_ptp (segments, limits,
+//! tolerances; second_start is not used inside the search). Throws ConfigError on bad input
+//! (rel_tol must be in [1e-4, 0.5]).
+double min_motion_time(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end,
+                       const PlanOptions& options = {}, double rel_tol = 0.01);
 
 //! A reusable planner for one arm and one set of options. Keeps its Ipopt application (options
 //! parsed once) and re-uses Ipopt's symbolic structures between solves of the same size.
