@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -1466,6 +1466,14 @@ class PlanOptions:
     def validate(self) -> None:
         ...
     @property
+    def best_of_two_starts(self) -> bool:
+        """
+        With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the lower objective kept
+        """
+    @best_of_two_starts.setter
+    def best_of_two_starts(self, arg0: bool) -> None:
+        ...
+    @property
     def cold_newton(self) -> bool:
         """
         Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate
@@ -1578,6 +1586,14 @@ class PlanOptions:
     def print_level(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def second_start(self) -> bool:
+        """
+        A failed or poor cold solve (objective above the S-curve guess's) is re-solved from the S-curve, then by continuation in tm, before a failure is reported
+        """
+    @second_start.setter
+    def second_start(self, arg0: bool) -> None:
+        ...
+    @property
     def segments(self) -> int:
         """
         N uniform Hermite-Simpson segments (>= 2)
@@ -1655,6 +1671,11 @@ class Plan:
         Estimated shortest feasible tm [s] (NaN unless infeasible)
         """
     @property
+    def inertia_certified(self) -> bool:
+        """
+        KKT matrix (active bounds removed) has the inertia of a strict local minimum
+        """
+    @property
     def ipopt_time(self) -> float:
         """
         [s]
@@ -1662,6 +1683,11 @@ class Plan:
     @property
     def iterations(self) -> int:
         ...
+    @property
+    def kkt_residual(self) -> float:
+        """
+        max |dJ/dz + J^T lambda - z_L + z_U| over the free variables (NaN on failure)
+        """
     @property
     def loss(self) -> float:
         """
@@ -1689,6 +1715,11 @@ class Plan:
     @property
     def ok(self) -> bool:
         ...
+    @property
+    def path(self) -> str:
+        """
+        Which path produced the plan: newton_cold, newton_warm, ipopt, ipopt_warm, ipopt_scurve_start, ipopt_continuation or precheck
+        """
     @property
     def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
@@ -1734,6 +1765,27 @@ class Plan:
     def z(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
         (2N+1, 6): θ1, θ2, θ̇1, θ̇2, τ1, τ2 per collocation point
+        """
+class Planner:
+    """
+    A reusable minimum-copper-loss planner for one robot and one set of options: the Ipopt application and the transcription are built once (plan_ptp builds them per call).
+    """
+    def __init__(self, robot: Robot, options: PlanOptions | None = None, segments: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
+        """
+        Raises ConfigError on bad options; segments overrides options.segments.
+        """
+    def solve(self, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex) -> Plan:
+        """
+        Cold plan q_start -> q_end [rad] in tm [s] from eq. (33)'s guess (as plan_ptp).
+        """
+    def solve_warm(self, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, previous: Plan) -> Plan:
+        """
+        Warm re-plan from a previous Plan with the same segment count (its points shifted to the new end points, its multipliers): Newton on the KKT conditions when no inequality was active, else Ipopt's warm start.
+        """
+    @property
+    def options(self) -> PlanOptions:
+        """
+        A copy of the options
         """
 class SequencePlan:
     """
@@ -2556,6 +2608,10 @@ def fault_names(bits: typing.SupportsInt | typing.SupportsIndex) -> list:
 def frequency_response(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex, axis: typing.SupportsInt | typing.SupportsIndex = 0, frequencies: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, points: typing.SupportsInt | typing.SupportsIndex = 1200, f_min: typing.SupportsFloat | typing.SupportsIndex = 1.0, f_max: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> FrequencyResponse:
     """
     Open-loop (velocity loop), closed-loop and plant response of `axis` at elbow angle theta2 [rad].
+    """
+def min_motion_time(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, rel_tol: typing.SupportsFloat | typing.SupportsIndex = 0.01) -> float:
+    """
+    Shortest feasible motion time [s] by a bracketing search on the planner's feasibility (a plan at the returned tm succeeds; one at tm / (1 + rel_tol) did not). NaN when nothing up to 130x the bang-bang estimate is feasible.
     """
 def plan_ptp(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, warm_start: Plan = None, guess: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"] | None = None) -> Plan:
     """
