@@ -2,6 +2,8 @@
 // swept across its whole range in 50 ms while a steady signal is filtered, and the output is
 // compared with the frozen-coefficient (steady-state) output at the instantaneous posture, for the
 // TPT state-variable filter (used), direct form I and transposed direct form II.
+#include <support/full_filter_bank.hpp>
+
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/presets.hpp>
 #include <ddscara/core/servo.hpp>
@@ -11,6 +13,9 @@
 #include <cmath>
 #include <complex>
 #include <cstdio>
+#include <limits>
+#include <random>
+#include <span>
 #include <string>
 
 namespace ddscara {
@@ -168,6 +173,140 @@ TEST(FilterBank, SingleNotchFastSweepComparison) {
   RecordProperty("notch_sweep df2t", std::to_string(df2.max_dev));
   EXPECT_LT(svf.max_dev, 0.02 * 1.2);
   EXPECT_LT(svf.max_dev, df2.max_dev);
+}
+
+// ---- bounded-cost posture update (FilterBank::update_incremental, FilterUpdate::Incremental) --------
+
+FilterBankConfig full_bank(int axis) {
+  const ScaraModel m(paper_ddscara());
+  const FilterBankConfig b = test::full_filter_bank(ServoConfig::paper_default(m), axis);
+  b.validate<true>(kFs, "full_bank");
+  return b;
+}
+
+// Discrete section poles inside the unit circle: |a2| < 1 and |a1| < 1 + a2 (Jury's test).
+bool stable(const DigitalBiquad& d) { return std::abs(d.a2) < 1.0 && std::abs(d.a1) < 1.0 + d.a2; }
+
+TEST(FilterBank, IncrementalUpdateStaysWithinToleranceOfPerTickUpdateOnPostureSweep) {
+  // The posture sweep of StructureChosenBySweepMeasurement (θ2 across the elbow's whole range in 50 ms,
+  // ≈ 60 rad/s, three times the servo's velocity trip) on the full banks: the bank updated every tick
+  // (the reference) and the bounded update, fed the same signal. Stated tolerance: max |Δy| < 1e-3 of
+  // the input peak (measured 4.0e-4); 40 ms after the sweep the difference has decayed below 1e-5
+  // (the coefficients are equal again; what is left is the lightly damped sections' memory).
+  const ScaraModel m(paper_ddscara());
+  const double lo = m.params().joints[1].position_min, hi = m.params().joints[1].position_max;
+  const std::vector<std::pair<double, std::vector<std::pair<double, double>>>> signals{
+      {1.0, {}}, {1.0, {{0.3, 5.0}}}, {0.5, {{0.5, 150.0}}}, {0.2, {{0.3, 75.0}, {0.3, 700.0}}}};
+  double worst = 0.0;
+  for (int axis = 0; axis < 2; ++axis) {
+    const FilterBankConfig cfg = full_bank(axis);
+    for (const auto& [dc, sines] : signals) {
+      FilterBank<double> ref(cfg, kFs, lo), inc(cfg, kFs, lo);
+      ASSERT_EQ(inc.scheduled_count(), 3);
+      const auto input = [&](double t) {
+        double x = dc;
+        for (const auto& [a, f] : sines) x += a * std::sin(2 * kPi * f * t);
+        return x;
+      };
+      double peak = std::abs(dc);
+      for (const auto& sn : sines) peak += sn.first;
+      int n = 0;
+      for (; n < static_cast<int>(1.0 * kFs); ++n) {  // settle at θ_start
+        const double x = input(n / kFs);
+        ref.step(x);
+        inc.step(x);
+      }
+      const int nsweep = static_cast<int>(0.05 * kFs);
+      double dev = 0.0, end_dev = 0.0;
+      for (int j = 0; j < 2 * nsweep; ++j, ++n) {
+        const double th = j < nsweep ? lo + (hi - lo) * j / nsweep : hi;
+        ref.update(th);
+        inc.update_incremental(th, 1e-4);
+        const double x = input(n / kFs);
+        const double d = std::abs(ref.step(x) - inc.step(x));
+        dev = std::max(dev, d);
+        if (j >= 2 * nsweep - static_cast<int>(0.01 * kFs)) end_dev = std::max(end_dev, d);
+      }
+      worst = std::max(worst, dev / peak);
+      EXPECT_LT(dev, 1e-3 * peak) << "axis " << axis << " dc " << dc;
+      EXPECT_LT(end_dev, 1e-5 * peak) << "axis " << axis << " dc " << dc;
+    }
+  }
+  std::printf("[ incremental ] posture sweep, full banks: max |y_incremental - y_every_tick| = %.3g of the input peak\n",
+              worst);
+  RecordProperty("incremental_vs_every_tick_sweep", std::to_string(worst));
+}
+
+TEST(FilterBank, IncrementalUpdateReloadsAtMostOneScheduledSlotPerCall) {
+  const FilterBankConfig cfg = full_bank(1);
+  const double lo = cfg.slots[1].schedule.theta_min(), hi = cfg.slots[1].schedule.theta_max();
+  FilterBank<double> bank(cfg, kFs, lo);
+  const BiquadParams lowpass = bank.filter(0).params();
+  const auto same = [](const BiquadParams& a, const BiquadParams& b) {
+    return a.wz == b.wz && a.xz == b.xz && a.wp == b.wp && a.xp == b.xp;
+  };
+  const int n = 2000;
+  const double delta = (hi - lo) / n;  // θ2 step per call [rad]
+  for (int k = 1; k <= n; ++k) {
+    const double th = lo + delta * k;
+    std::array<BiquadParams, kMaxFilters> before{};
+    for (int i = 0; i < kMaxFilters; ++i) before[static_cast<std::size_t>(i)] = bank.filter(i).params();
+    const int reloaded = bank.update_incremental(th, 1e-4);
+    int changed = 0;
+    for (int i = 0; i < kMaxFilters; ++i) changed += same(before[static_cast<std::size_t>(i)], bank.filter(i).params()) ? 0 : 1;
+    ASSERT_LE(changed, 1) << "call " << k;
+    ASSERT_NE(reloaded, 0) << "the constant low-pass is never reloaded";
+    ASSERT_TRUE(same(bank.filter(0).params(), lowpass));
+    // Staleness bound: n_scheduled · δ + threshold.
+    for (int i = 1; i <= 3; ++i) ASSERT_LE(std::abs(bank.slot_posture(i) - th), 3 * delta + 1e-4 + 1e-12) << k;
+  }
+  // θ2 at rest (or moving less than the threshold): nothing is reloaded after the slots caught up.
+  for (int k = 0; k < 3; ++k) bank.update_incremental(hi, 1e-4);
+  for (int k = 0; k < 100; ++k) EXPECT_EQ(bank.update_incremental(hi + 0.5e-4 * ((k % 2) ? 1 : -1), 1e-4), -1);
+  // The old update() ignores the bound (every slot, every call); the new one takes the same values at rest.
+  FilterBank<double> ref(cfg, kFs, hi);
+  for (int i = 0; i < kMaxFilters; ++i) EXPECT_TRUE(same(ref.filter(i).params(), bank.filter(i).params())) << i;
+}
+
+TEST(FilterBank, IncrementalScheduleNeverLoadsAnUnstableSection) {
+  // Random postures: jumps across and beyond the range, tiny moves, NaN and ±inf, on the full bank plus a
+  // polynomial slot whose fit is validated only on its grid. After every call every enabled section's
+  // discrete poles are inside the unit circle, and its parameters are the schedule's (sanitized) at the
+  // posture it reports.
+  FilterBankConfig cfg = full_bank(0);
+  std::array<ScheduleKnot, 5> pts{};
+  for (int k = 0; k < 5; ++k)
+    pts[static_cast<std::size_t>(k)] = {0.3 + 0.5 * k, {2 * kPi * (300.0 + 40.0 * k * k), 0.05, 2 * kPi * 320.0, 0.3}};
+  cfg.slots[4].enabled = true;
+  cfg.slots[4].type = FilterType::Biquad;
+  cfg.slots[4].schedule = PostureSchedule::fit_polynomial(pts, 3);
+  FilterBank<double> bank(cfg, kFs, 1.0);
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> u(-8.0, 8.0), small(-3e-4, 3e-4);
+  std::uniform_int_distribution<int> kind(0, 9);
+  double th = 1.0, y = 0.0;
+  for (int k = 0; k < 100000; ++k) {
+    const int c = kind(gen);
+    double arg = th;
+    if (c == 0) arg = th = u(gen);  // jump
+    else if (c == 1) arg = std::numeric_limits<double>::quiet_NaN();
+    else if (c == 2) arg = (k % 2 ? 1 : -1) * std::numeric_limits<double>::infinity();
+    else arg = th = th + small(gen);  // motion near the threshold
+    bank.update_incremental(arg, 1e-4);
+    y = bank.step(std::sin(0.01 * k));
+    for (int i = 0; i < kMaxFilters; ++i) {
+      const FilterSlotConfig& s = cfg.slots[static_cast<std::size_t>(i)];
+      if (!s.enabled) continue;
+      ASSERT_TRUE(stable(bank.filter(i).coefficients())) << "slot " << i << " call " << k;
+      const BiquadParams want = detail::sanitize(s.type, s.schedule.evaluate(bank.slot_posture(i)), bank.filter(i).params(), kFs);
+      const BiquadParams got = bank.filter(i).params();
+      ASSERT_NEAR(got.wz, want.wz, 1e-9 * want.wz) << i;
+      ASSERT_NEAR(got.wp, want.wp, 1e-9 * want.wp) << i;
+      ASSERT_NEAR(got.xp, want.xp, 1e-12) << i;
+      ASSERT_NEAR(got.xz, want.xz, 1e-12) << i;
+    }
+    ASSERT_TRUE(std::isfinite(y));
+  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 // dq cross-coupling decoupling against a dq machine model integrated in the test, every protection
 // (latched, safe output, never NaN), random-garbage robustness and "never allocates".
 #include <support/alloc_counter.hpp>  // the one TU of servo_tests with the counting allocator
+#include <support/full_filter_bank.hpp>
 #include <support/random_states.hpp>
 
 #include <ddscara/core/dynamics.hpp>
@@ -208,6 +209,64 @@ TEST(Servo, TracksSCurveOnRigidArmAndDffReducesError) {
     EXPECT_GT(r0, 3.0) << tag;
     EXPECT_GT(r1, 3.0) << tag;
   }
+}
+
+TEST(Servo, IncrementalFilterUpdateStaysWithinToleranceOfEveryTickUpdate) {
+  // Two servos with the full banks (low-pass, notch, 2 Bi-Quads per axis, scheduled) on identical inputs:
+  // the default FilterUpdate::Incremental (one scheduled slot of the two banks per tick) and the per-tick
+  // reference EveryTick. The elbow sweeps its whole range in 0.6 s (peak ≈ 14 rad/s, just below the
+  // 15 rad/s velocity-command clamp); the measured angles carry a 150 Hz + 700 Hz ripple so the banks' notches and peaks see signal.
+  // Stated tolerance: |Δ current_ref| < 1e-3 of the peak filtered current (measured in the printout);
+  // the filter sections of both banks are stable at every tick.
+  const ScaraModel m = paper_model();
+  ServoConfig inc = test::full_bank_servo_config(m);
+  for (auto& a : inc.axes) {
+    a.following_error_limit = 10.0;
+    a.velocity_limit = 100.0;
+  }
+  inc.dff_enabled = false;  // current_ref is the bank's output (the DFF is added after it, unfiltered)
+  ServoConfig ref = inc;
+  inc.filter_update = FilterUpdate::Incremental;
+  ref.filter_update = FilterUpdate::EveryTick;
+  Servo a(m, inc), b(m, ref);
+  const double lo = m.params().joints[1].position_min + 0.05, hi = m.params().joints[1].position_max - 0.05;
+  const ScurveTrajectory tr(JointVec<>(0.2, lo), JointVec<>(1.0, hi), 0.6);
+  a.reset(tr.sample(0.0).q);
+  b.reset(tr.sample(0.0).q);
+  const double T = a.dt();
+  double max_diff = 0.0, peak_fb = 0.0, max_speed = 0.0;
+  JointVec<> i_meas = JointVec<>::Zero();  // an ideal current loop: the current follows the reference
+  for (int k = 0; k < static_cast<int>(0.7 / T); ++k) {
+    const double t = k * T;
+    ServoInput in;
+    in.setpoint = tr.sample(t);
+    in.current_q = i_meas;
+    max_speed = std::max(max_speed, std::abs(in.setpoint.v(1)));
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double ripple = 1e-4 * std::sin(2 * kPi * 150.0 * t + i) + 2e-5 * std::sin(2 * kPi * 700.0 * t);
+      in.encoder_counts[static_cast<std::size_t>(i)] = a.link_to_counts(i, in.setpoint.q(i) + ripple);
+    }
+    const ServoOutput oa = a.step(in), ob = b.step(in);
+    ASSERT_EQ(oa.faults | ob.faults, 0u) << k;
+    ASSERT_FALSE(oa.saturated || ob.saturated) << k;  // no clamp hides a difference
+    i_meas = ob.current_ref;
+    max_diff = std::max(max_diff, (oa.current_ref - ob.current_ref).cwiseAbs().maxCoeff());
+    peak_fb = std::max(peak_fb, ob.current_ref.cwiseAbs().maxCoeff());
+    for (int ax = 0; ax < kNumJoints; ++ax)
+      for (int i = 0; i < kMaxFilters; ++i) {
+        if (!inc.axes[static_cast<std::size_t>(ax)].filters.slots[static_cast<std::size_t>(i)].enabled) continue;
+        const DigitalBiquad d = a.filter_bank(ax).filter(i).coefficients();
+        ASSERT_TRUE(std::abs(d.a2) < 1.0 && std::abs(d.a1) < 1.0 + d.a2) << "axis " << ax << " slot " << i;
+      }
+  }
+  std::printf("incremental vs every-tick filter update, full banks, elbow sweep at up to %.1f rad/s: "
+              "max |delta current_ref| = %.3g A (%.3g of the peak filtered current %.3g A)\n",
+              max_speed, max_diff, max_diff / peak_fb, peak_fb);
+  RecordProperty("incremental_vs_every_tick_current_ref", std::to_string(max_diff / peak_fb));
+  ASSERT_GT(max_speed, 12.0);
+  ASSERT_GT(peak_fb, 1.0);  // the banks filter a real signal [A]
+  EXPECT_GT(max_diff, 0.0);  // the update differs (it is not the per-tick one in disguise) ...
+  EXPECT_LT(max_diff, 1e-3 * peak_fb);  // ... and stays within the stated tolerance
 }
 
 TEST(Servo, VelocityEstimateFromQuantizedCounts) {

@@ -1,16 +1,20 @@
 #pragma once
 //! Per-axis bank of posture-scheduled filters in the velocity loop (Liu et al. 2024, Section III-B:
 //! "a low-pass filter, a Notch filter, and two Bi-Quad filters"), in series, each slot's physical
-//! parameters following a PostureSchedule on θ2. update(θ2) recomputes every coefficient (call it
-//! every cycle); step() filters one sample through the active slots. The filters are TPT
-//! state-variable realizations (see biquad.hpp), chosen by the modulation test in
-//! tests/servo/filter_bank_test.cpp.
+//! parameters following a PostureSchedule on θ2. update(θ2) recomputes every coefficient;
+//! update_incremental(θ2, threshold) is its bounded-cost form for the real-time loop (constant slots
+//! loaded once, at most one scheduled slot reloaded per call; docs/servo.md section 4); step() filters
+//! one sample through the active slots. The filters are TPT state-variable realizations (see
+//! biquad.hpp), chosen by the modulation test in tests/servo/filter_bank_test.cpp.
 
 #include <ddscara/core/biquad.hpp>
 #include <ddscara/core/posture_schedule.hpp>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <complex>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -78,6 +82,14 @@ class FilterBank {
   FilterBank(const FilterBankConfig& config, double fs, double theta2 = 0.0)
       : config_(config), fs_(fs), filters_(make_filters(config, fs)) {
     config_.validate<true>(fs, "FilterBank");
+    for (int i = 0; i < kMaxFilters; ++i) {
+      const FilterSlotConfig& s = config_.slots[static_cast<std::size_t>(i)];
+      if (!s.enabled || s.schedule.mode() == ScheduleMode::Constant) continue;
+      const auto n = static_cast<std::size_t>(n_scheduled_++);
+      scheduled_[n] = i;
+      range_lo_[n] = s.schedule.theta_min();
+      range_hi_[n] = s.schedule.theta_max();
+    }
     update(theta2);
   }
 
@@ -88,7 +100,57 @@ class FilterBank {
       const auto u = static_cast<std::size_t>(i);
       if (config_.slots[u].enabled) filters_[u].set_params(config_.slots[u].schedule.evaluate(theta2));
     }
+    for (int n = 0; n < n_scheduled_; ++n) {  // where evaluate() took the parameters (a non-finite θ2: the first knot)
+      const auto u = static_cast<std::size_t>(n);
+      loaded_[u] = std::isfinite(theta2) ? clamped(n, theta2) : range_lo_[u];
+    }
   }
+  //! Bounded-cost posture update (real-time): constant slots keep what the constructor / update()
+  //! loaded (their coefficients do not depend on θ2); of the scheduled slots, the one whose loaded
+  //! posture is farthest from θ2 [rad] (both clamped to its schedule's range) is reloaded if that
+  //! distance exceeds threshold [rad]. At most one slot is reloaded per call, so no call does the work
+  //! others skip; with n scheduled slots and θ2 moving at most δ per call, every slot stays within
+  //! n·δ + threshold of θ2 (the stalest-first rule is a round robin while θ2 moves). Every loaded
+  //! parameter set is the schedule's value at some posture, sanitized like update()'s, so every section
+  //! is always one the schedule itself produces. Returns the slot index reloaded, or -1.
+  int update_incremental(double theta2, double threshold) noexcept {
+    theta2_ = theta2;
+    int pick = -1;
+    double worst = threshold;
+    for (int n = 0; n < n_scheduled_; ++n) {
+      const double d = std::abs(clamped(n, theta2) - loaded_[static_cast<std::size_t>(n)]);
+      if (d > worst) {
+        worst = d;
+        pick = n;
+      }
+    }
+    if (pick < 0) return -1;
+    const auto n = static_cast<std::size_t>(pick);
+    const auto u = static_cast<std::size_t>(scheduled_[n]);
+    loaded_[n] = clamped(pick, theta2);
+    filters_[u].set_params(config_.slots[u].schedule.evaluate(loaded_[n]));
+    return scheduled_[n];
+  }
+  //! Largest distance [rad] between θ2 and the posture a scheduled slot was loaded at (both clamped to
+  //! the slot's range; 0 without scheduled slots or for a non-finite θ2): what update_incremental
+  //! compares with its threshold.
+  double staleness(double theta2) const noexcept {
+    double worst = 0.0;
+    for (int n = 0; n < n_scheduled_; ++n) {
+      const double d = std::abs(clamped(n, theta2) - loaded_[static_cast<std::size_t>(n)]);
+      if (d > worst) worst = d;
+    }
+    return worst;
+  }
+  //! Posture [rad] the coefficients of slot i were last computed at (clamped to its schedule's range;
+  //! θ2 of the last call for a constant or disabled slot).
+  double slot_posture(int i) const noexcept {
+    for (int n = 0; n < n_scheduled_; ++n)
+      if (scheduled_[static_cast<std::size_t>(n)] == i) return loaded_[static_cast<std::size_t>(n)];
+    return theta2_;
+  }
+  //! Number of enabled slots whose schedule depends on θ2.
+  int scheduled_count() const noexcept { return n_scheduled_; }
   //! Filters one sample through the active slots in order (real-time).
   T step(T x) noexcept {
     for (int i = 0; i < kMaxFilters; ++i) {
@@ -116,7 +178,7 @@ class FilterBank {
   }
   const FilterBankConfig& config() const noexcept { return config_; }
   double sample_rate() const noexcept { return fs_; }  ///< [Hz]
-  double posture() const noexcept { return theta2_; }   ///< θ2 last loaded [rad]
+  double posture() const noexcept { return theta2_; }   ///< θ2 of the last update call [rad]
   const Filter<T>& filter(int i) const noexcept { return filters_[static_cast<std::size_t>(i)]; }
 
  private:
@@ -136,10 +198,22 @@ class FilterBank {
     return {one(I)...};
   }
 
+  //! θ2 clamped to the range of the n-th scheduled slot [rad]; a non-finite θ2 gives NaN, so that
+  //! update_incremental() keeps the coefficients loaded.
+  double clamped(int n, double theta2) const noexcept {
+    const auto u = static_cast<std::size_t>(n);
+    return std::isfinite(theta2) ? std::clamp(theta2, range_lo_[u], range_hi_[u])
+                                 : std::numeric_limits<double>::quiet_NaN();
+  }
+
   FilterBankConfig config_;
   double fs_{1.0};
   std::array<Filter<T>, kMaxFilters> filters_;
   double theta2_{0.0};
+  // Enabled slots with a θ2-dependent schedule: their index, schedule range and loaded posture.
+  std::array<int, kMaxFilters> scheduled_{};
+  std::array<double, kMaxFilters> range_lo_{}, range_hi_{}, loaded_{};
+  int n_scheduled_{0};
 };
 
 }  // namespace ddscara

@@ -117,6 +117,15 @@ enum class CurrentInput : int {
   PhaseCurrents = 1,  ///< ServoInput::phase_currents (ia, ib): Clarke/Park with the encoder's θe, d-axis PI to i_d = 0
 };
 
+//! How the filter banks follow θ2 on each outer-loop tick (docs/servo.md, section 4).
+enum class FilterUpdate : int {
+  //! FilterBank::update_incremental: constant slots loaded once; per outer tick at most one scheduled
+  //! slot of the two banks is reloaded — the stalest of both (they follow the same θ2) — when it is more
+  //! than filter_update_threshold off the measured θ2.
+  Incremental = 0,
+  EveryTick = 1,  ///< FilterBank::update: every slot recomputed every tick (the reference).
+};
+
 //! Servo configuration (both axes), validated at Servo construction.
 struct ServoConfig {
   double current_loop_rate{20000.0};      ///< f_cur [Hz]
@@ -134,6 +143,8 @@ struct ServoConfig {
   //! a PMSM current loop without it lets each q-current change push the d current off zero (docs/servo.md).
   bool dq_decoupling{true};
   bool filters_enabled{true};             ///< master switch of the filter banks
+  FilterUpdate filter_update{FilterUpdate::Incremental};  ///< how the banks follow θ2 (see FilterUpdate)
+  double filter_update_threshold{1e-4};   ///< Incremental: θ2 change that triggers a slot reload [rad], in [0, 0.01]
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
   CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
   //! Scale Kvp and Kvi of each axis by J(θ2) / J(velocity_gain_reference_theta2), the link-side
@@ -341,6 +352,10 @@ bool ServoConfig::validate(std::string* why) const {
             ">= 0 rad/s");
   c.require(fin(velocity_gain_reference_theta2), "ServoConfig.velocity_gain_reference_theta2",
             velocity_gain_reference_theta2, "finite [rad]");
+  c.require(fin(filter_update_threshold) && filter_update_threshold >= 0.0 && filter_update_threshold <= 0.01,
+            "ServoConfig.filter_update_threshold", filter_update_threshold, "in [0, 0.01] rad");
+  c.require(filter_update == FilterUpdate::Incremental || filter_update == FilterUpdate::EveryTick,
+            "ServoConfig.filter_update", static_cast<int>(filter_update), "0 (Incremental) or 1 (EveryTick)");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
   for (int i = 0; i < kNumJoints; ++i) {
@@ -646,6 +661,10 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     }
   }
   out.velocity_gain_scale = gain_scale_;
+  // FilterUpdate::Incremental: of the two banks (same θ2), the one holding the stalest slot reloads it.
+  int filter_axis = -1;
+  if (outer && c.filters_enabled && c.filter_update == FilterUpdate::Incremental)
+    filter_axis = axes_[0].bank.staleness(q(1)) >= axes_[1].bank.staleness(q(1)) ? 0 : 1;
   for (int i = 0; i < kNumJoints; ++i) {
     AxisState& s = axes_[static_cast<std::size_t>(i)];
     const AxisServoConfig& a = c.axes[static_cast<std::size_t>(i)];
@@ -684,7 +703,8 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
       // Filter bank on the current command, scheduled on the measured θ2.
       double i_fb = i_pi;
       if (c.filters_enabled) {
-        s.bank.update(q(1));
+        if (c.filter_update == FilterUpdate::EveryTick) s.bank.update(q(1));
+        else if (i == filter_axis) s.bank.update_incremental(q(1), c.filter_update_threshold);
         i_fb = s.bank.step(i_pi);
       }
       s.current_ff = i_ff(i);
