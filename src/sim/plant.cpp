@@ -123,6 +123,11 @@ bool PlantConfig::validate(std::string* why) const {
             static_cast<double>(voltage_delay_ticks), "in [0, " + std::to_string(kMaxVoltageDelayTicks) + "] ticks");
   c.require(max_steps_per_tick > 0, "PlantConfig.max_steps_per_tick", static_cast<double>(max_steps_per_tick),
             "> 0");
+  c.require(fixed_substeps >= 1 && fixed_substeps <= 1000, "PlantConfig.fixed_substeps",
+            static_cast<double>(fixed_substeps), "in [1, 1000]");
+  c.require(static_cast<int>(integrator) >= 0 && static_cast<int>(integrator) <= static_cast<int>(Integrator::Auto),
+            "PlantConfig.integrator", static_cast<double>(static_cast<int>(integrator)),
+            "in [0, 5] (ArkodeDirk, ArkodeErk, CvodeBdf, FixedRk4, ArkodeRk4Fixed, Auto)");
   return c.ok();
 }
 template bool PlantConfig::validate<true>(std::string*) const;
@@ -157,6 +162,8 @@ struct RhsConstants {
   double JB{1.0}, KB{0.0}, DB{0.0};
   double N[2]{1.0, 1.0}, Kt[2]{1.0, 1.0}, R[2]{1.0, 1.0}, L[2]{1.0, 1.0};
   double width{0.01};
+  // Reciprocals, so the right-hand side multiplies (it runs 4 times per tick with FixedRk4).
+  double inv_Jm[2]{1.0, 1.0}, inv_L[2]{1.0, 1.0}, inv_JB{1.0}, inv_width{100.0};
 };
 
 RhsConstants make_constants(const ScaraModel& m, const PlantConfig& c) {
@@ -180,7 +187,28 @@ RhsConstants make_constants(const ScaraModel& m, const PlantConfig& c) {
   k.KB = c.base.enabled ? c.base.stiffness : 0.0;
   k.DB = c.base.enabled ? c.base.damping : 0.0;
   k.width = c.coulomb_width;
+  for (int j = 0; j < 2; ++j) {
+    k.inv_Jm[j] = 1.0 / k.Jm[j];
+    k.inv_L[j] = 1.0 / k.L[j];
+  }
+  k.inv_JB = 1.0 / k.JB;
+  k.inv_width = 1.0 / k.width;
   return k;
+}
+
+//! tanh(x) for the smoothed Coulomb sign of the plant (eq. 18 with tanh, as friction_torque). The AD
+//! types (Jacobian) use std::tanh; double uses 1 − 2 / (exp(2x) + 1) on |x|, one exp instead of glibc's
+//! expm1-based tanh: its absolute error is below 2e-16 (the result multiplies Fc), and it gives ±1 exactly
+//! for |x| > 19.1 as tanh does. (Profile of the fixed-step square task: tanh was 22 % of the time.)
+template <typename T>
+T smooth_sign(const T& x) {
+  using std::tanh;
+  return tanh(x);
+}
+template <>
+double smooth_sign<double>(const double& x) {
+  const double e = std::exp(-2.0 * std::abs(x));
+  return std::copysign((1.0 - e) / (1.0 + e), x);
 }
 
 //! x' = f(x, v, τ_ext), templated on the scalar so the Jacobian comes from forward-mode AD.
@@ -195,9 +223,13 @@ Eigen::Matrix<T, kPlantStates, 1> rhs(const RhsConstants& k, const Eigen::Matrix
   // Rotor rates relative to their stators, link side (motor side = N times this).
   JointVec<T> rotor_rel;
   rotor_rel << rot0_v - w_base, rot1_v;
-  const JointVec<T> fr = friction_torque<T>(*k.model, rotor_rel, k.width);  // eq. (18), motor side
   JointVec<T> u;  // motor torque minus friction, link side [N·m]
-  for (int j = 0; j < 2; ++j) u(j) = T(k.N[j]) * (T(k.Kt[j]) * x(I::kCurrent + j) - fr(j));
+  for (int j = 0; j < 2; ++j) {
+    // Friction of eq. (18), motor side, as friction_torque() with the tanh sign: Bv qd + Fc tanh(qd / w).
+    const T qd = T(k.model->ratio()(j)) * rotor_rel(j);
+    const T fr = T(k.model->viscous()(j)) * qd + T(k.model->coulomb()(j)) * smooth_sign<T>(qd * T(k.inv_width));
+    u(j) = T(k.N[j]) * (T(k.Kt[j]) * x(I::kCurrent + j) - fr);
+  }
   // Transmission torques, Fig. 6.
   T ts0 = zero, ts1 = zero;
   if (k.compliant[0])
@@ -219,9 +251,9 @@ Eigen::Matrix<T, kPlantStates, 1> rhs(const RhsConstants& k, const Eigen::Matrix
   if (!k.compliant[1]) M(1, 1) += T(k.Jm[1]);
   M(0, 0) -= T(k.dJ[0]);
   M(1, 1) -= T(k.dJ[1]);
-  const T det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
-  const T acc0 = (M(1, 1) * Q(0) - M(0, 1) * Q(1)) / det;
-  const T acc1 = (M(0, 0) * Q(1) - M(1, 0) * Q(0)) / det;
+  const T inv_det = T(1) / (M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0));
+  const T acc0 = (M(1, 1) * Q(0) - M(0, 1) * Q(1)) * inv_det;
+  const T acc1 = (M(0, 0) * Q(1) - M(1, 0) * Q(0)) * inv_det;
 
   Eigen::Matrix<T, kPlantStates, 1> dx;
   dx.setConstant(zero);
@@ -229,26 +261,26 @@ Eigen::Matrix<T, kPlantStates, 1> rhs(const RhsConstants& k, const Eigen::Matrix
   dx(I::kVel + I::kLink0) = acc0;
   dx(I::kVel + I::kLink1) = acc1;
   if (k.compliant[0]) {
-    dx(I::kVel + I::kRotor0) = (u(0) - ts0) / T(k.Jm[0]);
+    dx(I::kVel + I::kRotor0) = (u(0) - ts0) * T(k.inv_Jm[0]);
   } else {
     dx(I::kRotor0) = x(I::kVel + I::kLink0);
     dx(I::kVel + I::kRotor0) = acc0;
   }
   if (k.compliant[1]) {
-    dx(I::kVel + I::kRotor1) = (u(1) - ts1) / T(k.Jm[1]);
+    dx(I::kVel + I::kRotor1) = (u(1) - ts1) * T(k.inv_Jm[1]);
   } else {
     dx(I::kRotor1) = x(I::kVel + I::kLink1);
     dx(I::kVel + I::kRotor1) = acc1;
   }
   if (k.base) {
-    dx(I::kVel + I::kBase) = (-T(k.KB) * x(I::kBase) - T(k.DB) * x(I::kVel + I::kBase) - u(0)) / T(k.JB);
+    dx(I::kVel + I::kBase) = (-T(k.KB) * x(I::kBase) - T(k.DB) * x(I::kVel + I::kBase) - u(0)) * T(k.inv_JB);
   } else {
     dx(I::kBase) = zero;
     dx(I::kVel + I::kBase) = zero;
   }
   // q-axis electrics: L di/dt = v - R i - Ke ω_motor, Ke = Kt (SI), ω_motor = N · rotor_rel.
   for (int j = 0; j < 2; ++j)
-    dx(I::kCurrent + j) = (T(v(j)) - T(k.R[j]) * x(I::kCurrent + j) - T(k.Kt[j] * k.N[j]) * rotor_rel(j)) / T(k.L[j]);
+    dx(I::kCurrent + j) = (T(v(j)) - T(k.R[j]) * x(I::kCurrent + j) - T(k.Kt[j] * k.N[j]) * rotor_rel(j)) * T(k.inv_L[j]);
   return dx;
 }
 
@@ -297,6 +329,7 @@ struct Plant::Impl {
     if (y) N_VDestroy(y);
     if (cvode) CVodeFree(&cvode);
     if (arkode) ARKStepFree(&arkode);
+    if (rk4_table) ARKodeButcherTable_Free(rk4_table);
     if (ctx) SUNContext_Free(&ctx);
   }
 
@@ -319,6 +352,8 @@ struct Plant::Impl {
     return 0;
   }
 
+  ARKodeButcherTable rk4_table{nullptr};  // ArkodeRk4Fixed
+
   //! Restarts the integrator from y at time t.
   void restart(double t) {
     if (cvode) CVodeReInit(cvode, t, y);
@@ -327,6 +362,7 @@ struct Plant::Impl {
   //! Cumulative counters (CVodeReInit zeroes CVODE's counters; deltas are accumulated).
   void accumulate(PlantStats* st) {
     long steps = 0, nfe = 0, nfi = 0, nje = 0;
+    if (!cvode && !arkode) return;  // FixedRk4 counts its own steps
     if (cvode) {
       CVodeGetNumSteps(cvode, &steps);
       CVodeGetNumRhsEvals(cvode, &nfe);
@@ -430,13 +466,17 @@ Plant::Plant(const ScaraModel& robot, const PlantConfig& config)
   for (int i = 0; i < kPlantStates; ++i)
     at[i] = i < I::kVel ? config_.atol_position : (i < I::kCurrent ? config_.atol_velocity : config_.atol_current);
   N_VConst(0.0, s.y);
-  const bool implicit = config_.integrator != Integrator::ArkodeErk;
+  // Auto keeps the implicit integrator ready for a tick at which the plant is stiff.
+  const Integrator sundials = config_.integrator == Integrator::Auto ? Integrator::ArkodeDirk : config_.integrator;
+  const bool implicit = sundials == Integrator::ArkodeDirk || sundials == Integrator::CvodeBdf;
   if (implicit) {
     s.J = SUNDenseMatrix(kPlantStates, kPlantStates, s.ctx);
     s.LS = SUNLinSol_Dense(s.y, s.J, s.ctx);
     if (!s.J || !s.LS) throw std::runtime_error("SUNDenseMatrix / SUNLinSol_Dense failed");
   }
-  if (config_.integrator == Integrator::CvodeBdf) {
+  if (sundials == Integrator::FixedRk4) {
+    // no SUNDIALS integrator: advance() steps x_ itself
+  } else if (sundials == Integrator::CvodeBdf) {
     s.cvode = CVodeCreate(CV_BDF, s.ctx);
     if (!s.cvode) throw std::runtime_error("CVodeCreate failed");
     check_flag(CVodeInit(s.cvode, &Impl::f, 0.0, s.y), "CVodeInit");
@@ -458,11 +498,34 @@ Plant::Plant(const ScaraModel& robot, const PlantConfig& config)
       check_flag(ARKStepSetTableNum(s.arkode, ARKODE_ESDIRK436L2SA_6_3_4, ARKODE_ERK_NONE), "ARKStepSetTableNum");
       check_flag(ARKStepSetLinearSolver(s.arkode, s.LS, s.J), "ARKStepSetLinearSolver");
       if (config_.analytic_jacobian) check_flag(ARKStepSetJacFn(s.arkode, &Impl::jac), "ARKStepSetJacFn");
+    } else if (sundials == Integrator::ArkodeRk4Fixed) {
+      // Classical RK4: c = (0, 1/2, 1/2, 1), b = (1/6, 1/3, 1/3, 1/6), A row-major 4x4.
+      const sunrealtype c[4] = {0.0, 0.5, 0.5, 1.0};
+      const sunrealtype A[16] = {0, 0, 0, 0, 0.5, 0, 0, 0, 0, 0.5, 0, 0, 0, 0, 1.0, 0};
+      const sunrealtype b[4] = {1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0};
+      s.rk4_table = ARKodeButcherTable_Create(4, 4, 0, const_cast<sunrealtype*>(c), const_cast<sunrealtype*>(A),
+                                              const_cast<sunrealtype*>(b), nullptr);
+      if (!s.rk4_table) throw std::runtime_error("ARKodeButcherTable_Create failed");
+      check_flag(ARKStepSetTables(s.arkode, 4, 0, nullptr, s.rk4_table), "ARKStepSetTables");
+      fixed_step_h_ = -1.0;  // set by the first advance() (ARKStepSetFixedStep needs the tick)
     } else {
       check_flag(ARKStepSetTableNum(s.arkode, ARKODE_DIRK_NONE, ARKODE_DORMAND_PRINCE_7_4_5), "ARKStepSetTableNum");
     }
   }
+  // Stiffness check of Auto (Plant::spectral_radius).
+  const auto& j1 = model_.params().joints[1];
+  for (int g = 0; g <= 8; ++g) {
+    const double th = j1.position_min + (j1.position_max - j1.position_min) * g / 8.0;
+    const Eigen::VectorXcd ev = linearize(JointVec<>(0.0, th), true).A.eigenvalues();
+    spectral_radius_ = std::max(spectral_radius_, ev.cwiseAbs().maxCoeff());
+  }
   reset(JointVec<>::Zero());
+}
+
+Integrator Plant::integrator_for(double dt) const noexcept {
+  if (config_.integrator != Integrator::Auto) return config_.integrator;
+  const double h = dt / config_.fixed_substeps;
+  return h * spectral_radius_ <= kFixedStepStiffnessLimit ? Integrator::FixedRk4 : Integrator::ArkodeDirk;
 }
 
 Plant::~Plant() = default;
@@ -495,6 +558,7 @@ void Plant::set_state(const PlantState& x, double t) {
   t_ = t;
   Eigen::Map<PlantState>(N_VGetArrayPointer(impl_->y)) = x_;
   impl_->restart(t_);
+  sundials_stale_ = false;
 }
 
 SimStatus Plant::advance(const JointVec<>& voltage, double dt) {
@@ -504,9 +568,38 @@ SimStatus Plant::advance(const JointVec<>& voltage, double dt) {
   Impl& s = *impl_;
   const double t_end = t_ + dt;
   Eigen::Map<PlantState> y(N_VGetArrayPointer(s.y));
-  if (config_.reinit_every_tick) {
+  if (integrator_for(dt) == Integrator::FixedRk4) {
+    // Classical RK4 (fixed step, voltage held): x' = f(x, v, τ_ext) from the same right-hand side.
+    const int n = config_.fixed_substeps;
+    const double h = dt / n;
+    PlantState x = x_;
+    for (int i = 0; i < n; ++i) {
+      const PlantState k1 = rhs<double>(s.k, x, voltage_, external_torque_);
+      const PlantState k2 = rhs<double>(s.k, PlantState(x + (0.5 * h) * k1), voltage_, external_torque_);
+      const PlantState k3 = rhs<double>(s.k, PlantState(x + (0.5 * h) * k2), voltage_, external_torque_);
+      const PlantState k4 = rhs<double>(s.k, PlantState(x + h * k3), voltage_, external_torque_);
+      x += (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+    }
+    ++stats_.ticks;
+    stats_.steps += n;
+    stats_.rhs_evals += 4L * n;
+    if (!x.allFinite()) {
+      ++stats_.failures;
+      return SimStatus::RhsFailure;  // state left at the last good one
+    }
+    x_ = x;
+    t_ = t_end;
+    sundials_stale_ = true;
+    return SimStatus::Ok;
+  }
+  if (config_.reinit_every_tick || sundials_stale_) {
     y = x_;
     s.restart(t_);
+    sundials_stale_ = false;
+  }
+  if (config_.integrator == Integrator::ArkodeRk4Fixed && dt / config_.fixed_substeps != fixed_step_h_) {
+    fixed_step_h_ = dt / config_.fixed_substeps;
+    ARKStepSetFixedStep(s.arkode, fixed_step_h_);
   }
   s.nonfinite_rhs = false;
   sunrealtype tret = t_;

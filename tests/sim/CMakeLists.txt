@@ -1,5 +1,5 @@
 set(DDSCARA_SIM_TESTS plant_test.cpp)
-foreach(src closed_loop_test.cpp frequency_response_test.cpp)
+foreach(src closed_loop_test.cpp frequency_response_test.cpp fixed_step_test.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
     list(APPEND DDSCARA_SIM_TESTS ${src})
   endif()

@@ -142,9 +142,16 @@ TEST(Plant, EnergyBalanceUnderZeroOrderHold) {
 }
 
 TEST(Plant, AccuracyAgainstFineReference) {
-  // Default tolerances against (a) the same integrator at rtol 1e-10 and (b) RK4 with 40 substeps per tick.
+  // ARKODE ESDIRK at the default tolerances against (a) the same integrator at rtol 1e-10 and (b) RK4
+  // with 40 substeps per tick; (c) the default FixedRk4 (one step per tick) against both.
   const ScaraModel m = paper();
   PlantConfig cfg = PlantConfig::paper_default(m);
+  cfg.integrator = ddscara::sim::Integrator::ArkodeDirk;
+  PlantConfig rk4_cfg = cfg;
+  rk4_cfg.integrator = ddscara::sim::Integrator::FixedRk4;
+  Plant f(m, rk4_cfg);
+  f.reset(JointVec<>(0.1, 0.82));
+  double err_fixed = 0.0;
   PlantConfig fine = cfg;
   fine.rtol = 1e-10;
   fine.atol_position = 1e-12;
@@ -165,6 +172,9 @@ TEST(Plant, AccuracyAgainstFineReference) {
     const JointVec<> qr(xr(PlantIndex::kRotor0) - xr(PlantIndex::kBase), xr(PlantIndex::kRotor1));
     err_rk4 = std::max(err_rk4, (a.motor_position() - qr).cwiseAbs().maxCoeff());
     ref_rk4_vs_fine = std::max(ref_rk4_vs_fine, (b.motor_position() - qr).cwiseAbs().maxCoeff());
+    ASSERT_EQ(f.advance(v, kTick), SimStatus::Ok);
+    err_fixed = std::max(err_fixed, std::max((f.motor_position() - qr).cwiseAbs().maxCoeff(),
+                                             (f.motor_position() - b.motor_position()).cwiseAbs().maxCoeff()));
   }
   const double travel = (a.motor_position() - q0).cwiseAbs().maxCoeff();
   ASSERT_GT(travel, 0.01);  // the arm really moved [rad]
@@ -173,13 +183,21 @@ TEST(Plant, AccuracyAgainstFineReference) {
   // ... and the default integration is within 1 µrad (≈ 0.2 arcsec) of them.
   EXPECT_LT(err_fine, 1e-6);
   EXPECT_LT(err_rk4, 1e-6);
-  std::printf("[ accuracy ] max |q_motor - ref| = %.3g rad (ARKODE rtol 1e-10), %.3g rad (RK4); refs agree to %.3g rad\n",
-              err_fine, err_rk4, ref_rk4_vs_fine);
+  // FixedRk4 (one step per tick, the default through Auto) drifts further in open loop: 4.7e-6 rad over
+  // these 0.1 s, mostly where a rotor speed crosses the tanh friction band (its slope Fc / w sets the
+  // plant's spectral radius, h rho = 0.26; RK4's decay factor there is off by 1e-5 per step). In closed
+  // loop the servo corrects it (tests/sim/fixed_step_test.cpp: below one encoder count).
+  EXPECT_LT(err_fixed, 1e-5);
+  std::printf("[ accuracy ] max |q_motor - ref| = %.3g rad (ARKODE rtol 1e-10), %.3g rad (RK4); refs agree to %.3g rad; "
+              "FixedRk4 one step per tick: %.3g rad\n",
+              err_fine, err_rk4, ref_rk4_vs_fine, err_fixed);
 }
 
 TEST(Plant, ReinitEveryTickAgreesWithContinuation) {
   const ScaraModel m = paper();
-  PlantConfig c1 = PlantConfig::paper_default(m), c2 = c1;
+  PlantConfig c1 = PlantConfig::paper_default(m);
+  c1.integrator = ddscara::sim::Integrator::ArkodeDirk;  // re-initialization is a SUNDIALS matter
+  PlantConfig c2 = c1;
   c2.reinit_every_tick = true;
   Plant a(m, c1), b(m, c2);
   a.reset(JointVec<>(0.0, 1.0));

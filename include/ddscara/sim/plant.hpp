@@ -67,7 +67,22 @@ enum class Integrator : int {
   ArkodeDirk = 0,  ///< ARKODE ARKStep, fully implicit ESDIRK (4th order, L-stable), Newton + dense LU.
   ArkodeErk = 1,   ///< ARKODE ARKStep, explicit adaptive Runge-Kutta (Dormand-Prince 5(4)); non-stiff only.
   CvodeBdf = 2,    ///< CVODE variable-order BDF (multistep), Newton + dense LU.
+  //! Classical 4th-order Runge-Kutta at a fixed step, PlantConfig::fixed_substeps steps per advance(), in
+  //! plain Eigen (no SUNDIALS, no error control): for a non-stiff plant (see Auto).
+  FixedRk4 = 3,
+  //! The same method through SUNDIALS: ARKODE ERK with the classical RK4 Butcher table at a fixed step
+  //! (ARKStepSetFixedStep), continued across ticks (no re-initialization): the check of FixedRk4.
+  ArkodeRk4Fixed = 4,
+  //! FixedRk4 when the plant is non-stiff at the step used, ArkodeDirk otherwise (Plant::stiffness_ratio;
+  //! the default).
+  Auto = 5,
 };
+
+//! Auto uses FixedRk4 while h · ρ <= kFixedStepStiffnessLimit, with h = dt / fixed_substeps and ρ the
+//! largest |eigenvalue| of the plant's linearization (Plant::spectral_radius). Classical RK4 is stable
+//! on the negative real axis up to h|λ| = 2.785 and on the imaginary axis up to 2.828; 1.0 keeps a
+//! factor of 2.8 to that boundary and the local error of the fastest mode below (h|λ|)^5 / 120 ≈ 1 %.
+constexpr double kFixedStepStiffnessLimit = 1.0;
 
 //! Compliance of one joint (Fig. 6): the transmission between rotor side and load side.
 struct JointCompliance {
@@ -107,7 +122,8 @@ struct PlantConfig {
   double atol_velocity{1e-7};        ///< ... on rates [rad/s].
   double atol_current{1e-7};         ///< ... on currents [A].
   long max_steps_per_tick{5000};     ///< CVODE mxstep for one advance() [-].
-  Integrator integrator{Integrator::ArkodeDirk};  ///< See Integrator.
+  Integrator integrator{Integrator::Auto};  ///< See Integrator.
+  int fixed_substeps{1};             ///< Steps per advance() of FixedRk4 / ArkodeRk4Fixed, in [1, 1000] [-].
   bool reinit_every_tick{false};     ///< true: reinitialize the integrator at every advance().
   bool analytic_jacobian{true};      ///< false: CVODE difference-quotient Jacobian.
   //! Inverter timing: the voltage computed from the samples of tick k is applied during tick k + d
@@ -210,6 +226,15 @@ class Plant {
   double energy(const PlantState& x) const;
   //! Power dissipated at x (resistive, friction, K_CV, base damping) [W].
   double dissipation(const PlantState& x) const;
+  //! ρ: the largest |eigenvalue| of the plant's Jacobian at rest over a 9-point θ2 grid of the elbow's
+  //! joint range, with the Coulomb tanh linearized at zero speed (its steepest slope, Fc / w) [1/s].
+  //! Computed once at construction. Rest is the worst case for the friction term, which dominates the
+  //! preset's ρ; the velocity-dependent Coriolis terms are not included.
+  double spectral_radius() const noexcept { return spectral_radius_; }
+  //! The integrator advance(voltage, dt) uses for a tick of dt [s] (resolves Integrator::Auto: FixedRk4 if
+  //! dt / fixed_substeps · spectral_radius() <= kFixedStepStiffnessLimit, else ArkodeDirk).
+  Integrator integrator_for(double dt) const noexcept;
+
   //! Linearization at rest at link angles q_link. include_coulomb = false (default) leaves the
   //! Coulomb term out (an axis in motion sees a constant sign; its tanh slope at rest would act as a
   //! huge viscous damper); true linearizes the tanh at zero speed.
@@ -228,6 +253,9 @@ class Plant {
   PlantStats stats_{};
   std::mt19937_64 rng_{1};
   std::normal_distribution<double> noise_{0.0, 1.0};
+  double spectral_radius_{0.0};
+  double fixed_step_h_{-1.0};   // ArkodeRk4Fixed: the fixed step set in ARKODE [s]
+  bool sundials_stale_{false};  // x_ advanced by FixedRk4: SUNDIALS must restart from x_ before its next step
   std::unique_ptr<Impl> impl_;
 };
 

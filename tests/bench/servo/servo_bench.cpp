@@ -1,5 +1,6 @@
 // Real-time cost of the servo core per 20 kHz tick: the two-axis Servo::step() with DFF and full
-// filter banks (4 filters per axis, posture update every tick), the filter bank alone, and the DFF
+// filter banks (4 filters per axis; the default bounded posture update, FilterUpdate::Incremental, and
+// the per-tick reference EveryTick side by side), the filter bank alone, and the DFF
 // alone. Every tick is timed individually with std::chrono::steady_clock; the counters give the
 // median, p99 and max ns per tick and their share of the 50 µs budget. The clock's own overhead is
 // measured by BM_ClockOverhead (same loop, nothing timed) and is included in the other figures.
@@ -21,6 +22,7 @@
 #include <utility>
 #include <chrono>
 #include <cmath>
+#include <string>
 #include <vector>
 
 namespace {
@@ -141,6 +143,60 @@ void BM_ServoStep_DffFullBanks(benchmark::State& state) {
 }
 BENCHMARK(BM_ServoStep_DffFullBanks);
 
+// The default (FilterUpdate::Incremental) and the per-tick reference (EveryTick) on the same inputs,
+// ticks alternating between the two servos, each tick timed: both distributions and the ratio of the
+// medians come from the same run.
+void BM_ServoStep_DffFullBanks_IncrementalVsEveryTick(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  ServoConfig c = full_banks(m);
+  c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;
+  ServoConfig c_ref = c;
+  c.filter_update = FilterUpdate::Incremental;
+  c_ref.filter_update = FilterUpdate::EveryTick;
+  Servo servo(m, c), ref(m, c_ref);
+  const auto& rec = inputs();
+  std::vector<double> ns, ns_ref;
+  ns.reserve(1 << 21);
+  ns_ref.reserve(1 << 21);
+  std::size_t k = 0;
+  std::uint32_t faults = 0;
+  using Clock = std::chrono::steady_clock;
+  for (auto _ : state) {
+    if (k == 0) {
+      servo.reset(rec[0].setpoint.q);
+      ref.reset(rec[0].setpoint.q);
+    }
+    const auto t0 = Clock::now();
+    const ServoOutput out = servo.step(rec[k]);
+    benchmark::DoNotOptimize(out);
+    const auto t1 = Clock::now();
+    const ServoOutput out_ref = ref.step(rec[k]);
+    benchmark::DoNotOptimize(out_ref);
+    const auto t2 = Clock::now();
+    faults |= out.faults | out_ref.faults;
+    if (ns.size() < ns.capacity()) {
+      ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+      ns_ref.push_back(std::chrono::duration<double, std::nano>(t2 - t1).count());
+    }
+    k = k + 1 == kTicks ? 0 : k + 1;
+  }
+  if (ns.empty()) return;
+  const auto stats = [&](std::vector<double>& x, const std::string& side) {
+    std::sort(x.begin(), x.end());
+    const auto at = [&](double q) { return x[std::min(x.size() - 1, static_cast<std::size_t>(q * x.size()))]; };
+    state.counters[side + "median_ns"] = at(0.5);
+    state.counters[side + "p99_ns"] = at(0.99);
+    state.counters[side + "p999_ns"] = at(0.999);
+    state.counters[side + "max_ns"] = x.back();
+    return at(0.5);
+  };
+  const double med = stats(ns, ""), med_ref = stats(ns_ref, "every_tick_");
+  state.counters["speedup"] = med_ref / med;
+  state.counters["ticks"] = static_cast<double>(ns.size());
+  state.counters["faults"] = faults;
+}
+BENCHMARK(BM_ServoStep_DffFullBanks_IncrementalVsEveryTick);
+
 void BM_ServoStep_NoDffNoFilters(benchmark::State& state) {
   const ScaraModel m(paper_ddscara());
   ServoConfig c = ServoConfig::paper_default(m);
@@ -172,6 +228,22 @@ void BM_FilterBankTwoAxes(benchmark::State& state) {
 }
 BENCHMARK(BM_FilterBankTwoAxes<double>);
 BENCHMARK(BM_FilterBankTwoAxes<float>);
+
+// The same with the bounded-cost update the servo uses by default (FilterUpdate::Incremental).
+void BM_FilterBankTwoAxesIncremental(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  const ServoConfig c = full_banks(m);
+  FilterBank<double> b0(c.axes[0].filters, c.current_loop_rate), b1(c.axes[1].filters, c.current_loop_rate);
+  const auto& rec = inputs();
+  timed_ticks(state, [&](std::size_t k) {
+    const double th = rec[k].setpoint.q(1);
+    b0.update_incremental(th, c.filter_update_threshold);
+    b1.update_incremental(th, c.filter_update_threshold);
+    benchmark::DoNotOptimize(b0.step(rec[k].current_q(0)));
+    benchmark::DoNotOptimize(b1.step(rec[k].current_q(1)));
+  });
+}
+BENCHMARK(BM_FilterBankTwoAxesIncremental);
 
 void BM_Dff(benchmark::State& state) {
   const ScaraModel m(paper_ddscara());

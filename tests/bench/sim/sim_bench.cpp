@@ -50,6 +50,37 @@ BENCHMARK(BM_SquareTask)
     ->ReportAggregatesOnly(true);
 BENCHMARK(BM_SquareTask)
     ->ArgName("integrator")
+    ->Arg(static_cast<int>(Integrator::Auto))
+    ->Arg(static_cast<int>(Integrator::FixedRk4))
+    ->Arg(static_cast<int>(Integrator::ArkodeRk4Fixed))
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+
+//! The default (Integrator::Auto, FixedRk4 on this plant) and the adaptive reference ARKODE ESDIRK
+//! alternating in one loop: "rtf" / "rtf_reference" and their ratio from the same run.
+void BM_SquareTaskDefaultVsDirk(benchmark::State& state) {
+  const ScaraModel& m = model();
+  const auto task = ddscara::sim::square_task(m, 0.3);
+  PlantConfig plant = PlantConfig::paper_default(m), ref = plant;
+  ref.integrator = Integrator::ArkodeDirk;
+  const ServoConfig servo = ServoConfig::paper_default(m);
+  double sim = 0.0, wall = 0.0, sim_ref = 0.0, wall_ref = 0.0;
+  for (auto _ : state) {
+    const auto a = ddscara::sim::simulate(m, task, servo, plant);
+    const auto b = ddscara::sim::simulate(m, task, servo, ref);
+    sim += static_cast<double>(a.ticks) / servo.current_loop_rate;
+    wall += a.metrics.wall_time;
+    sim_ref += static_cast<double>(b.ticks) / servo.current_loop_rate;
+    wall_ref += b.metrics.wall_time;
+  }
+  state.counters["rtf"] = sim / wall;
+  state.counters["rtf_reference"] = sim_ref / wall_ref;
+  state.counters["speedup"] = (sim / wall) / (sim_ref / wall_ref);
+}
+BENCHMARK(BM_SquareTaskDefaultVsDirk)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_SquareTask)
+    ->ArgName("integrator")
     ->Arg(static_cast<int>(Integrator::CvodeBdf))
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
@@ -70,7 +101,7 @@ void BM_PlantTick(benchmark::State& state) {
   }
   state.counters["steps_per_tick"] = static_cast<double>(plant.stats().steps) / static_cast<double>(plant.stats().ticks);
 }
-BENCHMARK(BM_PlantTick)->ArgName("integrator")->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PlantTick)->ArgName("integrator")->DenseRange(0, 4)->Unit(benchmark::kMicrosecond);
 
 void BM_FrequencyResponse(benchmark::State& state) {
   const ScaraModel& m = model();
