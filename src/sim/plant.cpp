@@ -197,9 +197,10 @@ RhsConstants make_constants(const ScaraModel& m, const PlantConfig& c) {
 }
 
 //! tanh(x) for the smoothed Coulomb sign of the plant (eq. 18 with tanh, as friction_torque). The AD
-//! types (Jacobian) use std::tanh; double uses 1 − 2 / (exp(2x) + 1) on |x|, one exp instead of glibc's
-//! expm1-based tanh: its absolute error is below 2e-16 (the result multiplies Fc), and it gives ±1 exactly
-//! for |x| > 19.1 as tanh does. (Profile of the fixed-step square task: tanh was 22 % of the time.)
+//! types (Jacobian) use std::tanh; double uses (1 − e) / (1 + e), e = exp(−2|x|), one exp instead of
+//! glibc's expm1-based tanh (absolute error below 2e-16; the result multiplies Fc), and ±1 without any
+//! exp for |x| > 19.1, where tanh(x) rounds to ±1 in double (a rotor moving faster than 19 w).
+//! (Profile of the fixed-step square task: tanh was 22 % of the time.)
 template <typename T>
 T smooth_sign(const T& x) {
   using std::tanh;
@@ -207,7 +208,9 @@ T smooth_sign(const T& x) {
 }
 template <>
 double smooth_sign<double>(const double& x) {
-  const double e = std::exp(-2.0 * std::abs(x));
+  const double ax = std::abs(x);
+  if (ax > 19.1) return std::copysign(1.0, x);
+  const double e = std::exp(-2.0 * ax);
   return std::copysign((1.0 - e) / (1.0 + e), x);
 }
 
