@@ -11,6 +11,7 @@
 #include <unsupported/Eigen/AutoDiff>
 
 #include <cmath>
+#include <limits>
 
 namespace ddscara {
 namespace {
@@ -265,6 +266,58 @@ TEST(Feedforward, CurrentIsTorqueOverKt) {
   ASSERT_EQ(feedforward_current(m, q, v, a, &i), Status::Ok);
   EXPECT_NEAR(i(0), tau(0) / 2.0, 1e-14);  // Kt1 = 2 N·m/A, Table 4
   EXPECT_NEAR(i(1), tau(1) / 0.7, 1e-14);  // Kt2 = 0.7 N·m/A
+}
+
+TEST(Feedforward, FusedFormEqualsMotorTorqueOverKtForAnyRatioAndScalar) {
+  // feedforward_current writes eqs. (21)-(22) out with precomputed 1/N and 1/Kt and a branch-free sign;
+  // it must equal motor_torque / Kt (eq. 25) for direct drive and reducers, with the exact and the smoothed
+  // sign, for double and for AD types (the planner differentiates through the same templates).
+  Randomizer arms(5);
+  for (const RobotParams& p : {paper_ddscara(), paper_reducer(20.0), paper_reducer(100.0), arms.robot(true)}) {
+    const ScaraModel m(p);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_EQ(m.inverse_ratio()(i), 1.0 / m.ratio()(i));
+      EXPECT_EQ(m.inverse_torque_constant()(i), 1.0 / m.torque_constant()(i));
+    }
+    Randomizer r(11);
+    for (int k = 0; k < 200; ++k) {
+      const JointVec<> q = r.joint(-3, 3), v = k % 10 == 0 ? JointVec<>::Zero() : r.joint(-5, 5), a = r.joint(-50, 50);
+      for (double w : {0.0, 0.01}) {
+        const JointVec<> tau = motor_torque<double>(m, q, v, a, w);
+        const JointVec<> i = feedforward_current<double>(m, q, v, a, w);
+        for (int j = 0; j < 2; ++j)
+          EXPECT_NEAR(i(j), tau(j) / m.torque_constant()(j), 1e-13 * (1.0 + std::abs(i(j)))) << k << " w " << w;
+      }
+    }
+    using AD = Eigen::AutoDiffScalar<Eigen::Vector2d>;
+    const JointVec<> q0(0.3, 0.9), v0(1.0, -2.0), a0(5.0, 7.0);
+    JointVec<AD> q, v, a;
+    for (int i = 0; i < 2; ++i) {
+      q(i) = AD(q0(i), Eigen::Vector2d::Zero());
+      v(i) = AD(v0(i), Eigen::Vector2d::Zero());
+      a(i) = AD(a0(i), Eigen::Vector2d::Unit(i));
+    }
+    const JointVec<AD> i_ad = feedforward_current<AD>(m, q, v, a, 0.01);
+    const JointVec<AD> tau_ad = motor_torque<AD>(m, q, v, a, 0.01);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_NEAR(i_ad(i).value(), tau_ad(i).value() / m.torque_constant()(i), 1e-13);
+      for (int j = 0; j < 2; ++j)
+        EXPECT_NEAR(i_ad(i).derivatives()(j), tau_ad(i).derivatives()(j) / m.torque_constant()(i), 1e-13);
+    }
+  }
+}
+
+TEST(Dynamics, BranchFreeCoulombSignMatchesTheTemplate) {
+  // The double overload (branch-free exact sign) against the generic template, including ±0, NaN, ±inf.
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (double v : {-inf, -3.0, -1e-300, -0.0, 0.0, 1e-300, 2.5, inf, nan})
+    for (double w : {0.0, 0.01}) {
+      const double got = coulomb_sign(v, w);
+      const double want = coulomb_sign<double>(v, w);
+      if (std::isnan(want)) EXPECT_TRUE(std::isnan(got)) << v;
+      else EXPECT_EQ(got, want) << v << " w " << w;
+    }
+  EXPECT_EQ(coulomb_sign(nan, 0.0), 0.0);
 }
 
 TEST(Feedforward, NonFiniteInputReportedAndOutputUntouched) {

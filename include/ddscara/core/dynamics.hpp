@@ -27,6 +27,12 @@ T coulomb_sign(const T& v, double width) noexcept {
   if (v < T(0)) return T(-1);
   return T(0);
 }
+//! The same for double, with the exact sign branch-free (the real-time feedforward evaluates it on
+//! setpoints whose sign changes unpredictably; NaN gives 0 as above).
+inline double coulomb_sign(const double& v, double width) noexcept {
+  if (width > 0.0) return std::tanh(v / width);
+  return static_cast<double>(static_cast<int>(v > 0.0) - static_cast<int>(v < 0.0));
+}
 
 //! Inertia matrix M(θ) of eqs. (11)-(14), link side [kg·m²]. Depends on θ2 only.
 template <typename T>
@@ -100,7 +106,7 @@ JointVec<T> motor_torque(const ScaraModel& m, const JointVec<T>& q, const JointV
   JointVec<T> tau;
   for (int i = 0; i < kNumJoints; ++i) {
     const T N = T(m.ratio()(i));
-    tau(i) = T(m.rotor_inertia()(i)) * N * a(i) + fr(i) + link(i) / N;  // eqs. (21)-(22)
+    tau(i) = T(m.rotor_inertia()(i)) * N * a(i) + fr(i) + link(i) * T(m.inverse_ratio()(i));  // eqs. (21)-(22)
   }
   return tau;
 }

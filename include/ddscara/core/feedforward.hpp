@@ -11,9 +11,11 @@ namespace ddscara {
 template <typename T>
 JointVec<T> feedforward_current(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v,
                                 const JointVec<T>& a, double coulomb_width = 0.0) noexcept {
+  // Eq. (25) with the model's precomputed 1/Kt (motor_torque itself multiplies by 1/N and takes the
+  // branch-free sign for double).
   const JointVec<T> tau = motor_torque(m, q, v, a, coulomb_width);
   JointVec<T> i;
-  for (int k = 0; k < kNumJoints; ++k) i(k) = tau(k) / T(m.torque_constant()(k));
+  for (int k = 0; k < kNumJoints; ++k) i(k) = tau(k) * T(m.inverse_torque_constant()(k));
   return i;
 }
 

@@ -30,6 +30,8 @@ class ScaraModel {
       torque_constant_(i) = j.torque_constant;
       resistance_(i) = j.resistance;
       torque_limit_(i) = j.torque_limit;
+      inverse_ratio_(i) = 1.0 / j.ratio;
+      inverse_torque_constant_(i) = 1.0 / j.torque_constant;
     }
   }
 
@@ -47,6 +49,9 @@ class ScaraModel {
   const JointVec<>& torque_constant() const noexcept { return torque_constant_; }  ///< Kt [N·m/A].
   const JointVec<>& resistance() const noexcept { return resistance_; }        ///< R [Ω].
   const JointVec<>& torque_limit() const noexcept { return torque_limit_; }    ///< [N·m], motor side.
+  //! 1 / N [-] and 1 / Kt [A/(N·m)], precomputed so the real-time path multiplies instead of dividing.
+  const JointVec<>& inverse_ratio() const noexcept { return inverse_ratio_; }
+  const JointVec<>& inverse_torque_constant() const noexcept { return inverse_torque_constant_; }
 
  private:
   RobotParams params_;
@@ -59,6 +64,8 @@ class ScaraModel {
   JointVec<> torque_constant_{JointVec<>::Ones()};
   JointVec<> resistance_{JointVec<>::Ones()};
   JointVec<> torque_limit_{JointVec<>::Ones()};
+  JointVec<> inverse_ratio_{JointVec<>::Ones()};
+  JointVec<> inverse_torque_constant_{JointVec<>::Ones()};
 };
 
 }  // namespace ddscara
