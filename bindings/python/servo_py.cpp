@@ -150,6 +150,9 @@ void define_servo(py::module_& m) {
   py::enum_<CurrentInput>(m, "CurrentInput", "Current measurement used by the servo's current loop.")
       .value("QAxis", CurrentInput::QAxis)
       .value("PhaseCurrents", CurrentInput::PhaseCurrents);
+  py::enum_<FilterUpdate>(m, "FilterUpdate", "How the servo's filter banks follow the posture (docs/servo.md).")
+      .value("Incremental", FilterUpdate::Incremental)
+      .value("EveryTick", FilterUpdate::EveryTick);
 
   py::enum_<ServoFault>(m, "ServoFault", py::arithmetic(), "Fault bits of ServoOutput.faults (latched).")
       .value("None_", ServoFault::None)
@@ -415,6 +418,10 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readwrite("dq_decoupling", &ServoConfig::dq_decoupling,
                      "u_d -= ωe L i_q, u_q += ωe L i_d (measured currents) [bool]; PhaseCurrents only")
       .def_readwrite("filters_enabled", &ServoConfig::filters_enabled)
+      .def_readwrite("filter_update", &ServoConfig::filter_update,
+                     "FilterUpdate.Incremental (default: at most one scheduled slot of the two banks per tick, the stalest) or EveryTick")
+      .def_readwrite("filter_update_threshold", &ServoConfig::filter_update_threshold,
+                     "Incremental: theta2 change that triggers a slot reload [rad], [0, 0.01]")
       .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
       .def_readwrite("current_input", &ServoConfig::current_input, "CurrentInput.QAxis or PhaseCurrents")
       .def_readwrite("velocity_gain_scheduling", &ServoConfig::velocity_gain_scheduling,

@@ -114,10 +114,15 @@ void define_sim(py::module_& m) {
       .value("RhsFailure", SimStatus::RhsFailure)
       .value("NonFiniteInput", SimStatus::NonFiniteInput)
       .value("SolverError", SimStatus::SolverError);
-  py::enum_<Integrator>(m, "Integrator", "ODE integrator of the plant (SUNDIALS 6.4).")
+  py::enum_<Integrator>(m, "Integrator",
+                        "ODE integrator of the plant: SUNDIALS 6.4 (adaptive references), fixed-step RK4, or Auto "
+                        "(FixedRk4 when the plant is non-stiff at the tick, else ArkodeDirk; the default).")
       .value("ArkodeDirk", Integrator::ArkodeDirk)
       .value("ArkodeErk", Integrator::ArkodeErk)
-      .value("CvodeBdf", Integrator::CvodeBdf);
+      .value("CvodeBdf", Integrator::CvodeBdf)
+      .value("FixedRk4", Integrator::FixedRk4)
+      .value("ArkodeRk4Fixed", Integrator::ArkodeRk4Fixed)
+      .value("Auto", Integrator::Auto);
   py::enum_<EncoderDropout>(m, "EncoderDropout", "How an injected encoder dropout looks to the servo.")
       .value("Flagged", EncoderDropout::Flagged)
       .value("Zero", EncoderDropout::Zero)
@@ -167,7 +172,10 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_readwrite("atol_velocity", &PlantConfig::atol_velocity, "[rad/s]")
       .def_readwrite("atol_current", &PlantConfig::atol_current, "[A]")
       .def_readwrite("max_steps_per_tick", &PlantConfig::max_steps_per_tick)
-      .def_readwrite("integrator", &PlantConfig::integrator)
+      .def_readwrite("integrator", &PlantConfig::integrator,
+                     "Integrator; Auto (default): FixedRk4 if dt / fixed_substeps * spectral radius <= 1, else ArkodeDirk")
+      .def_readwrite("fixed_substeps", &PlantConfig::fixed_substeps,
+                     "RK4 steps per servo tick of FixedRk4 / ArkodeRk4Fixed [1, 1000]")
       .def_readwrite("reinit_every_tick", &PlantConfig::reinit_every_tick)
       .def_readwrite("voltage_delay_ticks", &PlantConfig::voltage_delay_ticks,
                      "ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]")
@@ -180,6 +188,14 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
         return o.str();
       });
 
+  m.def(
+      "plant_integrator",
+      [](const Robot& r, const PlantConfig& p, double dt) {
+        Plant plant(r.model(), p);
+        return py::make_tuple(plant.integrator_for(dt), plant.spectral_radius());
+      },
+      py::arg("robot"), py::arg("plant"), py::arg("dt") = 5e-5,
+      "(integrator used for a tick of dt [s] (Auto resolved), spectral radius of the plant [1/s]).");
   m.def(
       "plant_modes",
       [](const Robot& r, const PlantConfig& p, double theta2) {

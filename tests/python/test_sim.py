@@ -152,3 +152,27 @@ def test_faults_and_errors(robot):
     with pytest.raises(ValueError):
         dd.frequency_response(robot, dd.ServoConfig.paper_default(robot), dd.PlantConfig.paper_default(robot),
                               theta2=0.8, axis=3)
+
+
+def test_fixed_step_default_and_integrator_option(robot, move):
+    """The default plant integrator (Auto) runs one RK4 step per tick on the paper plant and agrees with the
+    adaptive ARKODE ESDIRK reference to below one encoder count; a stiffer plant falls back to ESDIRK."""
+    plant = dd.PlantConfig.paper_default(robot)
+    assert plant.integrator == dd.Integrator.Auto and plant.fixed_substeps == 1
+    used, rho = dd.plant_integrator(robot, plant, 5e-5)
+    assert used == dd.Integrator.FixedRk4 and 1e3 < rho < 5e4 / 1.0
+    fixed = dd.simulate(robot, move, plant=plant, settle_time=0.02)
+    ref_plant = dd.PlantConfig.paper_default(robot)
+    ref_plant.integrator = dd.Integrator.ArkodeDirk
+    ref = dd.simulate(robot, move, plant=ref_plant, settle_time=0.02)
+    count = 2 * math.pi / 2**23  # one encoder count, direct drive [rad]
+    assert np.abs(fixed.following_error - ref.following_error).max() < count
+    np.testing.assert_allclose(fixed.copper_loss, ref.copper_loss, rtol=1e-4)
+    stiff = dd.PlantConfig.paper_default(robot)
+    stiff.coulomb_width = 1e-4
+    used, rho = dd.plant_integrator(robot, stiff, 5e-5)
+    assert used == dd.Integrator.ArkodeDirk and rho * 5e-5 > 1.0
+    with pytest.raises(dd.ConfigError, match="fixed_substeps"):
+        bad = dd.PlantConfig.paper_default(robot)
+        bad.fixed_substeps = 0
+        bad.validate()

@@ -21,7 +21,9 @@
 //! Friction, motor side (eq. 18 with a smooth sign): f = Bv ω + Fc tanh(ω / w), ω = N (rotor rate
 //! relative to its stator). Electrical, q axis: L di/dt = v - R i - Ke ω with Ke = Kt (SI units).
 //!
-//! Integration (SUNDIALS 6.4): by default ARKODE's ARKStep with a fully implicit L-stable ESDIRK
+//! Integration: by default (Integrator::Auto) one classical RK4 step per servo tick when the plant is not
+//! stiff at that step (h · spectral_radius() <= kFixedStepStiffnessLimit; the preset: 0.26), otherwise,
+//! and as the reference, SUNDIALS 6.4: ARKODE's ARKStep with a fully implicit L-stable ESDIRK
 //! method, a dense direct solver and an exact Jacobian (forward-mode automatic differentiation of
 //! the same right-hand side). Why implicit: a small Coulomb smoothing width (slope Fc / w against a
 //! rotor inertia of a few g·m²) or stiff joints put eigenvalues beyond what an explicit method can
