@@ -213,4 +213,44 @@ TEST(FixedStep, MatchesTheSameMethodThroughSundials) {
   }
 }
 
+TEST(ClosedLoopFilterUpdate, IncrementalStaysWithinToleranceOfEveryTickOnSquareTask) {
+  // The square task (tm = 0.3 s) on the compliant plant with the servo's default bounded filter update and
+  // with the per-tick reference (FilterUpdate::EveryTick), paper_default's banks. In closed loop the
+  // encoder quantization turns any difference into whole-count flips of the measured position, and one
+  // count of velocity (one count per tick) is Kvp · count / dt ≈ 0.7 A of current command; so the stated
+  // tolerance is: following errors within 1 count, current references within one count's worth of
+  // velocity-loop current, copper loss within 1e-5 relative. (The derived "full" banks of the servo tests
+  // are not tuned for this plant and saturate the current here, so they are compared open loop only:
+  // Servo.IncrementalFilterUpdateStaysWithinToleranceOfEveryTickUpdate.)
+  const ScaraModel m = paper();
+  const auto task = ddscara::sim::square_task(m, 0.3);
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  {
+    const ServoConfig inc = ServoConfig::paper_default(m);
+    ServoConfig ref = inc;
+    ASSERT_EQ(inc.filter_update, ddscara::FilterUpdate::Incremental);  // the default
+    ref.filter_update = ddscara::FilterUpdate::EveryTick;
+    const SimLog a = ddscara::sim::simulate(m, task, inc, plant);
+    const SimLog b = ddscara::sim::simulate(m, task, ref, plant);
+    ASSERT_EQ(a.status, SimStatus::Ok);
+    ASSERT_EQ(b.status, SimStatus::Ok);
+    ASSERT_EQ(a.t.size(), b.t.size());
+    double de = 0.0, di = 0.0, peak = 0.0;
+    for (std::size_t k = 0; k < a.t.size(); ++k) {
+      de = std::max(de, (a.following_error[k] - b.following_error[k]).cwiseAbs().maxCoeff());
+      di = std::max(di, (a.current_ref[k] - b.current_ref[k]).cwiseAbs().maxCoeff());
+      peak = std::max(peak, b.current_ref[k].cwiseAbs().maxCoeff());
+    }
+    const double dl = ((a.metrics.copper_loss - b.metrics.copper_loss).cwiseAbs().cwiseQuotient(b.metrics.copper_loss)).maxCoeff();
+    const double one_count_current = inc.axes[0].velocity_gain * count(m, inc, 0) * inc.current_loop_rate;
+    std::printf("[ filter update ] square task, paper_default banks: incremental vs every tick: max |delta error| %.3g "
+                "counts, max |delta current_ref| %.3g A (one velocity count: %.2f A; peak %.1f A), copper loss %.2g "
+                "relative\n",
+                de / count(m, inc, 0), di, one_count_current, peak, dl);
+    EXPECT_LT(de, count(m, inc, 0));
+    EXPECT_LT(di, one_count_current);
+    EXPECT_LT(dl, 1e-5);
+  }
+}
+
 }  // namespace
