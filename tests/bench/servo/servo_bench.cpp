@@ -7,6 +7,8 @@
 // Inputs are replayed from a recorded closed-loop run (rigid arm) so the servo sees realistic,
 // changing data. The maximum on a shared, non-real-time Linux host is set by preemption (a
 // scheduler time slice, milliseconds), not by the code; p99 / p99.9 are the meaningful tails there.
+#include <support/full_filter_bank.hpp>
+
 #include <ddscara/core/dynamics.hpp>
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
@@ -59,32 +61,8 @@ std::vector<ServoInput> record_inputs() {
 }
 
 // paper_default with every axis's bank filled to the default: one low-pass, one notch and
-// two Bi-Quads, all posture-scheduled (the preset itself uses fewer slots: the tuner placed two per axis).
-ServoConfig full_banks(const ScaraModel& m) {
-  ServoConfig c = ServoConfig::paper_default(m);
-  for (auto& ax : c.axes) {
-    const PostureSchedule& sched = ax.filters.slots[1].schedule;  // the tuned, scheduled Bi-Quad
-    std::array<ScheduleKnot, kMaxScheduleKnots> knots{};
-    const auto src = sched.knots();
-    const std::array<std::pair<FilterType, double>, 3> shapes{
-        {{FilterType::Notch, 1.0}, {FilterType::Biquad, 0.6}, {FilterType::Biquad, 1.4}}};
-    for (std::size_t s = 0; s < shapes.size(); ++s) {
-      for (std::size_t k = 0; k < src.size(); ++k) {
-        BiquadParams p = src[k].params;
-        p.wz *= shapes[s].second;
-        p.wp = shapes[s].first == FilterType::Notch ? p.wz : p.wp * shapes[s].second;
-        if (shapes[s].first == FilterType::Notch) p.xz = 0.0;
-        knots[k] = ScheduleKnot{src[k].theta2, p};
-      }
-      FilterSlotConfig& slot = ax.filters.slots[s + 1];
-      slot.enabled = true;
-      slot.type = shapes[s].first;
-      slot.schedule = PostureSchedule::pchip(std::span<const ScheduleKnot>(knots.data(), src.size()));
-    }
-  }
-  c.validate<true>();
-  return c;
-}
+// two Bi-Quads, all posture-scheduled (tests/support/full_filter_bank.hpp; the preset itself uses fewer slots).
+ServoConfig full_banks(const ScaraModel& m) { return test::full_bank_servo_config(m); }
 
 const std::vector<ServoInput>& inputs() {
   static const std::vector<ServoInput> rec = record_inputs();
