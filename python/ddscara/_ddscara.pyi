@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -616,6 +616,53 @@ class CurrentInput:
     @property
     def value(self) -> int:
         ...
+class FilterUpdate:
+    """
+    How the servo's filter banks follow the posture (docs/servo.md).
+    
+    Members:
+    
+      Incremental
+    
+      EveryTick
+    """
+    EveryTick: typing.ClassVar[FilterUpdate]
+    Incremental: typing.ClassVar[FilterUpdate]
+    __members__: typing.ClassVar[dict[str, FilterUpdate]]
+    @typing.overload
+    def __eq__(self, other: FilterUpdate) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: FilterUpdate) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class ServoFault:
     """
     Fault bits of ServoOutput.faults (latched).
@@ -1200,6 +1247,22 @@ class ServoConfig:
         """
     @dq_decoupling.setter
     def dq_decoupling(self, arg0: bool) -> None:
+        ...
+    @property
+    def filter_update(self) -> FilterUpdate:
+        """
+        FilterUpdate.Incremental (default: at most one scheduled slot of the two banks per tick, the stalest) or EveryTick
+        """
+    @filter_update.setter
+    def filter_update(self, arg0: FilterUpdate) -> None:
+        ...
+    @property
+    def filter_update_threshold(self) -> float:
+        """
+        Incremental: theta2 change that triggers a slot reload [rad], [0, 0.01]
+        """
+    @filter_update_threshold.setter
+    def filter_update_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def outer_loop_divider(self) -> int:
@@ -1905,7 +1968,7 @@ class SimStatus:
         ...
 class Integrator:
     """
-    ODE integrator of the plant (SUNDIALS 6.4).
+    ODE integrator of the plant: SUNDIALS 6.4 (adaptive references), fixed-step RK4, or Auto (FixedRk4 when the plant is non-stiff at the tick, else ArkodeDirk; the default).
     
     Members:
     
@@ -1914,10 +1977,19 @@ class Integrator:
       ArkodeErk
     
       CvodeBdf
+    
+      FixedRk4
+    
+      ArkodeRk4Fixed
+    
+      Auto
     """
     ArkodeDirk: typing.ClassVar[Integrator]
     ArkodeErk: typing.ClassVar[Integrator]
+    ArkodeRk4Fixed: typing.ClassVar[Integrator]
+    Auto: typing.ClassVar[Integrator]
     CvodeBdf: typing.ClassVar[Integrator]
+    FixedRk4: typing.ClassVar[Integrator]
     __members__: typing.ClassVar[dict[str, Integrator]]
     @typing.overload
     def __eq__(self, other: Integrator) -> bool:
@@ -2082,7 +2154,6 @@ class PlantConfig:
     """
     analytic_jacobian: bool
     base: BaseFlexibility
-    integrator: Integrator
     reinit_every_tick: bool
     @staticmethod
     def paper_default(robot: Robot) -> PlantConfig:
@@ -2153,10 +2224,26 @@ class PlantConfig:
     def encoder_counts_per_rev(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], "FixedSize(2)"]) -> None:
         ...
     @property
+    def fixed_substeps(self) -> int:
+        """
+        RK4 steps per servo tick of FixedRk4 / ArkodeRk4Fixed [1, 1000]
+        """
+    @fixed_substeps.setter
+    def fixed_substeps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
     def friction_scale(self) -> float:
         ...
     @friction_scale.setter
     def friction_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def integrator(self) -> Integrator:
+        """
+        Integrator; Auto (default): FixedRk4 if dt / fixed_substeps * spectral radius <= 1, else ArkodeDirk
+        """
+    @integrator.setter
+    def integrator(self, arg0: Integrator) -> None:
         ...
     @property
     def joints(self) -> list:
@@ -2628,6 +2715,10 @@ def plan_ptp_xy(robot: Robot, p_start: typing.Annotated[collections.abc.Sequence
 def plan_sequence(robot: Robot, waypoints_q: collections.abc.Sequence[typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]], tm: typing.SupportsFloat | typing.SupportsIndex, rest: typing.SupportsFloat | typing.SupportsIndex = 0.1, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> SequencePlan:
     """
     Plans moves between successive joint waypoints [rad], each in tm [s] followed by a rest [s], and the S-curve comparison (alpha, beta of Table 5).
+    """
+def plant_integrator(robot: Robot, plant: PlantConfig, dt: typing.SupportsFloat | typing.SupportsIndex = 5e-05) -> tuple[Integrator, float]:
+    """
+    (integrator used for a tick of dt [s] (Auto resolved), spectral radius of the plant [1/s]).
     """
 def plant_modes(robot: Robot, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
     """
