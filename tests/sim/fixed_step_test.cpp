@@ -134,6 +134,18 @@ TEST(FixedStep, AgreesWithAdaptiveUnderEncoderFaultMidMove) {
   expect_agreement("encoder fault at 0.15 s", ddscara::ScurveTrajectory(q[0], q[1], 0.3), opt, true);
 }
 
+TEST(FixedStep, AgreesWithAdaptiveUnderExternalTorqueStepMidMove) {
+  // A fault the servo rides through: a 5 / 2 N·m torque step on the links at 0.15 s of the same move (a
+  // collision or a dropped payload), the loops stay closed. Here the one-count bound holds.
+  const ScaraModel m = paper();
+  const auto q = ddscara::sim::square_task_joint_targets(m);
+  SimOptions opt;
+  opt.settle_time = 0.2;
+  opt.faults.external_torque_time = 0.15;
+  opt.faults.external_torque = JointVec<>(5.0, 2.0);
+  expect_agreement("external torque step at 0.15 s", ddscara::ScurveTrajectory(q[0], q[1], 0.3), opt);
+}
+
 TEST(FixedStep, AutoFallsBackToImplicitForAStifferPlant) {
   const ScaraModel m = paper();
   const PlantConfig nominal = PlantConfig::paper_default(m);
