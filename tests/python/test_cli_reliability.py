@@ -282,10 +282,16 @@ def test_interrupted_reproduce_leaves_the_previous_report(tmp_path: Path, monkey
     assert _stray(tmp_path) == []
 
 
-def _interrupt(argv: list[str], cwd: Path, after: float) -> tuple[int, float, str]:
-    """Starts ``python -m ddscara argv``, sends SIGINT after ``after`` s; (status, s to exit, stderr)."""
+def _interrupt(argv: list[str], cwd: Path, after: float, started=None) -> tuple[int, float, str]:
+    """Starts ``python -m ddscara argv``, sends SIGINT after ``after`` s (counted from when ``started()``
+    first returns true, if given: a sign that the command has reached its long phase); (status, s to
+    exit, stderr)."""
     p = subprocess.Popen([sys.executable, "-m", "ddscara", *argv], cwd=cwd, env=_env(), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
+    if started is not None:
+        deadline = time.monotonic() + 60.0
+        while not started() and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
     time.sleep(after)
     assert p.poll() is None, "the command ended before the interrupt: make it longer"
     t0 = time.monotonic()
@@ -330,7 +336,8 @@ def test_sigint_during_reproduce_keeps_the_previous_report(tmp_path: Path) -> No
     before = _snapshot(out)
     robot = _other_robot_file(tmp_path)
     code, seconds, err = _interrupt(["reproduce", "--quick", "--quiet", "--only", "square", "--robot", str(robot),
-                                     "--out", str(out)], tmp_path, 5.0)
+                                     "--out", str(out)], tmp_path, 0.5,
+                                    started=lambda: any(tmp_path.glob(".r.partial-*")))
     assert code == 130, err
     assert seconds < 1.5
     assert _snapshot(out) == before
