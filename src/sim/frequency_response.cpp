@@ -82,7 +82,8 @@ LoopAtFrequency evaluate(const ScaraModel& robot, const ServoConfig& s, const Pl
       const double alpha = 1.0 - std::exp(-kTwoPi * c.velocity_filter_cutoff * To);
       p.D *= alpha / (1.0 - (1.0 - alpha) * zk);
     }
-    p.Cv = c.velocity_gain + c.velocity_integral_gain * To / (1.0 - zk);
+    // velocity_gain_scheduling: the servo's own scale of Kvp and Kvi at the analysed posture.
+    p.Cv = velocity_gain_scale(robot, s, a, theta2) * (c.velocity_gain + c.velocity_integral_gain * To / (1.0 - zk));
     p.F = s.filters_enabled ? c.filters.response(w, theta2, s.current_loop_rate / k) : cd(1.0, 0.0);
     p.E = s.back_emf_decoupling ? c.back_emf_constant * robot.ratio()(a) * p.D : cd(0.0, 0.0);
     p.Ho = k == 1 ? cd(1.0, 0.0) : (1.0 - zk) / (static_cast<double>(k) * (1.0 - z1));
@@ -340,6 +341,8 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
   const double fo = s.current_loop_rate;
   std::array<std::array<DigitalBiquad, kMaxFilters>, kNumJoints> coeffs{};
   std::array<std::array<bool, kMaxFilters>, kNumJoints> on{};
+  // velocity_gain_scheduling: Kvp, Kvi scaled as Servo::step scales them at this posture.
+  const JointVec<> gain_scale(velocity_gain_scale(robot, s, 0, theta2), velocity_gain_scale(robot, s, 1, theta2));
   for (int a = 0; a < kNumJoints; ++a)
     for (int j = 0; j < kMaxFilters; ++j) {
       const FilterSlotConfig& sl = s.axes[static_cast<std::size_t>(a)].filters.slots[static_cast<std::size_t>(j)];
@@ -367,8 +370,8 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
         zn(o + 2) = v;
       }
       const double e_v = c.position_gain * (-th) - v;
-      zn(o + 3) = z(o + 3) + c.velocity_integral_gain * e_v * T;
-      double xin = c.velocity_gain * e_v + zn(o + 3);
+      zn(o + 3) = z(o + 3) + gain_scale(a) * c.velocity_integral_gain * e_v * T;
+      double xin = gain_scale(a) * c.velocity_gain * e_v + zn(o + 3);
       for (int j = 0; j < kMaxFilters; ++j) {
         if (!on[static_cast<std::size_t>(a)][static_cast<std::size_t>(j)]) continue;
         const DigitalBiquad& d = coeffs[static_cast<std::size_t>(a)][static_cast<std::size_t>(j)];

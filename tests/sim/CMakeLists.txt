@@ -1,4 +1,4 @@
-set(DDSCARA_SIM_TESTS plant_test.cpp)
+set(DDSCARA_SIM_TESTS plant_test.cpp servo_config_analysis_test.cpp)
 foreach(src closed_loop_test.cpp frequency_response_test.cpp sim_reliability_test.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
     list(APPEND DDSCARA_SIM_TESTS ${src})

@@ -331,7 +331,7 @@ TEST(TuneFilters, HeuristicNotchesFollowTheElbowMode) {
 TEST(FrequencyResponse, MarginsAreReadWhereTheyOccur) {
   // The elbow at 47° crosses 0 dB several times. The phase margin is read at the crossing where it
   // is smallest (crossover_frequency), which for the scheduled filters is not the highest crossing;
-  // checked against the phase of L evaluated at that frequency alone (a second call, one point).
+  // checked against the phase of L evaluated at that frequency (a second call, on a two-point grid).
   // Unstable loops: a negative gain margin, |L| > 1 where the phase crosses -180°, and no peak
   // sensitivity.
   const ScaraModel m = paper();
@@ -352,7 +352,7 @@ TEST(FrequencyResponse, MarginsAreReadWhereTheyOccur) {
   EXPECT_EQ(on.phase_margin_deg, on.crossing_phase_margins_deg[imin]);
   EXPECT_LT(on.crossover_frequency, on.crossings.back()) << "the smallest margin is not at the highest crossing here";
   FrequencyResponseOptions one;
-  one.frequencies = {on.crossover_frequency};
+  one.frequencies = {on.crossover_frequency, 1.0001 * on.crossover_frequency};  // >= 2 points; [0] is read
   const auto at = ddscara::sim::frequency_response(m, preset, plant, kTheta47, 1, one);
   EXPECT_NEAR(std::abs(at.open_loop[0]), 1.0, 0.01);
   const double phi = std::arg(at.open_loop[0]) * 180.0 / kPi;  // principal value; lagging here

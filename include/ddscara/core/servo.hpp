@@ -419,6 +419,15 @@ inline double axis_inertia(const ScaraModel& m, int axis, double theta2) noexcep
   return reflected_mass_matrix(m, JointVec<>(0.0, theta2))(axis, axis);
 }
 
+//! The factor velocity_gain_scheduling applies to Kvp and Kvi from the axis inertia J at the measured
+//! posture and J_ref at velocity_gain_reference_theta2 [kg·m²]: J / J_ref, clamped to [0.05, 20] (a
+//! model glitch cannot zero or explode the gains), 1 when not finite [-]. The one implementation: Servo::step
+//! and the linear analysis (ddscara::sim::frequency_response, closed_loop_stability, tune_filters) both use it.
+inline double velocity_gain_scale_from_inertia(double inertia, double reference_inertia) noexcept {
+  const double r = inertia / reference_inertia;
+  return std::isfinite(r) ? std::clamp(r, 0.05, 20.0) : 1.0;
+}
+
 //! a − b, saturated to the int64 range instead of overflowing [counts].
 constexpr std::int64_t saturating_count_diff(std::int64_t a, std::int64_t b) noexcept {
   constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
@@ -442,6 +451,17 @@ constexpr std::int64_t wrapping_count_add(std::int64_t a, std::int64_t b) noexce
   return static_cast<std::int64_t>(static_cast<std::uint64_t>(a) + static_cast<std::uint64_t>(b));
 }
 }  // namespace detail
+
+//! The factor Servo::step applies to Kvp and Kvi of `axis` (0 or 1) when the measured elbow angle is θ2
+//! [rad]: 1 when config.velocity_gain_scheduling is off, else J(θ2) / J(velocity_gain_reference_theta2)
+//! of detail::axis_inertia through detail::velocity_gain_scale_from_inertia [-]. At rest the linearized
+//! servo is the unscheduled one with these scaled gains (the scale's θ2-derivative multiplies the
+//! velocity error, zero at rest), which is how the linear analysis of ddscara::sim models the option.
+inline double velocity_gain_scale(const ScaraModel& model, const ServoConfig& config, int axis, double theta2) noexcept {
+  if (!config.velocity_gain_scheduling) return 1.0;
+  return detail::velocity_gain_scale_from_inertia(detail::axis_inertia(model, axis, theta2),
+                                                  detail::axis_inertia(model, axis, config.velocity_gain_reference_theta2));
+}
 
 inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
   ServoConfig cfg;
@@ -652,8 +672,8 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   }
   if (outer && c.velocity_gain_scheduling) {
     for (int i = 0; i < kNumJoints; ++i) {
-      const double r = detail::axis_inertia(model_, i, q(1)) / reference_inertia_(i);
-      gain_scale_(i) = std::isfinite(r) ? std::clamp(r, 0.05, 20.0) : 1.0;
+      gain_scale_(i) =
+          detail::velocity_gain_scale_from_inertia(detail::axis_inertia(model_, i, q(1)), reference_inertia_(i));
     }
   }
   out.velocity_gain_scale = gain_scale_;

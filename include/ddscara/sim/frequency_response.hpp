@@ -9,7 +9,8 @@
 //! controller it is, at z = exp(jωT) (T = 1 / f_cur, outer loops at T_o = k T):
 //!   current PI  Ci(z) = Kcp + Kci T / (1 - z^-1)             (+ back-EMF decoupling Ke N D(z))
 //!   velocity    D(z)  = (1 - z^-k) / T_o, optional 1st-order low-pass
-//!   velocity PI Cv(z) = Kvp + Kvi T_o / (1 - z^-k)
+//!   velocity PI Cv(z) = g(θ2) (Kvp + Kvi T_o / (1 - z^-k)),  g = velocity_gain_scale() of servo.hpp
+//!                       (the scale Servo::step applies with velocity_gain_scheduling; 1 when off)
 //!   filters     F(z)  = FilterBankConfig::response(ω, θ2, f_outer)  (the servo's own discretization)
 //!   position P  Kpp
 //! and the plant input is the voltage through the inverter's command delay and a zero-order hold,
@@ -20,6 +21,14 @@
 //! position + velocity loop of the other axis): L(jω) = F Cv D θa / u. Closed loop: q_ref,a -> q_a
 //! with all loops closed (feedback only). Plant: u -> D θa (current loops closed), whose peaks are
 //! the resonances.
+//! ServoConfig fields that do not enter this linear model, and why (the test
+//! ServoConfigFields.EveryFieldIsModelledRejectedOrIrrelevant walks every field): limits, clamps and
+//! protections (inactive in the small-signal loop: current/voltage/velocity-command limits, bus
+//! voltages, trips, i²t, encoder jump/modulus), encoder resolution (quantization is neglected), the
+//! feedforwards (DFF, velocity FF, dff_coulomb_width: outside the feedback loop, which is all that L
+//! and the closed loop describe), and the phase-current measurement (current_input, pole_pairs,
+//! electrical_offset, dq_decoupling, inductance: at rest ωe = 0, the Park transform returns the same
+//! i_q and the dq cross-coupling terms ωe L i vanish to first order).
 
 #include <ddscara/core/cancel.hpp>
 #include <ddscara/core/scara_model.hpp>
