@@ -614,12 +614,14 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   std::vector<GridPoint> points;
   for (double th : grid) points.push_back(GridPoint{th, plant_model.linearize(JointVec<>(0.0, th)), {}});
 
-  // 1. Resonance peaks of each axis at every posture (filters off), tracked by frequency rank.
+  // 1. Resonance peaks of each axis at every posture (filters off), tracked by frequency rank (postures
+  // with fewer peaks: by nearest frequency, below).
   // par[a][g][slot] = (ωz, ξz, ξp, ωp) of the heuristic shapes; tracks[a][slot][g] = ω_r.
   std::array<std::vector<std::vector<std::array<double, 4>>>, kNumJoints> par;
   for (int a = 0; a < kNumJoints; ++a) {
     auto& pa = par[static_cast<std::size_t>(a)];
     pa.assign(grid.size(), std::vector<std::array<double, 4>>(nf, {kNaN, kNaN, kNaN, kNaN}));
+    std::vector<std::size_t> found(grid.size(), 0);  // peaks found at each posture
     for (std::size_t g = 0; g < grid.size(); ++g) {
       // The other axis under its current loop only: with the filters off its own velocity loop may
       // be unstable (the paper elbow's is), and an unstable loop has no steady-state response.
@@ -654,27 +656,40 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
         }
         out.peak_frequencies[static_cast<std::size_t>(a)][g][r] = f0;
       }
-      // Fewer peaks than slots: shift found ones so that ranks follow the previous posture.
-      if (pk.size() < nf && g > 0) {
-        std::vector<std::array<double, 4>> re(nf, {kNaN, kNaN, kNaN, kNaN});
-        std::vector<bool> used(nf, false);
-        for (std::size_t r = 0; r < pk.size(); ++r) {
-          std::size_t best = 0;
-          double bd = std::numeric_limits<double>::infinity();
-          for (std::size_t q = 0; q < nf; ++q) {
-            const double prev = pa[g - 1][q][0];
-            const double d = std::isfinite(prev) ? std::abs(std::log(pa[g][r][0] / prev)) : 1e3 + q;
-            if (!used[q] && d < bd) {
-              bd = d;
-              best = q;
-            }
-          }
-          used[best] = true;
-          re[best] = pa[g][r];
+      found[g] = pk.size();
+    }
+    // Postures with fewer peaks than the most found anywhere: each peak goes to the track whose
+    // frequency is nearest (in log) at the nearest posture (in θ2) where the most peaks were found —
+    // not by rank, and not following the sweep direction, so that a symmetric plant (θ2 -> -θ2)
+    // gets a symmetric assignment (a lone elbow peak at -150° joins the same track as at +150°).
+    const std::size_t most = *std::max_element(found.begin(), found.end());
+    const auto ranked = pa;
+    for (std::size_t g = 0; g < grid.size(); ++g) {
+      if (found[g] == most) continue;
+      std::size_t ref = g;
+      double ref_dist = std::numeric_limits<double>::infinity();
+      for (std::size_t h = 0; h < grid.size(); ++h)
+        if (found[h] == most && std::abs(grid[h] - grid[g]) < ref_dist) {
+          ref_dist = std::abs(grid[h] - grid[g]);
+          ref = h;
         }
-        pa[g] = re;
-        for (std::size_t q = 0; q < nf; ++q) out.peak_frequencies[static_cast<std::size_t>(a)][g][q] = pa[g][q][0] / kTwoPi;
+      std::vector<std::array<double, 4>> re(nf, {kNaN, kNaN, kNaN, kNaN});
+      std::vector<bool> used(nf, false);
+      for (std::size_t r = 0; r < found[g]; ++r) {
+        std::size_t best = 0;
+        double bd = std::numeric_limits<double>::infinity();
+        for (std::size_t q = 0; q < most; ++q) {
+          const double d = std::abs(std::log(ranked[g][r][0] / ranked[ref][q][0]));
+          if (!used[q] && d < bd) {
+            bd = d;
+            best = q;
+          }
+        }
+        used[best] = true;
+        re[best] = ranked[g][r];
       }
+      pa[g] = re;
+      for (std::size_t q = 0; q < nf; ++q) out.peak_frequencies[static_cast<std::size_t>(a)][g][q] = pa[g][q][0] / kTwoPi;
     }
     // Postures where a slot's peak was not found take the nearest posture where it was.
     for (std::size_t r = 0; r < nf; ++r) {

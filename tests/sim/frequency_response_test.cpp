@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string>
 
 namespace {
 
@@ -306,6 +307,64 @@ TEST(PaperPreset, FilterScheduleIsTheTunersOutput) {
         EXPECT_NEAR(kw[j].params.xp, kg[j].params.xp, 1e-9);
       }
     }
+}
+
+//! Knots of `slot` mirror at θ2 -> -θ2 (same parameters), within relative tolerance `tol`.
+void expect_mirrored(const ddscara::FilterSlotConfig& slot, const char* what, double tol) {
+  const auto k = slot.schedule.knots();
+  for (std::size_t j = 0; j < k.size(); ++j) {
+    const auto& a = k[j];
+    const auto& b = k[k.size() - 1 - j];
+    SCOPED_TRACE(std::string(what) + " knot " + std::to_string(j));
+    EXPECT_NEAR(a.theta2, -b.theta2, 1e-12);
+    EXPECT_NEAR(a.params.wz / b.params.wz, 1.0, tol);
+    EXPECT_NEAR(a.params.wp / b.params.wp, 1.0, tol);
+    EXPECT_NEAR(a.params.xz / b.params.xz, 1.0, tol);
+    EXPECT_NEAR(a.params.xp / b.params.xp, 1.0, tol);
+  }
+}
+
+TEST(TuneFilters, SchedulesAreSymmetricInTheta2LikeThePlant) {
+  // The plant depends on θ2 through cos θ2 only (eqs. 11-14, at rest), so its modes are even in θ2; the
+  // tuner's tracks and schedules on the symmetric default grid must be too. (They were not: at -150° and
+  // -112.5° the lone elbow peak was ranked into the low track, and the elbow knots copied -75°'s.)
+  const ScaraModel m = paper();
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  Plant p(m, plant);
+  for (double th : {0.3, 1.3, 2.6}) {
+    const auto a = p.linearize(JointVec<>(0.0, th)).mode_frequencies;
+    const auto b = p.linearize(JointVec<>(0.0, -th)).mode_frequencies;
+    for (Eigen::Index k = 0; k < a.size(); ++k) EXPECT_NEAR(a(k) / b(k), 1.0, 1e-9) << th;
+  }
+  const ServoConfig base = low_pass_only(ServoConfig::paper_default(m));
+  for (bool optimize : {false, true}) {
+    ddscara::sim::TuneFiltersOptions opt;
+    opt.optimize_shape = optimize;
+    const auto tuned = ddscara::sim::tune_filters(m, base, plant, opt);
+    const std::size_t n = tuned.theta2_grid.size();
+    for (std::size_t g = 0; g < n; ++g) ASSERT_NEAR(tuned.theta2_grid[g], -tuned.theta2_grid[n - 1 - g], 1e-12);
+    for (int a = 0; a < 2; ++a)
+      for (std::size_t g = 0; g < n; ++g)
+        for (std::size_t r = 0; r < tuned.peak_frequencies[0][0].size(); ++r) {
+          const double x = tuned.peak_frequencies[static_cast<std::size_t>(a)][g][r];
+          const double y = tuned.peak_frequencies[static_cast<std::size_t>(a)][n - 1 - g][r];
+          EXPECT_EQ(std::isnan(x), std::isnan(y)) << "axis " << a << " posture " << g << " track " << r;
+          if (!std::isnan(x) && !std::isnan(y)) {
+            EXPECT_NEAR(x / y, 1.0, 1e-6) << "axis " << a << " posture " << g << " track " << r;
+          }
+        }
+    for (int a = 0; a < 2; ++a)
+      for (const auto& slot : tuned.servo.axes[static_cast<std::size_t>(a)].filters.slots)
+        if (slot.enabled && slot.type == ddscara::FilterType::Biquad) {
+          expect_mirrored(slot, optimize ? "optimized" : "heuristic", 1e-6);
+        }
+  }
+  // The generated preset table (the tuner's output, PaperPreset.FilterScheduleIsTheTunersOutput).
+  for (const auto& ax : ServoConfig::paper_default(m).axes)
+    for (const auto& slot : ax.filters.slots)
+      if (slot.enabled && slot.type == ddscara::FilterType::Biquad) {
+        expect_mirrored(slot, "paper_default", 1e-6);
+      }
 }
 
 TEST(TuneFilters, HeuristicNotchesFollowTheElbowMode) {

@@ -159,7 +159,7 @@ struct TuneFiltersOptions {
 //! Result of tune_filters(): the servo configuration with the new schedules and what was found.
 struct TunedFilters {
   ServoConfig servo{};
-  //! Per axis, per grid posture: the peaks found [Hz] in track order (by frequency rank; bank slots
+  //! Per axis, per grid posture: the peaks found [Hz] in track order (by frequency rank, see tune_filters; bank slots
   //! are these tracks after the kept low-pass, minus the tracks that got no filter), NaN where none.
   std::vector<std::vector<std::vector<double>>> peak_frequencies{};
   std::vector<double> theta2_grid{};  ///< [rad]
@@ -175,7 +175,8 @@ struct TunedFilters {
 //! Places notch / Bi-Quad filters (eq. 24) at the resonance peaks of each axis — the strongest
 //! peaks, at most max_filters, found on the plant response (filters off, the other axis under its
 //! current loop only: unfiltered, its velocity loop may be unstable) at every posture of the grid, slot assignment by frequency rank so each schedule
-//! follows one mode — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
+//! follows one mode (at a posture with fewer peaks, each joins the track nearest in frequency at the
+//! nearest posture with the most peaks, so a plant symmetric in θ2 gets symmetric schedules) — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
 //! The shapes are chosen by the model (optimize_shape, default) or by the peak-width heuristics.
 //! Throws ConfigError for invalid options, Cancelled when options.cancel asks to stop.
 TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, const PlantConfig& plant,
