@@ -1,11 +1,5 @@
 # ddscara::sim: plant simulator (SUNDIALS CVODE, linked PRIVATE), closed-loop runner, frequency response.
-set(DDSCARA_SIM_SOURCES plant.cpp)
-foreach(src closed_loop.cpp frequency_response.cpp)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
-    list(APPEND DDSCARA_SIM_SOURCES ${src})
-  endif()
-endforeach()
-add_library(ddscara_sim STATIC ${DDSCARA_SIM_SOURCES})
+add_library(ddscara_sim STATIC plant.cpp closed_loop.cpp frequency_response.cpp)
 add_library(ddscara::sim ALIAS ddscara_sim)
 target_link_libraries(ddscara_sim PUBLIC ddscara_core PRIVATE SUNDIALS::cvode SUNDIALS::arkode $<BUILD_INTERFACE:ddscara_warnings>)
 target_compile_features(ddscara_sim PUBLIC cxx_std_20)

@@ -1,7 +1,2 @@
-set(DDSCARA_SIM_TESTS plant_test.cpp servo_config_analysis_test.cpp)
-foreach(src closed_loop_test.cpp frequency_response_test.cpp sim_reliability_test.cpp)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
-    list(APPEND DDSCARA_SIM_TESTS ${src})
-  endif()
-endforeach()
-ddscara_add_gtest(sim_tests ${DDSCARA_SIM_TESTS} LIBS ddscara_sim)
+ddscara_add_gtest(sim_tests plant_test.cpp closed_loop_test.cpp frequency_response_test.cpp sim_reliability_test.cpp
+                  servo_config_analysis_test.cpp LIBS ddscara_sim)
