@@ -6,7 +6,6 @@ Python too: each takes the parsed ``argparse.Namespace`` and returns an exit sta
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -17,7 +16,7 @@ import numpy as np
 from . import caps
 from . import plotting as pl
 from .cli import DEG, EXIT_FAILED, EXIT_OK, UserError, load_robot, out_print, parse_point, require, to_joint
-from .io import atomic_write_text, json_text, read_csv, write_csv, write_json
+from .io import json_text, read_csv, write_csv, write_json
 
 
 def _dd() -> Any:
