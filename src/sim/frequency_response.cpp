@@ -82,7 +82,8 @@ LoopAtFrequency evaluate(const ScaraModel& robot, const ServoConfig& s, const Pl
       const double alpha = 1.0 - std::exp(-kTwoPi * c.velocity_filter_cutoff * To);
       p.D *= alpha / (1.0 - (1.0 - alpha) * zk);
     }
-    p.Cv = c.velocity_gain + c.velocity_integral_gain * To / (1.0 - zk);
+    // velocity_gain_scheduling: the servo's own scale of Kvp and Kvi at the analysed posture.
+    p.Cv = velocity_gain_scale(robot, s, a, theta2) * (c.velocity_gain + c.velocity_integral_gain * To / (1.0 - zk));
     p.F = s.filters_enabled ? c.filters.response(w, theta2, s.current_loop_rate / k) : cd(1.0, 0.0);
     p.E = s.back_emf_decoupling ? c.back_emf_constant * robot.ratio()(a) * p.D : cd(0.0, 0.0);
     p.Ho = k == 1 ? cd(1.0, 0.0) : (1.0 - zk) / (static_cast<double>(k) * (1.0 - z1));
@@ -340,6 +341,8 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
   const double fo = s.current_loop_rate;
   std::array<std::array<DigitalBiquad, kMaxFilters>, kNumJoints> coeffs{};
   std::array<std::array<bool, kMaxFilters>, kNumJoints> on{};
+  // velocity_gain_scheduling: Kvp, Kvi scaled as Servo::step scales them at this posture.
+  const JointVec<> gain_scale(velocity_gain_scale(robot, s, 0, theta2), velocity_gain_scale(robot, s, 1, theta2));
   for (int a = 0; a < kNumJoints; ++a)
     for (int j = 0; j < kMaxFilters; ++j) {
       const FilterSlotConfig& sl = s.axes[static_cast<std::size_t>(a)].filters.slots[static_cast<std::size_t>(j)];
@@ -367,8 +370,8 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
         zn(o + 2) = v;
       }
       const double e_v = c.position_gain * (-th) - v;
-      zn(o + 3) = z(o + 3) + c.velocity_integral_gain * e_v * T;
-      double xin = c.velocity_gain * e_v + zn(o + 3);
+      zn(o + 3) = z(o + 3) + gain_scale(a) * c.velocity_integral_gain * e_v * T;
+      double xin = gain_scale(a) * c.velocity_gain * e_v + zn(o + 3);
       for (int j = 0; j < kMaxFilters; ++j) {
         if (!on[static_cast<std::size_t>(a)][static_cast<std::size_t>(j)]) continue;
         const DigitalBiquad& d = coeffs[static_cast<std::size_t>(a)][static_cast<std::size_t>(j)];
@@ -611,12 +614,14 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
   std::vector<GridPoint> points;
   for (double th : grid) points.push_back(GridPoint{th, plant_model.linearize(JointVec<>(0.0, th)), {}});
 
-  // 1. Resonance peaks of each axis at every posture (filters off), tracked by frequency rank.
+  // 1. Resonance peaks of each axis at every posture (filters off), tracked by frequency rank (postures
+  // with fewer peaks: by nearest frequency, below).
   // par[a][g][slot] = (ωz, ξz, ξp, ωp) of the heuristic shapes; tracks[a][slot][g] = ω_r.
   std::array<std::vector<std::vector<std::array<double, 4>>>, kNumJoints> par;
   for (int a = 0; a < kNumJoints; ++a) {
     auto& pa = par[static_cast<std::size_t>(a)];
     pa.assign(grid.size(), std::vector<std::array<double, 4>>(nf, {kNaN, kNaN, kNaN, kNaN}));
+    std::vector<std::size_t> found(grid.size(), 0);  // peaks found at each posture
     for (std::size_t g = 0; g < grid.size(); ++g) {
       // The other axis under its current loop only: with the filters off its own velocity loop may
       // be unstable (the paper elbow's is), and an unstable loop has no steady-state response.
@@ -651,27 +656,40 @@ TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, cons
         }
         out.peak_frequencies[static_cast<std::size_t>(a)][g][r] = f0;
       }
-      // Fewer peaks than slots: shift found ones so that ranks follow the previous posture.
-      if (pk.size() < nf && g > 0) {
-        std::vector<std::array<double, 4>> re(nf, {kNaN, kNaN, kNaN, kNaN});
-        std::vector<bool> used(nf, false);
-        for (std::size_t r = 0; r < pk.size(); ++r) {
-          std::size_t best = 0;
-          double bd = std::numeric_limits<double>::infinity();
-          for (std::size_t q = 0; q < nf; ++q) {
-            const double prev = pa[g - 1][q][0];
-            const double d = std::isfinite(prev) ? std::abs(std::log(pa[g][r][0] / prev)) : 1e3 + q;
-            if (!used[q] && d < bd) {
-              bd = d;
-              best = q;
-            }
-          }
-          used[best] = true;
-          re[best] = pa[g][r];
+      found[g] = pk.size();
+    }
+    // Postures with fewer peaks than the most found anywhere: each peak goes to the track whose
+    // frequency is nearest (in log) at the nearest posture (in θ2) where the most peaks were found —
+    // not by rank, and not following the sweep direction, so that a symmetric plant (θ2 -> -θ2)
+    // gets a symmetric assignment (a lone elbow peak at -150° joins the same track as at +150°).
+    const std::size_t most = *std::max_element(found.begin(), found.end());
+    const auto ranked = pa;
+    for (std::size_t g = 0; g < grid.size(); ++g) {
+      if (found[g] == most) continue;
+      std::size_t ref = g;
+      double ref_dist = std::numeric_limits<double>::infinity();
+      for (std::size_t h = 0; h < grid.size(); ++h)
+        if (found[h] == most && std::abs(grid[h] - grid[g]) < ref_dist) {
+          ref_dist = std::abs(grid[h] - grid[g]);
+          ref = h;
         }
-        pa[g] = re;
-        for (std::size_t q = 0; q < nf; ++q) out.peak_frequencies[static_cast<std::size_t>(a)][g][q] = pa[g][q][0] / kTwoPi;
+      std::vector<std::array<double, 4>> re(nf, {kNaN, kNaN, kNaN, kNaN});
+      std::vector<bool> used(nf, false);
+      for (std::size_t r = 0; r < found[g]; ++r) {
+        std::size_t best = 0;
+        double bd = std::numeric_limits<double>::infinity();
+        for (std::size_t q = 0; q < most; ++q) {
+          const double d = std::abs(std::log(ranked[g][r][0] / ranked[ref][q][0]));
+          if (!used[q] && d < bd) {
+            bd = d;
+            best = q;
+          }
+        }
+        used[best] = true;
+        re[best] = ranked[g][r];
       }
+      pa[g] = re;
+      for (std::size_t q = 0; q < nf; ++q) out.peak_frequencies[static_cast<std::size_t>(a)][g][q] = pa[g][q][0] / kTwoPi;
     }
     // Postures where a slot's peak was not found take the nearest posture where it was.
     for (std::size_t r = 0; r < nf; ++r) {

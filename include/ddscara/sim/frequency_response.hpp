@@ -9,7 +9,8 @@
 //! controller it is, at z = exp(jωT) (T = 1 / f_cur, outer loops at T_o = k T):
 //!   current PI  Ci(z) = Kcp + Kci T / (1 - z^-1)             (+ back-EMF decoupling Ke N D(z))
 //!   velocity    D(z)  = (1 - z^-k) / T_o, optional 1st-order low-pass
-//!   velocity PI Cv(z) = Kvp + Kvi T_o / (1 - z^-k)
+//!   velocity PI Cv(z) = g(θ2) (Kvp + Kvi T_o / (1 - z^-k)),  g = velocity_gain_scale() of servo.hpp
+//!                       (the scale Servo::step applies with velocity_gain_scheduling; 1 when off)
 //!   filters     F(z)  = FilterBankConfig::response(ω, θ2, f_outer)  (the servo's own discretization)
 //!   position P  Kpp
 //! and the plant input is the voltage through the inverter's command delay and a zero-order hold,
@@ -20,6 +21,14 @@
 //! position + velocity loop of the other axis): L(jω) = F Cv D θa / u. Closed loop: q_ref,a -> q_a
 //! with all loops closed (feedback only). Plant: u -> D θa (current loops closed), whose peaks are
 //! the resonances.
+//! ServoConfig fields that do not enter this linear model, and why (the test
+//! ServoConfigFields.EveryFieldIsModelledRejectedOrIrrelevant walks every field): limits, clamps and
+//! protections (inactive in the small-signal loop: current/voltage/velocity-command limits, bus
+//! voltages, trips, i²t, encoder jump/modulus), encoder resolution (quantization is neglected), the
+//! feedforwards (DFF, velocity FF, dff_coulomb_width: outside the feedback loop, which is all that L
+//! and the closed loop describe), and the phase-current measurement (current_input, pole_pairs,
+//! electrical_offset, dq_decoupling, inductance: at rest ωe = 0, the Park transform returns the same
+//! i_q and the dq cross-coupling terms ωe L i vanish to first order).
 
 #include <ddscara/core/cancel.hpp>
 #include <ddscara/core/scara_model.hpp>
@@ -150,7 +159,7 @@ struct TuneFiltersOptions {
 //! Result of tune_filters(): the servo configuration with the new schedules and what was found.
 struct TunedFilters {
   ServoConfig servo{};
-  //! Per axis, per grid posture: the peaks found [Hz] in track order (by frequency rank; bank slots
+  //! Per axis, per grid posture: the peaks found [Hz] in track order (by frequency rank, see tune_filters; bank slots
   //! are these tracks after the kept low-pass, minus the tracks that got no filter), NaN where none.
   std::vector<std::vector<std::vector<double>>> peak_frequencies{};
   std::vector<double> theta2_grid{};  ///< [rad]
@@ -166,7 +175,8 @@ struct TunedFilters {
 //! Places notch / Bi-Quad filters (eq. 24) at the resonance peaks of each axis — the strongest
 //! peaks, at most max_filters, found on the plant response (filters off, the other axis under its
 //! current loop only: unfiltered, its velocity loop may be unstable) at every posture of the grid, slot assignment by frequency rank so each schedule
-//! follows one mode — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
+//! follows one mode (at a posture with fewer peaks, each joins the track nearest in frequency at the
+//! nearest posture with the most peaks, so a plant symmetric in θ2 gets symmetric schedules) — and builds their θ2 schedules (PCHIP over the grid, physical parameters).
 //! The shapes are chosen by the model (optimize_shape, default) or by the peak-width heuristics.
 //! Throws ConfigError for invalid options, Cancelled when options.cancel asks to stop.
 TunedFilters tune_filters(const ScaraModel& robot, const ServoConfig& base, const PlantConfig& plant,
