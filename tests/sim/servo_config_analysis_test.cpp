@@ -39,13 +39,14 @@ constexpr double kTheta2 = 2.2;  // analysed posture [rad] (126°), far from the
 [[maybe_unused]] void servo_config_fields(const ServoConfig& c) {
   [[maybe_unused]] const auto& [current_loop_rate, outer_loop_divider, axes, bus_voltage_nominal, bus_voltage_min,
                                 bus_voltage_max, voltage_limit_factor, dff_enabled, velocity_ff_enabled,
-                                back_emf_decoupling, dq_decoupling, filters_enabled, dff_coulomb_width, current_input,
+                                back_emf_decoupling, dq_decoupling, filters_enabled, filter_update,
+                                filter_update_threshold, dff_coulomb_width, current_input,
                                 velocity_gain_scheduling, velocity_gain_reference_theta2] = c;
 }
 const std::vector<std::string> kServoConfigFields{
     "current_loop_rate", "outer_loop_divider", "axes", "bus_voltage_nominal", "bus_voltage_min", "bus_voltage_max",
     "voltage_limit_factor", "dff_enabled", "velocity_ff_enabled", "back_emf_decoupling", "dq_decoupling",
-    "filters_enabled", "dff_coulomb_width", "current_input", "velocity_gain_scheduling",
+    "filters_enabled", "filter_update", "filter_update_threshold", "dff_coulomb_width", "current_input", "velocity_gain_scheduling",
     "velocity_gain_reference_theta2"};
 [[maybe_unused]] void axis_servo_config_fields(const AxisServoConfig& a) {
   [[maybe_unused]] const auto& [position_gain, velocity_command_limit, velocity_gain, velocity_integral_gain,
@@ -108,6 +109,11 @@ std::vector<Field> servo_fields() {
        [](ServoConfig& s) { s.dq_decoupling = !s.dq_decoupling; }},
       {"filters_enabled", Role::Modelled, "filter bank F(z) in or out",
        [](ServoConfig& s) { s.filters_enabled = !s.filters_enabled; }},
+      {"filter_update", Role::Irrelevant,
+       "when the banks reload while θ2 moves: at the analysed posture every mode holds the scheduled sections",
+       [](ServoConfig& s) { s.filter_update = ddscara::FilterUpdate::EveryTick; }},
+      {"filter_update_threshold", Role::Irrelevant, "the same: the reload trigger, not the loaded coefficients",
+       [](ServoConfig& s) { s.filter_update_threshold = 1e-3; }},
       {"dff_coulomb_width", Role::Irrelevant, "feedforward (DFF) smoothing", [](ServoConfig& s) { s.dff_coulomb_width = 0.05; }},
       {"current_input", Role::Irrelevant, kPhase,
        [](ServoConfig& s) { s.current_input = ddscara::CurrentInput::PhaseCurrents; }},
