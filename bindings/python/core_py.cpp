@@ -1,5 +1,6 @@
 // Bindings of the header-only core: robot parameters, model, kinematics, dynamics, S-curve,
 // trajectories and copper loss.
+#include "pickle_py.hpp"
 #include "py_common.hpp"
 
 #include <ddscara/ddscara.hpp>
@@ -88,6 +89,14 @@ void define_core(py::module_& m) {
       .def_readwrite("torque_limit", &JointParams::torque_limit, "motor side [N·m]")
       .def_readwrite("position_min", &JointParams::position_min, "link side [rad]")
       .def_readwrite("position_max", &JointParams::position_max, "link side [rad]")
+      .def(struct_pickle<JointParams>(
+          std::make_tuple(&JointParams::link_length, &JointParams::com_distance, &JointParams::link_mass,
+                          &JointParams::link_inertia, &JointParams::rotor_inertia, &JointParams::ratio,
+                          &JointParams::viscous, &JointParams::coulomb, &JointParams::torque_constant,
+                          &JointParams::resistance, &JointParams::inductance, &JointParams::continuous_current,
+                          &JointParams::peak_current, &JointParams::torque_limit, &JointParams::position_min,
+                          &JointParams::position_max),
+          "JointParams"))
       .def("__repr__", [](const JointParams& j) {
         std::ostringstream o;
         o << "JointParams(L=" << j.link_length << ", Lc=" << j.com_distance << ", m=" << j.link_mass
@@ -99,6 +108,7 @@ void define_core(py::module_& m) {
       .def(py::init<double, double>(), py::arg("mass") = 0.0, py::arg("inertia") = 0.0)
       .def_readwrite("mass", &LumpedBody::mass, "[kg]")
       .def_readwrite("inertia", &LumpedBody::inertia, "about its own centre of mass [kg·m²]")
+      .def(struct_pickle<LumpedBody>(std::make_tuple(&LumpedBody::mass, &LumpedBody::inertia), "LumpedBody"))
       .def("__repr__", [](const LumpedBody& b) {
         return "LumpedBody(mass=" + std::to_string(b.mass) + ", inertia=" + std::to_string(b.inertia) + ")";
       });
@@ -116,7 +126,10 @@ void define_core(py::module_& m) {
       .def_readwrite("payload", &RobotParams::payload)
       .def_readwrite("copper_loss_phase_factor", &RobotParams::copper_loss_phase_factor,
                      "k in P = k i² R: 1 = eq. (29), 3 = three-phase motor with Kt in N·m/A_rms")
-      .def("validate", [](const RobotParams& p) { p.validate<true>(); }, "Raises ConfigError on a bad field.");
+      .def("validate", [](const RobotParams& p) { p.validate<true>(); }, "Raises ConfigError on a bad field.")
+      .def(struct_pickle<RobotParams>(std::make_tuple(&RobotParams::joints, &RobotParams::elbow_body,
+                                                      &RobotParams::payload, &RobotParams::copper_loss_phase_factor),
+                                      "RobotParams"));
 
   py::class_<Robot>(m, "Robot", R"doc(A validated SCARA model (Liu et al. 2024, eqs. 1-28).
 
@@ -164,6 +177,14 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
       .def("save", [](const Robot& r, const std::string& path) { save_robot(r.params(), path); }, py::arg("path"),
            "Writes the robot as TOML, atomically.")
       .def("to_toml", [](const Robot& r) { return robot_to_toml(r.params()); })
+      .def(py::pickle(
+          // The robot file format carries every field at 17 significant digits (exact for doubles),
+          // and loading it validates: the TOML serializer is the pickled state.
+          [](const Robot& r) { return py::make_tuple(kPickleVersion, robot_to_toml(r.params())); },
+          [](const py::tuple& t) {
+            check_state(t, 1, "Robot");
+            return Robot(parse_robot_toml(t[1].cast<std::string>(), "<pickled Robot>"));
+          }))
       .def_property_readonly("inertia_coefficients",
                              [](const Robot& r) { return py::make_tuple(r.model().a(), r.model().b(), r.model().c()); },
                              "(a, b, c) with M11 = a + 2b cos θ2, M12 = c + b cos θ2, M22 = c [kg·m²].")
@@ -304,6 +325,16 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
       .def(
           "jerk", [](const ScurveTrajectory& s, double t) { return s.jerk(t); }, py::arg("t"), "[rad/s³]")
       .def("breakpoints", &ScurveTrajectory::breakpoints)
+      .def(py::pickle(
+          [](const ScurveTrajectory& s) {
+            return py::make_tuple(kPickleVersion, s.q_start(), s.q_end(), s.duration(), s.profile().alpha(),
+                                  s.profile().beta());
+          },
+          [](const py::tuple& t) {
+            check_state(t, 5, "ScurveTrajectory");
+            return ScurveTrajectory(t[1].cast<JointVec<>>(), t[2].cast<JointVec<>>(), t[3].cast<double>(),
+                                    t[4].cast<double>(), t[5].cast<double>());
+          }))
       .def_property_readonly("alpha", [](const ScurveTrajectory& s) { return s.profile().alpha(); })
       .def_property_readonly("beta", [](const ScurveTrajectory& s) { return s.profile().beta(); })
       .def_property_readonly("q_start", &ScurveTrajectory::q_start)

@@ -1,4 +1,5 @@
 // Bindings of ddscara::planner: plan_ptp, plan_sequence, PlanOptions, PlanResult, PlanStatus.
+#include "pickle_py.hpp"
 #include "py_common.hpp"
 
 #include <ddscara/core/trajectory.hpp>
@@ -56,6 +57,58 @@ Eigen::MatrixXd stack_states(const PlanResult& r, int first, int count) {
   return out;
 }
 
+constexpr auto kPlanOptionFields = std::make_tuple(
+    &PlanOptions::segments, &PlanOptions::coulomb_width, &PlanOptions::state_box_factor, &PlanOptions::joint_limits,
+    &PlanOptions::tol, &PlanOptions::constr_viol_tol, &PlanOptions::max_iter, &PlanOptions::max_cpu_time,
+    &PlanOptions::linear_solver, &PlanOptions::print_level, &PlanOptions::hessian_approximation,
+    &PlanOptions::derivative_test, &PlanOptions::infeasible_precheck_factor, &PlanOptions::warm_newton,
+    &PlanOptions::warm_newton_max_iter, &PlanOptions::warm_newton_certify, &PlanOptions::cold_newton,
+    &PlanOptions::cold_newton_max_iter, &PlanOptions::ipopt_string_options, &PlanOptions::ipopt_int_options,
+    &PlanOptions::ipopt_num_options);
+
+// Every PlanResult field but `points` (its four matrices follow it in the state tuple).
+constexpr auto kPlanResultFields = std::make_tuple(
+    &PlanResult::status, &PlanResult::message, &PlanResult::iterations, &PlanResult::solve_time,
+    &PlanResult::ipopt_time, &PlanResult::objective, &PlanResult::loss_per_axis, &PlanResult::tm,
+    &PlanResult::segments, &PlanResult::q_start, &PlanResult::q_end, &PlanResult::max_defect,
+    &PlanResult::max_bound_violation, &PlanResult::estimated_min_tm, &PlanResult::derivative_check_errors,
+    &PlanResult::newton_kkt, &PlanResult::z, &PlanResult::z_lower, &PlanResult::z_upper, &PlanResult::lambda,
+    &PlanResult::coulomb_width);
+
+py::tuple trajectory_state(const CollocationTrajectory& t) {
+  return py::make_tuple(kPickleVersion, t.duration(), t.x_knot(), t.a_knot(), t.u_knot(), t.u_mid());
+}
+
+CollocationTrajectory trajectory_from_state(const py::tuple& t) {
+  check_state(t, 5, "CollocationTrajectory");
+  const auto u_mid = t[5].cast<CollocationTrajectory::ControlMatrix>();
+  if (u_mid.rows() == 0) return CollocationTrajectory{};  // a default (empty) interpolant
+  return CollocationTrajectory(t[1].cast<double>(), t[2].cast<CollocationTrajectory::StateMatrix>(),
+                               t[3].cast<CollocationTrajectory::ControlMatrix>(),
+                               t[4].cast<CollocationTrajectory::ControlMatrix>(), u_mid);
+}
+
+// (result fields..., points x_knot, u_knot, x_mid, u_mid, interpolant state): the interpolant is
+// stored, not rebuilt, so unpickling needs no robot and gives back the same numbers.
+py::tuple plan_state(const PyPlan& p) {
+  const py::tuple fields = state_of(p.result, kPlanResultFields);
+  const CollocationPoints& c = p.result.points;
+  return py::make_tuple(fields, c.x_knot, c.u_knot, c.x_mid, c.u_mid, trajectory_state(p.trajectory));
+}
+
+PyPlan plan_from_state(const py::tuple& t) {
+  if (t.size() != 6) throw py::value_error("cannot unpickle Plan: state has " + std::to_string(t.size()) +
+                                           " entries, expected 6; it was pickled by another ddscara version");
+  PyPlan p;
+  p.result = from_state<PlanResult>(t[0].cast<py::tuple>(), kPlanResultFields, "Plan");
+  p.result.points.x_knot = t[1].cast<CollocationTrajectory::StateMatrix>();
+  p.result.points.u_knot = t[2].cast<CollocationTrajectory::ControlMatrix>();
+  p.result.points.x_mid = t[3].cast<CollocationTrajectory::StateMatrix>();
+  p.result.points.u_mid = t[4].cast<CollocationTrajectory::ControlMatrix>();
+  p.trajectory = trajectory_from_state(t[5].cast<py::tuple>());
+  return p;
+}
+
 }  // namespace
 
 void define_planner(py::module_& m) {
@@ -98,7 +151,8 @@ void define_planner(py::module_& m) {
       .def_readwrite("ipopt_string_options", &PlanOptions::ipopt_string_options)
       .def_readwrite("ipopt_int_options", &PlanOptions::ipopt_int_options)
       .def_readwrite("ipopt_num_options", &PlanOptions::ipopt_num_options)
-      .def("validate", &PlanOptions::validate);
+      .def("validate", &PlanOptions::validate)
+      .def(struct_pickle<PlanOptions>(kPlanOptionFields, "PlanOptions"));
 
   py::class_<CollocationTrajectory>(m, "CollocationTrajectory",
                                     "Interpolant of a plan: cubic Hermite states, quadratic torques.")
@@ -118,13 +172,15 @@ void define_planner(py::module_& m) {
       .def(
           "torque", [](const CollocationTrajectory& t, double time) { return t.torque(time); }, py::arg("t"),
           "Planned motor torques [N·m] at t [s] (quadratic per segment)")
-      .def("breakpoints", &CollocationTrajectory::breakpoints, "Interior knot times [s]");
+      .def("breakpoints", &CollocationTrajectory::breakpoints, "Interior knot times [s]")
+      .def(py::pickle(&trajectory_state, &trajectory_from_state));
   auto traj = py::reinterpret_borrow<py::class_<AnyTrajectory>>(py::type::of<AnyTrajectory>());
   traj.def(py::init<CollocationTrajectory>());
   py::implicitly_convertible<CollocationTrajectory, AnyTrajectory>();
 
   py::class_<PyPlan>(m, "Plan", "Result of plan_ptp (SI units).")
       .def_property_readonly("status", [](const PyPlan& p) { return p.result.status; })
+      .def(py::pickle(&plan_state, &plan_from_state))
       .def_property_readonly("ok", [](const PyPlan& p) { return p.result.ok(); })
       .def_property_readonly("message", [](const PyPlan& p) { return p.result.message; })
       .def_property_readonly("loss", [](const PyPlan& p) { return p.result.objective; }, "J of eq. (29) [J]")

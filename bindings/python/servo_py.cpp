@@ -1,5 +1,6 @@
 // Python bindings of the servo core: Bi-Quad filters (eq. 24), posture schedules, filter banks,
 // ServoConfig (readable/writable gains, switches, schedules) and the two-axis Servo for scripting.
+#include "pickle_py.hpp"
 #include "py_common.hpp"
 
 #include <ddscara/core/biquad.hpp>
@@ -134,6 +135,48 @@ JointVec<> pair(const Array& a, const char* name) {
   return JointVec<>(a.data()[0], a.data()[1]);
 }
 
+// State of a schedule: (version, mode, knots (n, 5), polynomial coefficients (4, d+1), theta_min,
+// theta_max). Table schedules are rebuilt by pchip() from their knots (the slopes are a function of
+// the knots), polynomial ones by polynomial().
+py::tuple schedule_state(const PostureSchedule& s) {
+  Array coeffs({py::ssize_t{4}, py::ssize_t{kMaxScheduleDegree + 1}});
+  for (std::size_t j = 0; j < 4; ++j)
+    for (std::size_t i = 0; i <= static_cast<std::size_t>(kMaxScheduleDegree); ++i)
+      coeffs.mutable_at(static_cast<py::ssize_t>(j), static_cast<py::ssize_t>(i)) = s.polynomial_coefficients()[j][i];
+  return py::make_tuple(kPickleVersion, s.mode(), knots_array(s), coeffs, s.theta_min(), s.theta_max());
+}
+
+PostureSchedule schedule_from_state(const py::tuple& t) {
+  check_state(t, 5, "PostureSchedule");
+  if (t[1].cast<ScheduleMode>() == ScheduleMode::Polynomial) {
+    const Array c = t[3].cast<Array>();
+    std::array<std::array<double, kMaxScheduleDegree + 1>, 4> k{};
+    for (py::ssize_t j = 0; j < 4; ++j)
+      for (py::ssize_t i = 0; i <= kMaxScheduleDegree; ++i)
+        k[static_cast<std::size_t>(j)][static_cast<std::size_t>(i)] = c.at(j, i);
+    return PostureSchedule::polynomial(k, t[4].cast<double>(), t[5].cast<double>());
+  }
+  return schedule_from_knots(t[2].cast<Array>());
+}
+
+constexpr auto kAxisServoFields = std::make_tuple(
+    &AxisServoConfig::position_gain, &AxisServoConfig::velocity_command_limit, &AxisServoConfig::velocity_gain,
+    &AxisServoConfig::velocity_integral_gain, &AxisServoConfig::velocity_filter_cutoff, &AxisServoConfig::filters,
+    &AxisServoConfig::current_limit, &AxisServoConfig::current_gain, &AxisServoConfig::current_integral_gain,
+    &AxisServoConfig::back_emf_constant, &AxisServoConfig::inductance, &AxisServoConfig::pole_pairs,
+    &AxisServoConfig::electrical_offset, &AxisServoConfig::encoder_counts_per_rev, &AxisServoConfig::encoder_max_jump,
+    &AxisServoConfig::encoder_count_modulus, &AxisServoConfig::following_error_limit, &AxisServoConfig::velocity_limit,
+    &AxisServoConfig::overcurrent_limit, &AxisServoConfig::continuous_current, &AxisServoConfig::i2t_time,
+    &AxisServoConfig::i2t_reset_level);
+
+constexpr auto kServoFields = std::make_tuple(
+    &ServoConfig::current_loop_rate, &ServoConfig::outer_loop_divider, &ServoConfig::axes,
+    &ServoConfig::bus_voltage_nominal, &ServoConfig::bus_voltage_min, &ServoConfig::bus_voltage_max,
+    &ServoConfig::voltage_limit_factor, &ServoConfig::dff_enabled, &ServoConfig::velocity_ff_enabled,
+    &ServoConfig::back_emf_decoupling, &ServoConfig::dq_decoupling, &ServoConfig::filters_enabled,
+    &ServoConfig::dff_coulomb_width, &ServoConfig::current_input, &ServoConfig::velocity_gain_scheduling,
+    &ServoConfig::velocity_gain_reference_theta2);
+
 }  // namespace
 
 void define_servo(py::module_& m) {
@@ -169,6 +212,8 @@ void define_servo(py::module_& m) {
       .def_readwrite("xz", &BiquadParams::xz, "ξz [-]")
       .def_readwrite("wp", &BiquadParams::wp, "ωp [rad/s]")
       .def_readwrite("xp", &BiquadParams::xp, "ξp [-]")
+      .def(struct_pickle<BiquadParams>(
+          std::make_tuple(&BiquadParams::wz, &BiquadParams::xz, &BiquadParams::wp, &BiquadParams::xp), "BiquadParams"))
       .def("__repr__", &params_repr);
 
   m.def(
@@ -283,6 +328,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
           },
           "(4, 7) polynomial coefficients (ascending powers of θ2) of wz, xz, wp, xp (Polynomial mode)")
       .def_property_readonly("mode", &PostureSchedule::mode)
+      .def(py::pickle(&schedule_state, &schedule_from_state))
       .def_property_readonly("knots", &knots_array, "(n, 5) array theta2, wz, xz, wp, xp")
       .def_property_readonly("theta_min", &PostureSchedule::theta_min, "[rad]")
       .def_property_readonly("theta_max", &PostureSchedule::theta_max, "[rad]")
@@ -313,6 +359,9 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("enabled", &FilterSlotConfig::enabled)
       .def_readwrite("type", &FilterSlotConfig::type)
       .def_readwrite("schedule", &FilterSlotConfig::schedule, "PostureSchedule (assign a new one to change it)")
+      .def(struct_pickle<FilterSlotConfig>(
+          std::make_tuple(&FilterSlotConfig::enabled, &FilterSlotConfig::type, &FilterSlotConfig::schedule),
+          "FilterSlotConfig"))
       .def("__repr__", [](const FilterSlotConfig& s) {
         return std::string("FilterSlotConfig(enabled=") + (s.enabled ? "True" : "False") + ", type=" +
                to_string(s.type) + ", knots=" + std::to_string(s.schedule.knot_count()) + ")";
@@ -331,6 +380,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
           },
           py::return_value_policy::reference_internal)
       .def("__len__", [](const FilterBankConfig&) { return kMaxFilters; })
+      .def(struct_pickle<FilterBankConfig>(std::make_tuple(&FilterBankConfig::slots), "FilterBankConfig"))
       .def("active_count", &FilterBankConfig::active_count)
       .def(
           "response",
@@ -374,6 +424,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]")
       .def_readwrite("i2t_reset_level", &AxisServoConfig::i2t_reset_level,
                      "reset() clears a latched I2t fault only below this fraction of the trip level [-]")
+      .def(struct_pickle<AxisServoConfig>(kAxisServoFields, "AxisServoConfig"))
       .def("__repr__", [](const AxisServoConfig& a) {
         std::ostringstream o;
         o.precision(6);
@@ -421,6 +472,7 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
                      "scale Kvp, Kvi by J(θ2)/J(reference θ2)")
       .def_readwrite("velocity_gain_reference_theta2", &ServoConfig::velocity_gain_reference_theta2, "[rad]")
       .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
+      .def(struct_pickle<ServoConfig>(kServoFields, "ServoConfig"))
       .def("copy", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__copy__", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__deepcopy__", [](const ServoConfig& c, py::dict) { return ServoConfig(c); }, py::arg("memo"))

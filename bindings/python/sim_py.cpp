@@ -1,5 +1,6 @@
 // Bindings of the simulator (ddscara::sim): plant configuration, closed-loop runner, square task,
 // frequency response, sampled-data stability and filter placement.
+#include "pickle_py.hpp"
 #include "py_common.hpp"
 
 #include <ddscara/core/scurve.hpp>
@@ -102,6 +103,68 @@ std::string repr_log(const SimLog& l) {
   return o.str();
 }
 
+constexpr auto kPlantFields = std::make_tuple(
+    &PlantConfig::joints, &PlantConfig::base, &PlantConfig::coulomb_width, &PlantConfig::friction_scale,
+    &PlantConfig::payload_mass_scale, &PlantConfig::encoder_counts_per_rev, &PlantConfig::current_noise_std,
+    &PlantConfig::current_offset, &PlantConfig::noise_seed, &PlantConfig::rtol, &PlantConfig::atol_position,
+    &PlantConfig::atol_velocity, &PlantConfig::atol_current, &PlantConfig::max_steps_per_tick,
+    &PlantConfig::integrator, &PlantConfig::reinit_every_tick, &PlantConfig::analytic_jacobian,
+    &PlantConfig::voltage_delay_ticks);
+
+constexpr auto kFaultInjectionFields = std::make_tuple(
+    &FaultInjection::encoder_dropout_time, &FaultInjection::encoder_dropout_axis,
+    &FaultInjection::encoder_dropout_mode, &FaultInjection::nonfinite_current_time,
+    &FaultInjection::nonfinite_current_axis, &FaultInjection::external_torque_time,
+    &FaultInjection::external_torque);
+
+constexpr auto kMetricsFields = std::make_tuple(
+    &SimMetrics::mae_deg, &SimMetrics::max_error_deg, &SimMetrics::mae_link_deg, &SimMetrics::copper_loss,
+    &SimMetrics::rms_current, &SimMetrics::peak_current, &SimMetrics::peak_voltage, &SimMetrics::settling_time,
+    &SimMetrics::final_error_deg, &SimMetrics::trajectory_duration, &SimMetrics::wall_time,
+    &SimMetrics::real_time_factor);
+
+constexpr auto kPlantStatsFields = std::make_tuple(&PlantStats::steps, &PlantStats::rhs_evals, &PlantStats::jac_evals,
+                                                   &PlantStats::ticks, &PlantStats::failures);
+
+// The per-tick series of a log, as (n, 2) arrays in the state (compact, fast to pickle).
+constexpr std::vector<JointVec<>> SimLog::* kLogSeries[] = {
+    &SimLog::q_ref,   &SimLog::v_ref,       &SimLog::q,          &SimLog::q_link,
+    &SimLog::following_error, &SimLog::velocity, &SimLog::velocity_estimate, &SimLog::current,
+    &SimLog::current_ref, &SimLog::current_ff, &SimLog::voltage};
+constexpr std::size_t kLogSeriesCount = sizeof(kLogSeries) / sizeof(kLogSeries[0]);
+
+std::vector<JointVec<>> unrows(const Array& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 2) throw py::value_error(std::string("cannot unpickle SimLog: ") + what + " is not (n, 2)");
+  std::vector<JointVec<>> v(static_cast<std::size_t>(a.shape(0)));
+  for (std::size_t k = 0; k < v.size(); ++k) v[k] = JointVec<>(a.data()[2 * k], a.data()[2 * k + 1]);
+  return v;
+}
+
+py::tuple log_state(const SimLog& l) {
+  py::tuple series(kLogSeriesCount);
+  for (std::size_t i = 0; i < kLogSeriesCount; ++i) series[i] = rows(l.*kLogSeries[i]);
+  return py::make_tuple(kPickleVersion, vec(l.t), series, vec(l.posture), l.faults, state_of(l.metrics, kMetricsFields),
+                        l.status, l.final_faults, l.first_fault_time, state_of(l.plant_stats, kPlantStatsFields), l.ticks);
+}
+
+SimLog log_from_state(const py::tuple& t) {
+  check_state(t, 10, "SimLog");
+  SimLog l;
+  l.t = t[1].cast<std::vector<double>>();
+  const auto series = t[2].cast<py::tuple>();
+  if (series.size() != kLogSeriesCount) throw py::value_error("cannot unpickle SimLog: wrong number of series");
+  for (std::size_t i = 0; i < kLogSeriesCount; ++i) l.*kLogSeries[i] = unrows(series[i].cast<Array>(), "a series");
+  l.posture = t[3].cast<std::vector<double>>();
+  l.faults = t[4].cast<std::vector<std::uint32_t>>();
+  l.metrics = from_state<SimMetrics>(t[5].cast<py::tuple>(), kMetricsFields, "SimLog.metrics");
+  l.status = t[6].cast<SimStatus>();
+  l.final_faults = t[7].cast<std::uint32_t>();
+  l.first_fault_time = t[8].cast<double>();
+  l.plant_stats = from_state<PlantStats>(t[9].cast<py::tuple>(), kPlantStatsFields, "SimLog.plant_stats");
+  l.ticks = t[10].cast<long>();
+  return l;
+}
+
 }  // namespace
 
 void define_sim(py::module_& m) {
@@ -129,13 +192,20 @@ void define_sim(py::module_& m) {
       .def_readwrite("stiffness", &JointCompliance::stiffness, "K_S [N·m/rad]")
       .def_readwrite("damping", &JointCompliance::damping, "K_CV [N·m·s/rad]")
       .def_readwrite("transferred_inertia", &JointCompliance::transferred_inertia,
-                     "ΔJ: part of M_kk on the motor side of the compliance [kg·m²]");
+                     "ΔJ: part of M_kk on the motor side of the compliance [kg·m²]")
+      .def(struct_pickle<JointCompliance>(std::make_tuple(&JointCompliance::compliant, &JointCompliance::stiffness,
+                                                          &JointCompliance::damping,
+                                                          &JointCompliance::transferred_inertia),
+                                          "JointCompliance"));
   py::class_<BaseFlexibility>(m, "BaseFlexibility", "Flexible mounting under the shoulder motor.")
       .def(py::init<>())
       .def_readwrite("enabled", &BaseFlexibility::enabled)
       .def_readwrite("inertia", &BaseFlexibility::inertia, "J_B [kg·m²]")
       .def_readwrite("stiffness", &BaseFlexibility::stiffness, "K_B [N·m/rad]")
-      .def_readwrite("damping", &BaseFlexibility::damping, "D_B [N·m·s/rad]");
+      .def_readwrite("damping", &BaseFlexibility::damping, "D_B [N·m·s/rad]")
+      .def(struct_pickle<BaseFlexibility>(std::make_tuple(&BaseFlexibility::enabled, &BaseFlexibility::inertia,
+                                                          &BaseFlexibility::stiffness, &BaseFlexibility::damping),
+                                          "BaseFlexibility"));
 
   py::class_<PlantConfig>(m, "PlantConfig", R"doc(Configuration of the simulated plant (docs/sim.md).
 
@@ -173,6 +243,7 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
                      "ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]")
       .def_readwrite("analytic_jacobian", &PlantConfig::analytic_jacobian)
       .def("validate", [](const PlantConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
+      .def(struct_pickle<PlantConfig>(kPlantFields, "PlantConfig"))
       .def("__repr__", [](const PlantConfig& c) {
         std::ostringstream o;
         o << "PlantConfig(K_S=(" << c.joints[0].stiffness << ", " << c.joints[1].stiffness << ") N·m/rad, base="
@@ -198,14 +269,19 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_readwrite("nonfinite_current_time", &FaultInjection::nonfinite_current_time)
       .def_readwrite("nonfinite_current_axis", &FaultInjection::nonfinite_current_axis)
       .def_readwrite("external_torque_time", &FaultInjection::external_torque_time)
-      .def_readwrite("external_torque", &FaultInjection::external_torque, "[N·m] on the links, (2,)");
+      .def_readwrite("external_torque", &FaultInjection::external_torque, "[N·m] on the links, (2,)")
+      .def(struct_pickle<FaultInjection>(kFaultInjectionFields, "FaultInjection"));
   py::class_<SimOptions>(m, "SimOptions", "Options of simulate().")
       .def(py::init<>())
       .def_readwrite("settle_time", &SimOptions::settle_time, "simulated after the trajectory [s]")
       .def_readwrite("settle_band_deg", &SimOptions::settle_band_deg, "[deg]")
       .def_readwrite("bus_voltage", &SimOptions::bus_voltage, "[V]")
       .def_readwrite("log_every", &SimOptions::log_every)
-      .def_readwrite("faults", &SimOptions::faults);
+      .def_readwrite("faults", &SimOptions::faults)
+      .def(struct_pickle<SimOptions>(std::make_tuple(&SimOptions::settle_time, &SimOptions::settle_band_deg,
+                                                     &SimOptions::bus_voltage, &SimOptions::log_every,
+                                                     &SimOptions::faults),
+                                     "SimOptions"));
 
   py::class_<SimLog>(m, "SimLog", "Closed-loop log (arrays (n,) or (n, 2), SI units) and metrics.")
       .def_property_readonly("t", [](const SimLog& l) { return vec(l.t); }, "[s]")
@@ -247,6 +323,7 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_property_readonly("real_time_factor", [](const SimLog& l) { return l.metrics.real_time_factor; })
       .def_property_readonly("wall_time", [](const SimLog& l) { return l.metrics.wall_time; }, "[s]")
       .def_property_readonly("plant_steps", [](const SimLog& l) { return l.plant_stats.steps; })
+      .def(py::pickle(&log_state, &log_from_state))
       .def("__repr__", &repr_log);
 
   m.def(

@@ -69,9 +69,13 @@ class JointParams:
     """
     One joint: its link and its motor (SI units, motor-side friction).
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def com_distance(self) -> float:
@@ -205,9 +209,13 @@ class LumpedBody:
     """
     A body folded into a link by the parallel-axis theorem.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self, mass: typing.SupportsFloat | typing.SupportsIndex = 0.0, inertia: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def inertia(self) -> float:
@@ -231,7 +239,11 @@ class RobotParams:
     """
     elbow_body: LumpedBody
     payload: LumpedBody
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def validate(self) -> None:
         """
@@ -283,9 +295,13 @@ class Robot:
         """
         The same arm with reducers of ratio N and small servo motors.
         """
+    def __getstate__(self) -> tuple[int, str]:
+        ...
     def __init__(self, params: RobotParams) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def coriolis_torque(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], v: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
         """
@@ -392,7 +408,11 @@ class ScurveTrajectory:
     """
     Jerk-limited S-curve PTP move (Fig. 8), see scurve().
     """
+    def __getstate__(self) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], float, float, float]:
+        ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def breakpoints(self) -> list[float]:
         ...
@@ -697,9 +717,13 @@ class BiquadParams:
     """
     Physical parameters of eq. (24): wz, wp [rad/s], xz, xp [-].
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self, wz: typing.SupportsFloat | typing.SupportsIndex = 100.0, xz: typing.SupportsFloat | typing.SupportsIndex = 0.0, wp: typing.SupportsFloat | typing.SupportsIndex = 100.0, xp: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def wp(self) -> float:
@@ -825,9 +849,13 @@ class PostureSchedule:
     @staticmethod
     def polynomial(coeffs: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], theta_min: typing.SupportsFloat | typing.SupportsIndex, theta_max: typing.SupportsFloat | typing.SupportsIndex) -> PostureSchedule:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def evaluate(self, theta2: typing.SupportsFloat | typing.SupportsIndex) -> BiquadParams:
         """
@@ -870,9 +898,13 @@ class FilterSlotConfig:
     """
     enabled: bool
     type: FilterType
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def schedule(self) -> PostureSchedule:
@@ -888,9 +920,13 @@ class FilterBankConfig:
     """
     def __getitem__(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> FilterSlotConfig:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __len__(self) -> int:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def active_count(self) -> int:
         ...
@@ -909,9 +945,13 @@ class AxisServoConfig:
     """
     Gains, limits, filters and encoder of one axis (SI units).
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def back_emf_constant(self) -> float:
@@ -1108,9 +1148,13 @@ class ServoConfig:
         ...
     def __deepcopy__(self, memo: dict) -> ServoConfig:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def axis(self, i: typing.SupportsInt | typing.SupportsIndex) -> AxisServoConfig:
         ...
@@ -1449,7 +1493,11 @@ class PlanOptions:
     Options of the minimum-copper-loss planner (see docs/planner.md).
     """
     warm_newton_certify: bool
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def validate(self) -> None:
         ...
@@ -1607,10 +1655,14 @@ class CollocationTrajectory:
     """
     Interpolant of a plan: cubic Hermite states, quadratic torques.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self, tm: typing.SupportsFloat | typing.SupportsIndex, x_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 4]"], a_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"], u_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"], u_mid: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"]) -> None:
         """
         From uniform knots: tm [s]; x_knot (N+1, 4) θ1, θ2 [rad], θ̇1, θ̇2 [rad/s]; a_knot (N+1, 2) θ̈ [rad/s²]; u_knot (N+1, 2) and u_mid (N, 2) torques [N·m]. Used by `ddscara simulate --trajectory`.
         """
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
     def breakpoints(self) -> list[float]:
         """
         Interior knot times [s]
@@ -1632,7 +1684,11 @@ class Plan:
     """
     Result of plan_ptp (SI units).
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def derivative_check_errors(self) -> int:
@@ -1943,7 +1999,11 @@ class JointCompliance:
     """
     Compliance of one joint (Fig. 6), link side.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def compliant(self) -> bool:
@@ -1982,7 +2042,11 @@ class BaseFlexibility:
     Flexible mounting under the shoulder motor.
     """
     enabled: bool
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def damping(self) -> float:
@@ -2026,9 +2090,13 @@ class PlantConfig:
     @staticmethod
     def rigid() -> PlantConfig:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def validate(self) -> None:
         """
@@ -2138,7 +2206,11 @@ class FaultInjection:
     Faults injected into the loop (times [s], inf = never).
     """
     encoder_dropout_mode: EncoderDropout
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def encoder_dropout_axis(self) -> int:
@@ -2183,7 +2255,11 @@ class SimOptions:
     Options of simulate().
     """
     faults: FaultInjection
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def bus_voltage(self) -> float:
@@ -2219,7 +2295,11 @@ class SimLog:
     """
     Closed-loop log (arrays (n,) or (n, 2), SI units) and metrics.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def copper_loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:

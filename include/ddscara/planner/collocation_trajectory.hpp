@@ -36,6 +36,11 @@ class CollocationTrajectory {
   }
 
   double duration() const noexcept { return tm_; }  ///< tm [s].
+  //! The data it was built from (what the constructor took), e.g. to serialize it.
+  const StateMatrix& x_knot() const noexcept { return x_; }    ///< (N+1) x 4 [rad, rad/s]
+  const ControlMatrix& a_knot() const noexcept { return a_; }  ///< (N+1) x 2 [rad/s²]
+  const ControlMatrix& u_knot() const noexcept { return u_; }  ///< (N+1) x 2 [N·m]
+  const ControlMatrix& u_mid() const noexcept { return um_; }  ///< N x 2 [N·m]
   int segments() const noexcept { return static_cast<int>(um_.rows()); }
 
   //! Link-side setpoint at t [s]; held at the end states outside [0, tm].
