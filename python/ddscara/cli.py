@@ -1,4 +1,4 @@
-"""The ``ddscara`` command line: ``reproduce``, ``plan``, ``simulate``, ``bode``, ``tune-filters``.
+"""The ``ddscara`` command line: ``reproduce``, ``plan``, ``simulate``, ``bode``, ``tune-filters``, ``sweep``.
 
 Every user mistake (bad file, unreachable point, wrong units, missing option) ends in ONE line on
 standard error, ``ddscara <command>: error: ...``, and a non-zero exit status; tracebacks are
@@ -251,6 +251,13 @@ def cmd_tune_filters(args: argparse.Namespace) -> int:
     return commands.tune_filters(args)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Design sweep (robot variants x moves x tm) from a file, serial or on Dask workers."""
+    from . import sweep_cmd  # noqa: PLC0415
+
+    return sweep_cmd.run(args)
+
+
 # ----------------------------------------------------------------------------- parser
 class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line and exit status 2."""
@@ -420,6 +427,28 @@ def build_parser() -> argparse.ArgumentParser:
     tf.add_argument("--force", action="store_true",
                     help="write the configuration even if the tuned loop is not stable at every grid posture")
     tf.set_defaults(func=cmd_tune_filters)
+
+    # sweep
+    sw = add("sweep", "design sweep: robot variants x moves x tm, serial or on Dask workers",
+             """
+             Plans every case of a sweep file (robot variants x moves x motion times; format in
+             docs/batch.md) and writes into --out: sweep.csv (one row per case: parameters, status,
+             copper loss, peak currents), sweep.parquet (with pyarrow), task_loss.csv, loss_vs_tm.png
+             and best_variant.png, and prints the task loss per variant and tm. Runs in this process,
+             on a LocalCluster of N worker processes (--workers) or on a running Dask scheduler
+             (--scheduler); needs `pip install 'ddscara[dask]'` (pandas; dask for the cluster).
+             Exit status 1 if some cases failed (the table says which and why).
+             """,
+             ["ddscara sweep docs/examples/motor_sizing.toml --workers 2 --out sizing/",
+              "ddscara sweep sweep.toml --scheduler tcp://10.0.0.5:8786 --out big_sweep/"])
+    sw.add_argument("config", metavar="CONFIG.toml", help="sweep file (docs/batch.md)")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler")
+    where.add_argument("--workers", type=pos_int, metavar="N",
+                       help="start a LocalCluster of N worker processes (one thread each)")
+    sw.add_argument("--out", metavar="DIR", default="sweep_out", help="output directory (default sweep_out)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    sw.set_defaults(func=cmd_sweep)
 
     # defaults
     df = add("defaults", "write a complete default robot, servo or plant file to start from",

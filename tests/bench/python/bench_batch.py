@@ -1,0 +1,107 @@
+#!/usr/bin/env python3
+"""Benchmark of ddscara.batch: serial vs a LocalCluster of worker processes (issue 15).
+
+Plans the same set of moves (the square task's four moves at several motion times, repeated to
+--plans) serially in this process and with ``plan_many(client=...)`` on a LocalCluster of
+--workers worker processes (one thread each), in interleaved repeats (serial, cluster, serial,
+cluster, ...) so that the load of a shared machine hits both alike. The cluster is started once,
+before the timing (its start-up is reported separately). Also measures the per-task overhead of
+the scheduler: ``client.submit`` of tasks that do nothing, round trip per task.
+
+Prints medians and the speed-up of the medians, and checks that the cluster's losses equal the
+serial ones (max relative difference). Not a unit test: run it by hand on a quiet machine:
+
+    PYTHONPATH=python DDSCARA_EXT_DIR=build/dev/python/ddscara_ext \\
+        .venv/bin/python tests/bench/python/bench_batch.py --plans 64 --repeats 5 --workers 2
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("DDSCARA_NO_PROGRESS", "1")
+
+import numpy as np  # noqa: E402
+
+import ddscara as dd  # noqa: E402
+from ddscara import batch  # noqa: E402
+
+
+def _noop(shared: object, chunk: list) -> list:
+    return chunk
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--plans", type=int, default=64)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--segments", type=int, default=50)
+    ap.add_argument("--overhead-tasks", type=int, default=400)
+    ap.add_argument("--json", metavar="FILE")
+    a = ap.parse_args()
+
+    robot = dd.Robot.paper_ddscara()
+    opts = dd.PlanOptions()
+    opts.segments = a.segments
+    sq = batch.square_moves(robot)
+    tms = np.linspace(0.3, 0.6, max(1, a.plans // 4))
+    moves = [(q0, q1, float(tm)) for tm in tms for q0, q1 in sq][: a.plans]
+    while len(moves) < a.plans:
+        moves += moves[: a.plans - len(moves)]
+
+    t0 = time.perf_counter()
+    client = batch.local_client(a.workers)
+    client.run(lambda: __import__("ddscara"))  # import the extension on every worker before timing
+    start_up = time.perf_counter() - t0
+
+    # per-task overhead: empty tasks, submitted and gathered
+    futs = [client.submit(_noop, None, [k], pure=False) for k in range(20)]
+    client.gather(futs)
+    t0 = time.perf_counter()
+    futs = [client.submit(_noop, None, [k], pure=False) for k in range(a.overhead_tasks)]
+    client.gather(futs)
+    overhead_ms = (time.perf_counter() - t0) / a.overhead_tasks * 1e3
+
+    serial_t, dist_t = [], []
+    max_rel = 0.0
+    solve_sum = []
+    for _ in range(a.repeats):
+        t0 = time.perf_counter()
+        s = batch.plan_many(robot, moves, options=opts, progress=False)
+        serial_t.append(time.perf_counter() - t0)
+        solve_sum.append(sum(p.solve_time for p in s))
+        t0 = time.perf_counter()
+        d = batch.plan_many(robot, moves, options=opts, client=client, progress=False)
+        dist_t.append(time.perf_counter() - t0)
+        for x, y in zip(s, d):
+            max_rel = max(max_rel, abs(x.loss - y.loss) / abs(x.loss))
+        assert all(p.ok for p in d)
+    load = os.getloadavg()
+    client.close()
+    client.cluster.close()
+
+    ms, md = statistics.median(serial_t), statistics.median(dist_t)
+    res = {
+        "plans": a.plans, "workers": a.workers, "segments": a.segments, "repeats": a.repeats,
+        "chunk_size": batch.chunk_size_for(a.plans, a.workers),
+        "serial_s": serial_t, "cluster_s": dist_t, "serial_median_s": ms, "cluster_median_s": md,
+        "speed_up": ms / md, "per_plan_ms_serial": ms / a.plans * 1e3,
+        "solve_time_sum_median_s": statistics.median(solve_sum),
+        "per_task_overhead_ms": overhead_ms, "cluster_start_s": start_up,
+        "max_rel_loss_difference": max_rel, "loadavg_end": load,
+    }
+    print(json.dumps(res, indent=2))
+    if a.json:
+        with open(a.json, "w", encoding="utf-8") as f:
+            json.dump(res, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
