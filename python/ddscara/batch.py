@@ -571,14 +571,12 @@ def write_table(df: "pd.DataFrame", path: "os.PathLike[str] | str") -> str:
 # ----------------------------------------------------------------------------- clusters
 def local_client(n_workers: int = 2, **kwargs: Any) -> Any:
     """A ``dask.distributed.Client`` on a new LocalCluster of ``n_workers`` worker **processes** with one
-    thread each (planning is not thread-safe within a process). BLAS threads of the workers are set
-    to one (OPENBLAS_NUM_THREADS, OMP_NUM_THREADS) unless already set. Close it with ``client.close()``
-    and ``client.cluster.close()`` (or use it as a context manager)."""
+    thread each (planning is not thread-safe within a process). Dask's nannies start the workers with
+    one BLAS thread (OMP/MKL/OPENBLAS_NUM_THREADS = 1, its ``distributed.nanny.pre-spawn-environ``
+    default). Close it with ``client.close()`` and ``client.cluster.close()``."""
     distributed = _require("dask.distributed", "batch.local_client")
     if n_workers < 1:
         raise ValueError(f"n_workers = {n_workers} is invalid: must be >= 1")
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
     kwargs.setdefault("dashboard_address", None)
     kwargs.setdefault("silence_logs", 40)  # logging.ERROR
     cluster = distributed.LocalCluster(n_workers=n_workers, processes=True, threads_per_worker=1, **kwargs)

@@ -224,7 +224,7 @@ def plot_best_variant(df: Any, move_names: list[str], path: Path) -> Path:
                 ys = [float(sub[(sub["move"] == m) & (sub["variant"] == v)]["loss_J"].iloc[0])
                       if not sub[(sub["move"] == m) & (sub["variant"] == v)].empty else math.nan for m in moves]
                 bars = ax.bar(np.arange(len(moves)) + (k - (len(variants) - 1) / 2) * width, ys, width,
-                              label=str(v) if a == 0 else None)
+                              color=f"C{k}")
                 for m, bar in zip(moves, bars):
                     ok = sub[(sub["move"] == m) & sub["ok"]]
                     if not ok.empty and ok.loc[ok["loss_J"].idxmin(), "variant"] == v:
@@ -234,7 +234,10 @@ def plot_best_variant(df: Any, move_names: list[str], path: Path) -> Path:
             ax.set_xticklabels([move_names[m] if m < len(move_names) else str(m) for m in moves], fontsize=8)
             ax.set_title(f"tm = {tm:g} s")
             ax.set_ylabel("copper loss [J]" if a == 0 else "")
-        fig.legend(loc="upper right", fontsize=8)
+        from matplotlib.patches import Patch  # noqa: PLC0415
+
+        fig.legend(handles=[Patch(facecolor=f"C{k}", label=str(v)) for k, v in enumerate(variants)],
+                   loc="upper right", fontsize=8)
         fig.suptitle("Loss per move and variant (best variant outlined)")
         fig.tight_layout(rect=(0, 0, 0.85, 1))
         return plotting.save(fig, path)

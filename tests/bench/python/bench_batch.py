@@ -36,6 +36,31 @@ def _noop(shared: object, chunk: list) -> list:
     return chunk
 
 
+def _cpu() -> tuple[float, float]:
+    """(busy, total) CPU seconds of the whole machine so far, from /proc/stat."""
+    with open("/proc/stat", encoding="ascii") as f:
+        v = [float(x) for x in f.readline().split()[1:]]
+    hz = os.sysconf("SC_CLK_TCK")
+    idle = v[3] + v[4]
+    return (sum(v) - idle) / hz, sum(v) / hz
+
+
+def _busy_now(dt: float = 1.0) -> float:
+    """Busy CPUs (0 .. nproc) of the machine over the next dt seconds."""
+    b0, _ = _cpu()
+    time.sleep(dt)
+    return (_cpu()[0] - b0) / dt
+
+
+def _wait_quiet(threshold: float, timeout: float) -> float:
+    """Waits (at most timeout s) until the machine's busy CPUs drop below threshold; returns the last reading."""
+    t_end = time.monotonic() + timeout
+    busy = _busy_now()
+    while busy > threshold and time.monotonic() < t_end:
+        busy = _busy_now()
+    return busy
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--plans", type=int, default=64)
@@ -44,6 +69,9 @@ def main() -> int:
     ap.add_argument("--segments", type=int, default=50)
     ap.add_argument("--overhead-tasks", type=int, default=400)
     ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--quiet-threshold", type=float, default=0.0, metavar="CPUS",
+                    help="before each repeat wait until the machine uses fewer busy CPUs than this (0: do not wait)")
+    ap.add_argument("--quiet-timeout", type=float, default=60.0, metavar="S", help="longest wait per repeat")
     a = ap.parse_args()
 
     robot = dd.Robot.paper_ddscara()
@@ -71,14 +99,32 @@ def main() -> int:
     serial_t, dist_t = [], []
     max_rel = 0.0
     solve_sum = []
+    others = []  # CPUs used by other processes of the machine during each timed run (serial, cluster)
+    busy_before = []
+    own_cpu = []  # CPU seconds of this benchmark's own processes per repeat (serial, cluster: client + workers)
+
+    def worker_cpu() -> float:
+        return sum(client.run(time.process_time).values())
+
     for _ in range(a.repeats):
+        if a.quiet_threshold > 0:
+            busy_before.append(_wait_quiet(a.quiet_threshold, a.quiet_timeout))
+        b0, c0 = _cpu()[0], time.process_time()
         t0 = time.perf_counter()
         s = batch.plan_many(robot, moves, options=opts, progress=False)
         serial_t.append(time.perf_counter() - t0)
+        own_serial = time.process_time() - c0
+        o_serial = ((_cpu()[0] - b0) - own_serial) / serial_t[-1]
         solve_sum.append(sum(p.solve_time for p in s))
+        w0 = worker_cpu()
+        b0, c0 = _cpu()[0], time.process_time()
         t0 = time.perf_counter()
         d = batch.plan_many(robot, moves, options=opts, client=client, progress=False)
         dist_t.append(time.perf_counter() - t0)
+        b1, c1 = _cpu()[0], time.process_time()
+        own = (c1 - c0) + (worker_cpu() - w0)
+        own_cpu.append((round(own_serial, 3), round(own, 3)))
+        others.append((round(o_serial, 2), round(((b1 - b0) - own) / dist_t[-1], 2)))
         for x, y in zip(s, d):
             max_rel = max(max_rel, abs(x.loss - y.loss) / abs(x.loss))
         assert all(p.ok for p in d)
@@ -95,6 +141,9 @@ def main() -> int:
         "solve_time_sum_median_s": statistics.median(solve_sum),
         "per_task_overhead_ms": overhead_ms, "cluster_start_s": start_up,
         "max_rel_loss_difference": max_rel, "loadavg_end": load,
+        "other_processes_busy_cpus_per_repeat_serial_cluster": others, "busy_cpus_before_repeat": busy_before,
+        "own_cpu_s_per_repeat_serial_cluster": own_cpu,
+        "speed_up_per_repeat": [round(x / y, 3) for x, y in zip(serial_t, dist_t)],
     }
     print(json.dumps(res, indent=2))
     if a.json:
