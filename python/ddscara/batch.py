@@ -577,7 +577,7 @@ def local_client(n_workers: int = 2, **kwargs: Any) -> Any:
     distributed = _require("dask.distributed", "batch.local_client")
     if n_workers < 1:
         raise ValueError(f"n_workers = {n_workers} is invalid: must be >= 1")
-    kwargs.setdefault("dashboard_address", None)
+    kwargs.setdefault("dashboard_address", ":0")  # a free port: several clusters may run on one machine
     kwargs.setdefault("silence_logs", 40)  # logging.ERROR
     cluster = distributed.LocalCluster(n_workers=n_workers, processes=True, threads_per_worker=1, **kwargs)
     return distributed.Client(cluster)

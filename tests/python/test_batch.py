@@ -506,3 +506,22 @@ def test_cli_sweep_missing_pandas_is_exit_3(tmp_path: Path, monkeypatch: pytest.
     monkeypatch.setitem(sys.modules, "pandas", None)
     assert cli.main(["sweep", str(cfg), "--quiet"]) == 3
     assert "pip install 'ddscara[dask]'" in capsys.readouterr().err
+
+
+def test_progress_bar_counts_cases(monkeypatch: pytest.MonkeyPatch, robot: "dd.Robot", options: Any) -> None:
+    import io
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    err = Tty()
+    monkeypatch.setattr(sys, "stderr", err)
+    monkeypatch.delenv("DDSCARA_NO_PROGRESS", raising=False)
+    mv = [(a, b, 0.4) for a, b in batch.square_moves(robot)]
+    batch.plan_many(robot, mv, options=options, chunk_size=3)
+    text = err.getvalue()
+    assert "3/4" in text and "4/4" in text and "plans" in text
+    err.truncate(0)
+    batch.plan_many(robot, mv, options=options, progress=False)
+    assert err.getvalue().strip("\x00") == ""
