@@ -20,6 +20,8 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
+import sys
 import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -72,6 +74,11 @@ def main() -> int:
     ap.add_argument("--quiet-threshold", type=float, default=0.0, metavar="CPUS",
                     help="before each repeat wait until the machine uses fewer busy CPUs than this (0: do not wait)")
     ap.add_argument("--quiet-timeout", type=float, default=60.0, metavar="S", help="longest wait per repeat")
+    ap.add_argument("--separate-sessions", action="store_true",
+                    help="diagnostic: start each worker (`dask worker`, no nanny) in its own session, so that with "
+                         "the kernel's autogroup scheduling each worker gets a CPU share like a separate job (the "
+                         "default LocalCluster keeps all workers in this session, which shares ONE fair share of "
+                         "a busy machine among them)")
     a = ap.parse_args()
 
     robot = dd.Robot.paper_ddscara()
@@ -84,7 +91,21 @@ def main() -> int:
         moves += moves[: a.plans - len(moves)]
 
     t0 = time.perf_counter()
-    client = batch.local_client(a.workers)
+    procs = []
+    if a.separate_sessions:
+        import dask.distributed as distributed  # noqa: PLC0415
+
+        cluster = distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=":0", silence_logs=40)
+        client = distributed.Client(cluster)
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+        for _ in range(a.workers):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", cluster.scheduler_address, "--nthreads", "1",
+                 "--no-nanny", "--no-dashboard"], start_new_session=True, env=env,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        client.wait_for_workers(a.workers, timeout=120)
+    else:
+        client = batch.local_client(a.workers)
     client.run(lambda: __import__("ddscara"))  # import the extension on every worker before timing
     start_up = time.perf_counter() - t0
 
@@ -129,12 +150,19 @@ def main() -> int:
             max_rel = max(max_rel, abs(x.loss - y.loss) / abs(x.loss))
         assert all(p.ok for p in d)
     load = os.getloadavg()
+    if procs:
+        client.retire_workers(close_workers=True)
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.terminate()
     client.close()
     client.cluster.close()
 
     ms, md = statistics.median(serial_t), statistics.median(dist_t)
     res = {
-        "plans": a.plans, "workers": a.workers, "segments": a.segments, "repeats": a.repeats,
+        "plans": a.plans, "workers": a.workers, "separate_sessions": a.separate_sessions, "segments": a.segments, "repeats": a.repeats,
         "chunk_size": batch.chunk_size_for(a.plans, a.workers),
         "serial_s": serial_t, "cluster_s": dist_t, "serial_median_s": ms, "cluster_median_s": md,
         "speed_up": ms / md, "per_plan_ms_serial": ms / a.plans * 1e3,
