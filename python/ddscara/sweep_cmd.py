@@ -18,7 +18,6 @@ from typing import Any, Optional
 
 import numpy as np
 
-DEG = math.pi / 180.0
 
 #: Keys of the top level of a sweep file.
 TOP_KEYS = ("robot", "tm", "task", "moves", "variants", "planner", "simulate", "chunk_size")
@@ -46,15 +45,16 @@ def _number_list(v: Any, src: str, key: str, positive: bool = False) -> list[flo
     return out
 
 
-def _angles_deg(v: Any, src: str, key: str) -> np.ndarray:
+def _angles(v: Any, src: str, key: str) -> np.ndarray:
+    """Two joint angles [rad] (files are in SI units, docs/config.md)."""
     vals = _number_list(v, src, key)
     if len(vals) != 2:
-        raise SweepFileError(f"{src}: {key} has {len(vals)} values: expected 2 joint angles [deg]")
-    return np.asarray(vals) * DEG
+        raise SweepFileError(f"{src}: {key} has {len(vals)} values: expected 2 joint angles [rad]")
+    return np.asarray(vals)
 
 
 class SweepSpec:
-    """A parsed sweep file: robot, variants, moves (rad), motion times (s), planner options."""
+    """A parsed sweep file: robot, variants, moves [rad], motion times [s], planner options."""
 
     def __init__(self, path: Path) -> None:
         from . import batch  # noqa: PLC0415
@@ -99,7 +99,7 @@ class SweepSpec:
         elif "moves" in data:
             moves = data["moves"]
             if not isinstance(moves, list) or not all(isinstance(m, dict) for m in moves):
-                raise SweepFileError(f"{src}: moves: expected [[moves]] tables with from = [θ1, θ2], to = [θ1, θ2] [deg]")
+                raise SweepFileError(f"{src}: moves: expected [[moves]] tables with from = [θ1, θ2], to = [θ1, θ2] [rad]")
             if len(moves) > MAX_LIST:
                 raise SweepFileError(f"{src}: moves has {len(moves)} entries: must be <= {MAX_LIST}")
             for k, m in enumerate(moves):
@@ -108,9 +108,9 @@ class SweepSpec:
                     raise SweepFileError(f"{src}: moves[{k}].{bad[0]}: unknown key (expected from, to, name)")
                 for need in ("from", "to"):
                     if need not in m:
-                        raise SweepFileError(f"{src}: moves[{k}].{need}: missing (joint angles [deg])")
-                self.moves.append((_angles_deg(m["from"], src, f"moves[{k}].from"),
-                                   _angles_deg(m["to"], src, f"moves[{k}].to")))
+                        raise SweepFileError(f"{src}: moves[{k}].{need}: missing (joint angles [rad])")
+                self.moves.append((_angles(m["from"], src, f"moves[{k}].from"),
+                                   _angles(m["to"], src, f"moves[{k}].to")))
                 self.move_names.append(str(m.get("name", f"move {k}")))
         else:
             raise SweepFileError(f"{src}: no moves: set task = \"square\" or give [[moves]] tables")

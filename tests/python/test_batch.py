@@ -484,7 +484,8 @@ def test_cli_sweep_serial_writes_table_and_plots(tmp_path: Path) -> None:
     ("tm = [0.4]\ntask = \"circle\"\n", "task = 'circle' is invalid"),
     ("tm = [0.4]\ntask = \"square\"\n[[variants]]\nresistence = 1.0\n", "variants[0].resistence: unknown parameter"),
     ("tm = [0.4]\ntask = \"square\"\n[planner]\nsegmnts = 3\n", "planner.segmnts: unknown PlanOptions field"),
-    ("tm = [0.4]\n[[moves]]\nfrom = [0, 90]\n", "moves[0].to: missing"),
+    ("tm = [0.4]\n[[moves]]\nfrom = [0, 1.5]\n", "moves[0].to: missing"),
+    ("tm = [0.4]\n[[moves]]\nfrom = [0, 1.5]\nto = [1]\n", "moves[0].to has 1 values: expected 2 joint angles [rad]"),
 ])
 def test_cli_sweep_bad_files_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str,
                                                  message: str) -> None:
@@ -525,3 +526,34 @@ def test_progress_bar_counts_cases(monkeypatch: pytest.MonkeyPatch, robot: "dd.R
     err.truncate(0)
     batch.plan_many(robot, mv, options=options, progress=False)
     assert err.getvalue().strip("\x00") == ""
+
+
+def test_cli_sweep_explicit_moves_and_a_failing_case_exit_1(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("pandas")
+    from ddscara import cli
+
+    cfg = tmp_path / "m.toml"
+    cfg.write_text(textwrap.dedent("""
+        tm = 0.4
+        [planner]
+        segments = 20
+        [[moves]]
+        name = "ok move"
+        from = [-0.5, 2.0]
+        to = [0.5, 0.5]
+        [[moves]]
+        name = "beyond the elbow limit"
+        from = [0.0, 2.9]
+        to = [0.5, 0.5]
+    """))
+    assert cli.main(["sweep", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "beyond the elbow limit" in err and "Error" in err
+    import pandas as pd
+
+    df = pd.read_csv(tmp_path / "o" / "sweep.csv")
+    assert list(df["ok"]) == [True, False]
+    assert (df.loc[0, "q0_start_rad"], df.loc[0, "q1_start_rad"]) == (-0.5, 2.0)
+    ref = dd.plan_ptp(dd.Robot.paper_ddscara(), [-0.5, 2.0], [0.5, 0.5], 0.4, segments=20)
+    assert df.loc[0, "loss_J"] == ref.loss  # the CSV carries 17 significant digits
