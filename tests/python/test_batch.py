@@ -557,3 +557,29 @@ def test_cli_sweep_explicit_moves_and_a_failing_case_exit_1(tmp_path: Path,
     assert (df.loc[0, "q0_start_rad"], df.loc[0, "q1_start_rad"]) == (-0.5, 2.0)
     ref = dd.plan_ptp(dd.Robot.paper_ddscara(), [-0.5, 2.0], [0.5, 0.5], 0.4, segments=20)
     assert df.loc[0, "loss_J"] == ref.loss  # the CSV carries 17 significant digits
+
+
+def test_cli_sweep_help(capsys: pytest.CaptureFixture[str]) -> None:
+    from ddscara import cli
+
+    assert cli.main(["sweep", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "examples:" in out and "ddscara sweep" in out and "--scheduler" in out and "--workers" in out
+    assert cli.main(["sweep", "x.toml", "--workers", "2", "--scheduler", "tcp://h:1"]) == 2  # exclusive
+
+
+def test_cli_sweep_on_a_scheduler_and_on_workers_equals_serial(client: Any, tmp_path: Path) -> None:
+    pd = pytest.importorskip("pandas")
+    from ddscara import cli
+
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(SWEEP_FILE.replace("tm = [0.4, 0.5]", "tm = [0.4]"))
+    assert cli.main(["sweep", str(cfg), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+    addr = client.scheduler.address
+    assert cli.main(["sweep", str(cfg), "--scheduler", addr, "--out", str(tmp_path / "sched"), "--quiet"]) == 0
+    assert cli.main(["sweep", str(cfg), "--workers", "1", "--out", str(tmp_path / "work"), "--quiet"]) == 0
+    ref = pd.read_csv(tmp_path / "serial" / "sweep.csv")
+    for d in ("sched", "work"):
+        df = pd.read_csv(tmp_path / d / "sweep.csv")
+        assert np.array_equal(df["loss_J"].to_numpy(), ref["loss_J"].to_numpy()) and df["ok"].all()
+    assert len(client.scheduler_info()["workers"]) == 2  # --scheduler left the cluster running
