@@ -583,3 +583,17 @@ def test_cli_sweep_on_a_scheduler_and_on_workers_equals_serial(client: Any, tmp_
         df = pd.read_csv(tmp_path / d / "sweep.csv")
         assert np.array_equal(df["loss_J"].to_numpy(), ref["loss_J"].to_numpy()) and df["ok"].all()
     assert len(client.scheduler_info()["workers"]) == 2  # --scheduler left the cluster running
+
+
+def test_sweep_with_simulation_columns(robot: "dd.Robot", options: Any) -> None:
+    pytest.importorskip("pandas")
+    mv = [(np.array([0.0, 1.0]), np.array([0.2, 0.9]))]
+    df = batch.sweep(robot, [{"name": "paper"}, {"name": "bad", "inductance": -1.0}], mv, [0.15], options=options,
+                     simulate=True)
+    row = df.iloc[0]
+    plan = dd.plan_ptp(robot, mv[0][0], mv[0][1], 0.15, options=options)
+    log = dd.simulate(robot, plan.trajectory)
+    assert row["sim_status"] == "Ok" and row["sim_ok"]
+    assert row["sim_copper_loss_J"] == float(np.sum(log.copper_loss))
+    assert row["sim_mae1_deg"] == log.mae_deg[1] and row["sim_peak_current0_A"] == log.peak_current[0]
+    assert df.iloc[1]["sim_status"] == "NotRun" and not df.iloc[1]["ok"]
