@@ -71,6 +71,7 @@ def main() -> int:
     ap.add_argument("--segments", type=int, default=50)
     ap.add_argument("--overhead-tasks", type=int, default=400)
     ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--chunk-size", type=int, default=None, metavar="N", help="plans per task (default: automatic)")
     ap.add_argument("--quiet-threshold", type=float, default=0.0, metavar="CPUS",
                     help="before each repeat wait until the machine uses fewer busy CPUs than this (0: do not wait)")
     ap.add_argument("--quiet-timeout", type=float, default=60.0, metavar="S", help="longest wait per repeat")
@@ -140,7 +141,7 @@ def main() -> int:
         w0 = worker_cpu()
         b0, c0 = _cpu()[0], time.process_time()
         t0 = time.perf_counter()
-        d = batch.plan_many(robot, moves, options=opts, client=client, progress=False)
+        d = batch.plan_many(robot, moves, options=opts, client=client, progress=False, chunk_size=a.chunk_size)
         dist_t.append(time.perf_counter() - t0)
         b1, c1 = _cpu()[0], time.process_time()
         own = (c1 - c0) + (worker_cpu() - w0)
@@ -163,7 +164,7 @@ def main() -> int:
     ms, md = statistics.median(serial_t), statistics.median(dist_t)
     res = {
         "plans": a.plans, "workers": a.workers, "separate_sessions": a.separate_sessions, "segments": a.segments, "repeats": a.repeats,
-        "chunk_size": batch.chunk_size_for(a.plans, a.workers),
+        "chunk_size": a.chunk_size or batch.chunk_size_for(a.plans, a.workers),
         "serial_s": serial_t, "cluster_s": dist_t, "serial_median_s": ms, "cluster_median_s": md,
         "speed_up": ms / md, "per_plan_ms_serial": ms / a.plans * 1e3,
         "solve_time_sum_median_s": statistics.median(solve_sum),
