@@ -13,9 +13,10 @@ The same three calls run either way:
 ``client=None`` runs everything serially in this process and needs neither Dask nor pandas
 (``sweep`` needs pandas for its table). With a ``dask.distributed.Client`` the work runs on the
 cluster's workers: the robot and the options are sent once to every worker, the cases travel in
-chunks (several plans per task, so the scheduler's per-task overhead, 3-6 ms measured on a loaded
-2-core machine (docs/batch.md), stays small against a task of several 5-20 ms plans) and the results come back by pickling (``Robot``, ``Plan``,
-``PlanOptions``, ``ServoConfig``, ``PlantConfig``, ``SimLog`` ... all pickle).
+chunks (several plans per task, so the scheduler's per-task overhead, 2-6 ms measured on a
+2-core machine (docs/batch.md), stays small against a task of several 5-20 ms plans) and the
+results come back by pickling (``Robot``, ``Plan``, ``PlanOptions``, ``ServoConfig``,
+``PlantConfig``, ``SimLog`` ... all pickle).
 
 Planning is not thread-safe inside one process (Debian's sequential MUMPS under Ipopt keeps global
 state), so a cluster must run its workers as separate **processes with one thread each**:
@@ -138,8 +139,8 @@ def chunk_size_for(n_cases: int, n_workers: int) -> int:
     """Automatic chunk size: about CHUNKS_PER_WORKER chunks per worker, at most MAX_AUTO_CHUNK cases.
 
     Several chunks per worker keep the workers busy to the end when cases differ in cost; the cap
-    keeps the progress bar moving. With 3-6 ms scheduler overhead per task (measured, loaded machine)
-    and ~17 ms per plan, a chunk of 8 plans keeps the overhead at 2-4 %.
+    keeps the progress bar moving. With 2-6 ms scheduler overhead per task (measured, quiet to loaded)
+    and ~17 ms per plan, a chunk of 8 plans keeps the overhead at 2-5 %.
     """
     if n_cases <= 0:
         return 1
