@@ -74,7 +74,8 @@ constexpr auto kPlanOptionFields = std::make_tuple(
     &PlanOptions::linear_solver, &PlanOptions::print_level, &PlanOptions::hessian_approximation,
     &PlanOptions::derivative_test, &PlanOptions::infeasible_precheck_factor, &PlanOptions::warm_newton,
     &PlanOptions::warm_newton_max_iter, &PlanOptions::warm_newton_certify, &PlanOptions::cold_newton,
-    &PlanOptions::cold_newton_max_iter, &PlanOptions::ipopt_string_options, &PlanOptions::ipopt_int_options,
+    &PlanOptions::cold_newton_max_iter, &PlanOptions::second_start, &PlanOptions::best_of_two_starts,
+    &PlanOptions::ipopt_string_options, &PlanOptions::ipopt_int_options,
     &PlanOptions::ipopt_num_options);
 
 // Every PlanResult field but `points` (its four matrices follow it in the state tuple).
@@ -83,7 +84,8 @@ constexpr auto kPlanResultFields = std::make_tuple(
     &PlanResult::ipopt_time, &PlanResult::objective, &PlanResult::loss_per_axis, &PlanResult::tm,
     &PlanResult::segments, &PlanResult::q_start, &PlanResult::q_end, &PlanResult::max_defect,
     &PlanResult::max_bound_violation, &PlanResult::estimated_min_tm, &PlanResult::derivative_check_errors,
-    &PlanResult::newton_kkt, &PlanResult::z, &PlanResult::z_lower, &PlanResult::z_upper, &PlanResult::lambda,
+    &PlanResult::newton_kkt, &PlanResult::path, &PlanResult::kkt_residual,
+    &PlanResult::inertia_certified, &PlanResult::z, &PlanResult::z_lower, &PlanResult::z_upper, &PlanResult::lambda,
     &PlanResult::coulomb_width);
 
 py::tuple trajectory_state(const CollocationTrajectory& t) {

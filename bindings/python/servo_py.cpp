@@ -174,6 +174,7 @@ constexpr auto kServoFields = std::make_tuple(
     &ServoConfig::bus_voltage_nominal, &ServoConfig::bus_voltage_min, &ServoConfig::bus_voltage_max,
     &ServoConfig::voltage_limit_factor, &ServoConfig::dff_enabled, &ServoConfig::velocity_ff_enabled,
     &ServoConfig::back_emf_decoupling, &ServoConfig::dq_decoupling, &ServoConfig::filters_enabled,
+    &ServoConfig::filter_update, &ServoConfig::filter_update_threshold,
     &ServoConfig::dff_coulomb_width, &ServoConfig::current_input, &ServoConfig::velocity_gain_scheduling,
     &ServoConfig::velocity_gain_reference_theta2);
 

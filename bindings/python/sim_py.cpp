@@ -109,7 +109,7 @@ constexpr auto kPlantFields = std::make_tuple(
     &PlantConfig::payload_mass_scale, &PlantConfig::encoder_counts_per_rev, &PlantConfig::current_noise_std,
     &PlantConfig::current_offset, &PlantConfig::noise_seed, &PlantConfig::rtol, &PlantConfig::atol_position,
     &PlantConfig::atol_velocity, &PlantConfig::atol_current, &PlantConfig::max_steps_per_tick,
-    &PlantConfig::integrator, &PlantConfig::reinit_every_tick, &PlantConfig::analytic_jacobian,
+    &PlantConfig::integrator, &PlantConfig::fixed_substeps, &PlantConfig::reinit_every_tick, &PlantConfig::analytic_jacobian,
     &PlantConfig::voltage_delay_ticks);
 
 constexpr auto kFaultInjectionFields = std::make_tuple(

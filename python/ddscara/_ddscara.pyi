@@ -71,9 +71,13 @@ class JointParams:
     """
     One joint: its link and its motor (SI units, motor-side friction).
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def com_distance(self) -> float:
@@ -207,9 +211,13 @@ class LumpedBody:
     """
     A body folded into a link by the parallel-axis theorem.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self, mass: typing.SupportsFloat | typing.SupportsIndex = 0.0, inertia: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def inertia(self) -> float:
@@ -233,7 +241,11 @@ class RobotParams:
     """
     elbow_body: LumpedBody
     payload: LumpedBody
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def check_plausible(self) -> None:
         """
@@ -291,9 +303,13 @@ class Robot:
         """
         The same arm with reducers of ratio N and small servo motors.
         """
+    def __getstate__(self) -> tuple[int, str]:
+        ...
     def __init__(self, params: RobotParams) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def coriolis_torque(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], v: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
         """
@@ -404,7 +420,11 @@ class ScurveTrajectory:
     """
     Jerk-limited S-curve PTP move (Fig. 8), see scurve().
     """
+    def __getstate__(self) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], float, float, float]:
+        ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def breakpoints(self) -> list[float]:
         ...
@@ -756,9 +776,13 @@ class BiquadParams:
     """
     Physical parameters of eq. (24): wz, wp [rad/s], xz, xp [-].
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self, wz: typing.SupportsFloat | typing.SupportsIndex = 100.0, xz: typing.SupportsFloat | typing.SupportsIndex = 0.0, wp: typing.SupportsFloat | typing.SupportsIndex = 100.0, xp: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def wp(self) -> float:
@@ -884,9 +908,13 @@ class PostureSchedule:
     @staticmethod
     def polynomial(coeffs: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], theta_min: typing.SupportsFloat | typing.SupportsIndex, theta_max: typing.SupportsFloat | typing.SupportsIndex) -> PostureSchedule:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def evaluate(self, theta2: typing.SupportsFloat | typing.SupportsIndex) -> BiquadParams:
         """
@@ -929,9 +957,13 @@ class FilterSlotConfig:
     """
     enabled: bool
     type: FilterType
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def schedule(self) -> PostureSchedule:
@@ -947,9 +979,13 @@ class FilterBankConfig:
     """
     def __getitem__(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> FilterSlotConfig:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __len__(self) -> int:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def active_count(self) -> int:
         ...
@@ -968,9 +1004,13 @@ class AxisServoConfig:
     """
     Gains, limits, filters and encoder of one axis (SI units).
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def back_emf_constant(self) -> float:
@@ -1167,9 +1207,13 @@ class ServoConfig:
         ...
     def __deepcopy__(self, memo: dict) -> ServoConfig:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def axis(self, i: typing.SupportsInt | typing.SupportsIndex) -> AxisServoConfig:
         ...
@@ -1524,7 +1568,11 @@ class PlanOptions:
     Options of the minimum-copper-loss planner (see docs/planner.md).
     """
     warm_newton_certify: bool
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def validate(self) -> None:
         ...
@@ -1698,10 +1746,14 @@ class CollocationTrajectory:
     """
     Interpolant of a plan: cubic Hermite states, quadratic torques.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self, tm: typing.SupportsFloat | typing.SupportsIndex, x_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 4]"], a_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"], u_knot: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"], u_mid: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 2]"]) -> None:
         """
         From uniform knots: tm [s]; x_knot (N+1, 4) θ1, θ2 [rad], θ̇1, θ̇2 [rad/s]; a_knot (N+1, 2) θ̈ [rad/s²]; u_knot (N+1, 2) and u_mid (N, 2) torques [N·m]. Used by `ddscara simulate --trajectory`.
         """
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
     def breakpoints(self) -> list[float]:
         """
         Interior knot times [s]
@@ -1723,7 +1775,11 @@ class Plan:
     """
     Result of plan_ptp (SI units).
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def derivative_check_errors(self) -> int:
@@ -2079,7 +2135,11 @@ class JointCompliance:
     """
     Compliance of one joint (Fig. 6), link side.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def compliant(self) -> bool:
@@ -2118,7 +2178,11 @@ class BaseFlexibility:
     Flexible mounting under the shoulder motor.
     """
     enabled: bool
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def damping(self) -> float:
@@ -2161,9 +2225,13 @@ class PlantConfig:
     @staticmethod
     def rigid() -> PlantConfig:
         ...
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
         ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     def validate(self) -> None:
         """
@@ -2289,7 +2357,11 @@ class FaultInjection:
     Faults injected into the loop (times [s], inf = never).
     """
     encoder_dropout_mode: EncoderDropout
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def encoder_dropout_axis(self) -> int:
@@ -2334,7 +2406,11 @@ class SimOptions:
     Options of simulate().
     """
     faults: FaultInjection
+    def __getstate__(self) -> tuple:
+        ...
     def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def bus_voltage(self) -> float:
@@ -2370,7 +2446,11 @@ class SimLog:
     """
     Closed-loop log (arrays (n,) or (n, 2), SI units) and metrics.
     """
+    def __getstate__(self) -> tuple:
+        ...
     def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
         ...
     @property
     def copper_loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
