@@ -4,6 +4,8 @@
 #include "py_cancel.hpp"
 #include "py_common.hpp"
 
+#include <functional>
+
 #include <ddscara/core/scurve.hpp>
 #include <ddscara/core/servo.hpp>
 #include <ddscara/core/trajectory.hpp>
@@ -164,6 +166,12 @@ SimLog log_from_state(const py::tuple& t) {
   l.plant_stats = from_state<PlantStats>(t[9].cast<py::tuple>(), kPlantStatsFields, "SimLog.plant_stats");
   l.ticks = t[10].cast<long>();
   return l;
+}
+
+//! The same callable returning only the tuned servo (tune_filters beside tune_filters_detailed).
+template <class... A>
+std::function<ServoConfig(A...)> servo_of(std::function<TunedFilters(A...)> f) {
+  return [f](A... a) { return f(std::forward<A>(a)...).servo; };
 }
 
 }  // namespace
@@ -519,58 +527,40 @@ compensating Bi-Quads) from the peak widths. candidate_* (None: the C++ defaults
       std::string(tune_doc) + "\nReturns the servo configuration; tune_filters_detailed() also returns the margins.";
   static const std::string tune_doc_detailed =
       std::string(tune_doc) + "\nReturns a TunedFilters (servo, peaks found, worst margins over the grid).";
-  m.def(
-      "tune_filters",
-      [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
-                     int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
-                     bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
-                     bool compensate_antiresonance, double antiresonance_damping,
-                     std::optional<std::vector<double>> pole_ratio, std::optional<std::vector<double>> pole_damping,
-                     std::optional<std::vector<double>> zero_damping) {
-        TuneFiltersOptions o = make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
-                                            keep_low_pass, optimize_shape, passes, evaluation_points,
-                                            compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
-                                            zero_damping);
-        const ServoConfig servo = base;
-        const PlantConfig plant = p;
-        return run_cancellable([&](const CancelHook& hook) {
-          o.cancel = hook;
-          return tune_filters(r.model(), servo, plant, o).servo;
-        });
-      },
-      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
-      py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
-      py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
-      py::arg("optimize_shape") = true, py::arg("passes") = 2, py::arg("evaluation_points") = 300,
-      py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
-      py::arg("candidate_pole_ratio") = py::none(), py::arg("candidate_pole_damping") = py::none(),
-      py::arg("candidate_zero_damping") = py::none(), tune_doc_servo.c_str());
-  m.def(
-      "tune_filters_detailed",
-      [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p, std::optional<std::vector<double>> grid,
-                     int max_filters, double depth_db, double min_width, double min_prominence_db, double min_frequency,
-                     bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
-                     bool compensate_antiresonance, double antiresonance_damping,
-                     std::optional<std::vector<double>> pole_ratio, std::optional<std::vector<double>> pole_damping,
-                     std::optional<std::vector<double>> zero_damping) {
-        TuneFiltersOptions o = make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
-                                            keep_low_pass, optimize_shape, passes, evaluation_points,
-                                            compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
-                                            zero_damping);
-        const ServoConfig servo = base;
-        const PlantConfig plant = p;
-        return run_cancellable([&](const CancelHook& hook) {
-          o.cancel = hook;
-          return tune_filters(r.model(), servo, plant, o);
-        });
-      },
-      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
-      py::arg("max_filters") = 3, py::arg("depth_db") = 20.0, py::arg("min_width") = 0.15,
-      py::arg("min_prominence_db") = 3.0, py::arg("min_frequency") = 0.0, py::arg("keep_low_pass") = true,
-      py::arg("optimize_shape") = true, py::arg("passes") = 2, py::arg("evaluation_points") = 300,
-      py::arg("compensate_antiresonance") = false, py::arg("antiresonance_damping") = 0.5,
-      py::arg("candidate_pole_ratio") = py::none(), py::arg("candidate_pole_damping") = py::none(),
-      py::arg("candidate_zero_damping") = py::none(), tune_doc_detailed.c_str());
+  // One implementation behind both names; the keyword defaults are the C++ struct's (one place).
+  const std::function tune = [make_options](const Robot& r, const ServoConfig& base, const PlantConfig& p,
+                                            std::optional<std::vector<double>> grid, int max_filters, double depth_db,
+                                            double min_width, double min_prominence_db, double min_frequency,
+                                            bool keep_low_pass, bool optimize_shape, int passes, int evaluation_points,
+                                            bool compensate_antiresonance, double antiresonance_damping,
+                                            std::optional<std::vector<double>> pole_ratio,
+                                            std::optional<std::vector<double>> pole_damping,
+                                            std::optional<std::vector<double>> zero_damping) -> TunedFilters {
+    TuneFiltersOptions o = make_options(grid, max_filters, depth_db, min_width, min_prominence_db, min_frequency,
+                                        keep_low_pass, optimize_shape, passes, evaluation_points,
+                                        compensate_antiresonance, antiresonance_damping, pole_ratio, pole_damping,
+                                        zero_damping);
+    const ServoConfig servo = base;
+    const PlantConfig plant = p;
+    return run_cancellable([&](const CancelHook& hook) {
+      o.cancel = hook;
+      return tune_filters(r.model(), servo, plant, o);
+    });
+  };
+  const TuneFiltersOptions d;
+  const auto def_tune = [&m, &d](const char* name, auto fn, const std::string& doc) {
+    m.def(name, fn, py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2_grid") = py::none(),
+          py::arg("max_filters") = d.max_filters, py::arg("depth_db") = d.depth_db, py::arg("min_width") = d.min_width,
+          py::arg("min_prominence_db") = d.min_prominence_db, py::arg("min_frequency") = d.min_frequency,
+          py::arg("keep_low_pass") = d.keep_low_pass, py::arg("optimize_shape") = d.optimize_shape,
+          py::arg("passes") = d.passes, py::arg("evaluation_points") = d.evaluation_points,
+          py::arg("compensate_antiresonance") = d.compensate_antiresonance,
+          py::arg("antiresonance_damping") = d.antiresonance_damping, py::arg("candidate_pole_ratio") = py::none(),
+          py::arg("candidate_pole_damping") = py::none(), py::arg("candidate_zero_damping") = py::none(),
+          doc.c_str());
+  };
+  def_tune("tune_filters", servo_of(tune), tune_doc_servo);
+  def_tune("tune_filters_detailed", tune, tune_doc_detailed);
 }
 
 }  // namespace ddscara::python

@@ -606,15 +606,8 @@ struct Planner::Impl {
     const int n = tr.num_vars(), m = tr.num_constraints();
     const auto un = static_cast<std::size_t>(n);
     if (!r.ok() || r.z.size() != un || r.lambda.size() != static_cast<std::size_t>(m)) return;
-    const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
-    jr.resize(static_cast<std::size_t>(nnzj));
-    jc.resize(static_cast<std::size_t>(nnzj));
-    jv.resize(static_cast<std::size_t>(nnzj));
-    hr.resize(static_cast<std::size_t>(nnzh));
-    hc.resize(static_cast<std::size_t>(nnzh));
-    hv.resize(static_cast<std::size_t>(nnzh));
-    tr.jacobian_structure(jr.data(), jc.data());
-    tr.hessian_structure(hr.data(), hc.data());
+    const int nnzj = tr.jacobian_nnz();
+    load_sparsity(tr);
     tr.jacobian_values(r.z.data(), jv.data());
     std::vector<double> g(un);
     tr.objective_gradient(r.z.data(), g.data());
@@ -661,6 +654,20 @@ struct Planner::Impl {
   std::vector<int> jr, jc, hr, hc, ipiv;
   std::vector<double> jv, hv, grad, g_val, res, ab;
 
+  // Sizes the Jacobian/Hessian triplet buffers (jr, jc, jv; hr, hc, hv) for `tr` and fills their
+  // sparsity pattern; the values are the caller's.
+  void load_sparsity(const HermiteSimpson& tr) {
+    const auto nnzj = static_cast<std::size_t>(tr.jacobian_nnz()), nnzh = static_cast<std::size_t>(tr.hessian_nnz());
+    jr.resize(nnzj);
+    jc.resize(nnzj);
+    jv.resize(nnzj);
+    hr.resize(nnzh);
+    hc.resize(nnzh);
+    hv.resize(nnzh);
+    tr.jacobian_structure(jr.data(), jc.data());
+    tr.hessian_structure(hr.data(), hc.data());
+  }
+
   // Newton on the KKT system from (z, λ). Returns true (and fills r) when it converged without
   // touching a bound and, if certify, the KKT matrix has the inertia of a strict local minimum.
   bool newton(std::vector<double> z, std::vector<double> lam, int max_iter, bool certify, bool iterates_inside,
@@ -692,17 +699,10 @@ struct Planner::Impl {
     for (std::size_t j = 0; j < un && iterates_inside; ++j)
       if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
     const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
-    jr.resize(static_cast<std::size_t>(nnzj));
-    jc.resize(static_cast<std::size_t>(nnzj));
-    jv.resize(static_cast<std::size_t>(nnzj));
-    hr.resize(static_cast<std::size_t>(nnzh));
-    hc.resize(static_cast<std::size_t>(nnzh));
-    hv.resize(static_cast<std::size_t>(nnzh));
+    load_sparsity(tr);
     grad.resize(un);
     g_val.resize(static_cast<std::size_t>(m));
     res.resize(static_cast<std::size_t>(dim));
-    tr.jacobian_structure(jr.data(), jc.data());
-    tr.hessian_structure(hr.data(), hc.data());
     // Bandwidth from the actual pattern.
     int kl = 0;
     for (int k = 0; k < nnzj; ++k) {
