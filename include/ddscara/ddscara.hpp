@@ -17,4 +17,4 @@
 #include <ddscara/core/biquad.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/posture_schedule.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>

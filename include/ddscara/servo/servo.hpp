@@ -1,0 +1,308 @@
+#pragma once
+//! Two-axis real-time servo of the seed's control system (Liu et al. 2024, Section III, Fig. 5), composed
+//! of the blocks of this folder.
+//!
+//! Per axis, three loops in series:
+//!   position P       v_cmd = Kpp (q_ref − q) + [velocity FF] v_ref,          clamped to ±velocity_command_limit
+//!   velocity PI      i_pi  = Kvp (v_cmd − v) + ∫ Kvi (v_cmd − v) dt,          clamped to ±current_limit
+//!   filter bank      i_fb  = F(θ2)[i_pi]  (up to kMaxFilters low-pass / notch / Bi-Quad slots, eq. 24,
+//!                                          scheduled on θ2; paper_default: low-pass + 1 tuned Bi-Quad)
+//!   + DFF            i_ref = i_fb + [DFF] I_FF,  I_FF = τ(q_ref, v_ref, a_ref) / Kt (eq. 25),
+//!                                                                               clamped to ±current_limit
+//!   current PI (q)   u     = Kcp (i_ref − i) + ∫ Kci (i_ref − i) dt + [decoupling] Ke ω_motor
+//!                            + [dq decoupling, phase currents] ωe L i_d,       clamped to ±Vdc/√3 (SVPWM)
+//! The current loop runs every tick at f_cur; the position/velocity loops, the filter bank, its
+//! posture update and the DFF every k-th tick (f_cur / k), holding i_ref in between. q and v are
+//! the link-side angle and rate measured by the motor encoder: q = counts · 2π / (cpr · N), v the
+//! count difference over one outer period. θ2 for the schedules is the measured elbow angle.
+//!
+//! The blocks, each with its own comment and tests:
+//!   encoder.hpp                 AxisEncoder (counts, unwrapping, jump check), VelocityEstimator
+//!   velocity_loop.hpp           PositionVelocityLoop (position P, velocity PI with anti-windup, i_ref clamp)
+//!   velocity_gain_schedule.hpp  velocity_gain_scale: J(θ2)/J_ref on Kvp, Kvi (velocity_gain_scheduling)
+//!   core/filter_bank.hpp        FilterBank (the posture-scheduled filters on the current command)
+//!   current_loop.hpp            clarke_park, CurrentLoop (q and d PI, back-EMF and dq decoupling)
+//!   protection.hpp              ServoFault, FaultLatch, I2tMonitor, input checks, safe state
+//! configured by servo_config.hpp (ServoConfig, validated here) and paper_design.hpp (paper_default).
+//!
+//! Safe state (any latched fault, protection.hpp): pwm_enabled = false — all gates off, open-circuit
+//! windings — zero voltage, zero current reference, integrators and filters cleared. The output is never NaN.
+//! Phase-current input: ServoInput::phase_currents default to NaN (= not measured); a PhaseCurrents
+//! servo stepped without them latches NonFiniteInput instead of running on 0 A feedback.
+//!
+//! Real-time contract: step() is noexcept, allocation-free and takes/returns fixed-size structs.
+//! Configuration is validated in the constructor (throws ConfigError naming field, value, limit).
+
+#include <ddscara/core/filter_bank.hpp>
+#include <ddscara/core/feedforward.hpp>
+#include <ddscara/core/scara_model.hpp>
+#include <ddscara/core/trajectory.hpp>
+#include <ddscara/core/types.hpp>
+#include <ddscara/servo/current_loop.hpp>
+#include <ddscara/servo/encoder.hpp>
+#include <ddscara/servo/paper_design.hpp>  // defines ServoConfig::paper_default wherever Servo is used
+#include <ddscara/servo/protection.hpp>
+#include <ddscara/servo/servo_config.hpp>
+#include <ddscara/servo/servo_signals.hpp>
+#include <ddscara/servo/velocity_gain_schedule.hpp>
+#include <ddscara/servo/velocity_loop.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+namespace ddscara {
+
+//! The two-axis servo; one step() per current-loop tick.
+class Servo {
+ public:
+  //! Validates config (throws ConfigError) and builds the filter banks.
+  Servo(const ScaraModel& model, const ServoConfig& config);
+
+  //! One current-loop tick (noexcept, allocation-free).
+  ServoOutput step(const ServoInput& in) noexcept;
+  //! Clears integrators, filters and latched faults, except a latched I2t fault of an axis whose
+  //! i²t level is still >= i2t_reset_level (the thermal estimate is never cleared; it keeps cooling).
+  //! q_link [rad] is where the caller believes the arm is; the encoder stays the measurement:
+  //!  - absolute counts (encoder_count_modulus = 0): the first step() after reset takes its reading as the
+  //!    position, and checks it against q_link: a difference above the per-tick jump limit trips
+  //!    EncoderFault (a reading that disagrees with the expected position is not silently accepted);
+  //!  - wrapping counter (modulus > 0): q_link also selects the turn — the position is the count congruent
+  //!    to the reading (mod modulus) nearest q_link, with the same jump check.
+  //! A non-finite q_link(i) (e.g. NaN) means "unknown": the first reading of axis i is taken as is, unchecked
+  //! (what the constructor does). The first step() after reset takes its counts as the velocity reference
+  //! (velocity 0, no spike).
+  void reset(const JointVec<>& q_link) noexcept;
+  double dt() const noexcept { return dt_; }  ///< 1 / current_loop_rate [s]
+  double outer_dt() const noexcept { return dt_ * config_.outer_loop_divider; }  ///< [s]
+  const ServoConfig& config() const noexcept { return config_; }
+  const ScaraModel& model() const noexcept { return model_; }
+  std::uint32_t faults() const noexcept { return faults_.faults(); }
+  //! i²t energy / trip level per axis [-] (trips at 1; reset() clears I2t below i2t_reset_level).
+  JointVec<> i2t_level() const noexcept {
+    JointVec<> r;
+    for (int i = 0; i < kNumJoints; ++i) r(i) = axis(i).i2t.level();
+    return r;
+  }
+  //! Per-tick encoder jump limit of `axis` in use (encoder_max_jump or the derived default) [counts].
+  std::int64_t encoder_jump_limit(int axis) const noexcept { return this->axis(axis).encoder.jump_limit(); }
+  //! The filter bank of `axis` (its current coefficients, response()).
+  const FilterBank<double>& filter_bank(int axis) const noexcept { return this->axis(axis).bank; }
+  //! Encoder counts → link angle [rad] of `axis`.
+  double counts_to_link(int axis, std::int64_t counts) const noexcept {
+    return this->axis(axis).encoder.counts_to_link(counts);
+  }
+  //! Link angle [rad] → nearest encoder count of `axis`, saturated to ±2^62 (0 for NaN).
+  std::int64_t link_to_counts(int axis, double q_link) const noexcept {
+    return this->axis(axis).encoder.link_to_counts(q_link);
+  }
+  static constexpr std::int64_t kMaxCount = AxisEncoder::kMaxCount;  ///< bound of counts, jump limits, modulus
+  static constexpr double kMaxCountMagnitude = AxisEncoder::kMaxCountMagnitude;  ///< 2^62 as a double
+
+ private:
+  //! The blocks of one axis.
+  struct AxisState {
+    AxisState(const ServoConfig& c, int axis, double ratio, double dt)
+        : encoder(c.axes[static_cast<std::size_t>(axis)], axis, ratio, dt),
+          velocity(encoder.rad_per_count(), dt * c.outer_loop_divider,
+                   c.axes[static_cast<std::size_t>(axis)].velocity_filter_cutoff),
+          loop(c.axes[static_cast<std::size_t>(axis)], dt * c.outer_loop_divider),
+          bank(c.axes[static_cast<std::size_t>(axis)].filters, c.current_loop_rate / c.outer_loop_divider),
+          current(c.axes[static_cast<std::size_t>(axis)], c, dt),
+          i2t(c.axes[static_cast<std::size_t>(axis)]) {}
+    AxisEncoder encoder;
+    VelocityEstimator velocity;
+    PositionVelocityLoop loop;
+    FilterBank<double> bank;
+    CurrentLoop current;
+    I2tMonitor i2t;
+    double current_ff{0.0};  // DFF part of the held current reference [A]
+  };
+  static std::array<AxisState, kNumJoints> make_axes(const ScaraModel& model, const ServoConfig& c);
+  AxisState& axis(int i) noexcept { return axes_[static_cast<std::size_t>(i)]; }
+  const AxisState& axis(int i) const noexcept { return axes_[static_cast<std::size_t>(i)]; }
+  void outer_loops(const TrajectorySample& sp, bool sp_finite, const JointVec<>& q, const JointVec<>& e_q) noexcept;
+  void safe_state(ServoOutput* out) noexcept;
+
+  ScaraModel model_;
+  ServoConfig config_;
+  double dt_{5e-5};
+  JointVec<> reference_inertia_{JointVec<>::Ones()};  // J(θ2_ref) per axis [kg·m²]
+  JointVec<> gain_scale_{JointVec<>::Ones()};
+  std::array<AxisState, kNumJoints> axes_;
+  FaultLatch faults_;
+  int tick_{0};
+};
+
+// ---------------------------------------------------------------------------------------------
+// Implementation
+
+inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ScaraModel& model, const ServoConfig& c) {
+  c.validate<true>();
+  const double dt = 1.0 / c.current_loop_rate;
+  return {AxisState(c, 0, model.ratio()(0), dt), AxisState(c, 1, model.ratio()(1), dt)};
+}
+
+inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
+    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(model, config)) {
+  for (int i = 0; i < kNumJoints; ++i)
+    reference_inertia_(i) = detail::axis_inertia(model_, i, config_.velocity_gain_reference_theta2);
+  reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));  // position unknown until the first reading
+}
+
+inline void Servo::reset(const JointVec<>& q_link) noexcept {
+  std::array<bool, kNumJoints> keep_i2t{};
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisState& s = axis(i);
+    s.bank.reset(0.0);
+    if (std::isfinite(q_link(1))) s.bank.update(q_link(1));
+    s.loop.reset();
+    s.current.reset();
+    s.velocity.reset();
+    s.current_ff = 0.0;
+    // s.i2t is a thermal estimate of the motor: kept (it cools on the measured current every tick).
+    s.encoder.reset(q_link(i));
+    keep_i2t[static_cast<std::size_t>(i)] = !s.i2t.cooled_for_reset();
+  }
+  faults_.clear(keep_i2t);
+  gain_scale_.setOnes();
+  tick_ = 0;
+}
+
+inline void Servo::safe_state(ServoOutput* out) noexcept {
+  for (auto& s : axes_) {
+    s.loop.clear_integrator_and_reference();
+    s.current.reset();
+    s.current_ff = 0.0;
+    s.bank.reset(0.0);
+  }
+  enter_safe_state(out);
+}
+
+// Position P, velocity PI, filter bank and DFF of both axes: one outer tick.
+inline void Servo::outer_loops(const TrajectorySample& sp, bool sp_finite, const JointVec<>& q,
+                               const JointVec<>& e_q) noexcept {
+  const ServoConfig& c = config_;
+  JointVec<> i_ff = JointVec<>::Zero();
+  if (c.dff_enabled && sp_finite) {
+    i_ff = feedforward_current<double>(model_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
+    if (!i_ff.allFinite()) i_ff.setZero();
+  }
+  if (c.velocity_gain_scheduling) {
+    for (int i = 0; i < kNumJoints; ++i) {
+      gain_scale_(i) =
+          detail::velocity_gain_scale_from_inertia(detail::axis_inertia(model_, i, q(1)), reference_inertia_(i));
+    }
+  }
+  // FilterUpdate::Incremental: of the two banks (same θ2), the one holding the stalest slot reloads it.
+  int filter_axis = -1;
+  if (c.filters_enabled && c.filter_update == FilterUpdate::Incremental)
+    filter_axis = axes_[0].bank.staleness(q(1)) >= axes_[1].bank.staleness(q(1)) ? 0 : 1;
+  for (int i = 0; i < kNumJoints; ++i) {
+    AxisState& s = axis(i);
+    const double v = s.velocity.update(s.encoder.take_counts_since_velocity_sample());
+    if (std::abs(v) > c.axes[static_cast<std::size_t>(i)].velocity_limit) faults_.trip(i, ServoFault::OverVelocity);
+    const double v_ff = c.velocity_ff_enabled && sp_finite ? sp.v(i) : 0.0;
+    const double i_pi = s.loop.step(e_q(i), v_ff, v, gain_scale_(i));
+    // Filter bank on the current command, scheduled on the measured θ2.
+    double i_fb = i_pi;
+    if (c.filters_enabled) {
+      if (c.filter_update == FilterUpdate::EveryTick) s.bank.update(q(1));
+      else if (i == filter_axis) s.bank.update_incremental(q(1), c.filter_update_threshold);
+      i_fb = s.bank.step(i_pi);
+    }
+    s.current_ff = i_ff(i);
+    s.loop.limit_current_reference(i_fb + s.current_ff);
+  }
+}
+
+inline ServoOutput Servo::step(const ServoInput& in) noexcept {
+  ServoOutput out;
+  const ServoConfig& c = config_;
+  const TrajectorySample& sp = in.setpoint;
+  const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite();
+  check_inputs(in, c, sp_finite, &faults_);
+
+  // --- encoder: measured position (unwrapped), plausibility
+  JointVec<> q;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    AxisEncoder& enc = axis(i).encoder;
+    if (!enc.read(in.encoder_counts[u], in.encoder_ok[u])) faults_.trip(i, ServoFault::EncoderFault);
+    q(i) = enc.position();
+  }
+  out.position = q;
+  out.posture = q(1);
+
+  // --- outer loops (velocity estimate, position P, velocity PI, filter bank, DFF) every k-th tick
+  JointVec<> e_q;
+  for (int i = 0; i < kNumJoints; ++i) {
+    e_q(i) = sp_finite ? sp.q(i) - q(i) : 0.0;
+    if (std::abs(e_q(i)) > c.axes[static_cast<std::size_t>(i)].following_error_limit)
+      faults_.trip(i, ServoFault::FollowingError);
+  }
+  out.following_error = e_q;
+  const bool outer = tick_ == 0;
+  tick_ = (tick_ + 1) % c.outer_loop_divider;
+  if (outer) outer_loops(sp, sp_finite, q, e_q);
+  out.velocity_gain_scale = gain_scale_;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const AxisState& s = axis(i);
+    out.velocity_estimate(i) = s.velocity.velocity();
+    out.velocity_command(i) = s.loop.velocity_command();
+    out.velocity_integral(i) = s.loop.integral();
+    out.current_ff(i) = s.current_ff;
+    out.current_ref(i) = s.loop.current_reference();
+    if (s.loop.saturated()) out.saturated = true;
+  }
+
+  // --- current loop every tick
+  const double v_max = (std::isfinite(in.bus_voltage) ? std::max(in.bus_voltage, 0.0) : 0.0) * c.voltage_limit_factor;
+  const bool phase = c.current_input == CurrentInput::PhaseCurrents;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    AxisState& s = axis(i);
+    const AxisServoConfig& a = c.axes[u];
+    // Measured currents: q axis directly, or phase currents through Clarke and Park with the encoder's θe.
+    DqCurrents i_dq;
+    if (phase) {
+      const double th_e = electrical_angle(s.encoder.motor_angle(), a.pole_pairs, a.electrical_offset);
+      i_dq = clarke_park(in.phase_currents[u], th_e);
+      out.electrical_angle(i) = th_e;
+    } else {
+      i_dq.q = std::isfinite(in.current_q(i)) ? in.current_q(i) : 0.0;
+    }
+    if (!std::isfinite(i_dq.q) || !std::isfinite(i_dq.d)) {  // finite phase currents near 1e308 overflow Clarke
+      faults_.trip(i, ServoFault::NonFiniteInput);
+      i_dq = DqCurrents{};
+    }
+    out.current_q_measured(i) = i_dq.q;
+    out.current_d_measured(i) = i_dq.d;
+    const double i_mag2 = i_dq.q * i_dq.q + i_dq.d * i_dq.d;
+    if (i_mag2 > a.overcurrent_limit * a.overcurrent_limit) faults_.trip(i, ServoFault::OverCurrent);
+    // i²t runs in every state, faulted or not, on the measured current.
+    if (s.i2t.update(i_mag2, dt_)) faults_.trip(i, ServoFault::I2t);
+    out.i2t_level(i) = s.i2t.level();
+    const double omega_motor = s.velocity.velocity() * model_.ratio()(i);
+    const CurrentLoopVoltages v = s.current.step(s.loop.current_reference(), i_dq, omega_motor, v_max);
+    if (v.saturated) out.saturated = true;
+    out.voltage_q(i) = v.q;
+    out.voltage_d(i) = v.d;
+  }
+
+  // --- faults latch; safe state; never NaN out
+  if (!out.voltage_q.allFinite() || !out.voltage_d.allFinite() || !out.current_ref.allFinite())
+    faults_.trip(-1, ServoFault::NonFiniteInput);
+  out.faults = faults_.faults();
+  out.axis_faults = faults_.axis_faults();
+  out.pwm_enabled = true;
+  if (out.faults != 0u) safe_state(&out);
+  if (!out.velocity_estimate.allFinite()) out.velocity_estimate.setZero();
+  if (!out.following_error.allFinite()) out.following_error.setZero();
+  return out;
+}
+
+}  // namespace ddscara
