@@ -1,0 +1,118 @@
+// Banded LU of the KKT matrix and its inertia by MUMPS (see kkt_linear_algebra.hpp).
+#include "kkt_linear_algebra.hpp"
+
+#include <dmumps_c.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <utility>
+
+namespace ddscara::planner::detail {
+
+bool band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept {
+  const int kv = kl + ku;
+  auto at = [&](int i, int j) -> double& {
+    return ab[static_cast<std::size_t>(kv + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)];
+  };
+  int ju = 0;  // last column touched by the row interchanges so far
+  for (int j = 0; j < n; ++j) {
+    const int km = std::min(kl, n - 1 - j);
+    int p = j;
+    double best = std::abs(at(j, j));
+    for (int i = j + 1; i <= j + km; ++i)
+      if (std::abs(at(i, j)) > best) {
+        best = std::abs(at(i, j));
+        p = i;
+      }
+    ipiv[j] = p;
+    if (best == 0.0) return false;
+    ju = std::max(ju, std::min(p + ku, n - 1));
+    if (p != j)
+      for (int c = j; c <= ju; ++c) std::swap(at(p, c), at(j, c));
+    const double inv = 1.0 / at(j, j);
+    double* lcol = &at(j + 1, j);  // contiguous: rows j+1 .. j+km of column j
+    for (int i = 0; i < km; ++i) lcol[i] *= inv;
+    for (int c = j + 1; c <= ju; ++c) {
+      const double t = at(j, c);
+      if (t == 0.0) continue;
+      double* col = &at(j + 1, c);
+      for (int i = 0; i < km; ++i) col[i] -= lcol[i] * t;
+    }
+  }
+  return true;
+}
+
+void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv, double* b) noexcept {
+  const int kv = kl + ku;
+  auto at = [&](int i, int j) {
+    return ab[static_cast<std::size_t>(kv + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)];
+  };
+  for (int j = 0; j < n; ++j) {
+    const int km = std::min(kl, n - 1 - j);
+    if (ipiv[j] != j) std::swap(b[j], b[ipiv[j]]);
+    const double t = b[j];
+    if (t != 0.0)
+      for (int i = j + 1; i <= j + km; ++i) b[i] -= at(i, j) * t;
+  }
+  for (int j = n - 1; j >= 0; --j) {
+    b[j] /= at(j, j);
+    const double t = b[j];
+    if (t != 0.0)
+      for (int i = std::max(0, j - kv); i < j; ++i) b[i] -= at(i, j) * t;
+  }
+}
+
+bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<double>& z,
+                        const std::vector<double>& lam, const std::vector<int>& pos_var,
+                        const std::vector<int>& pos_con, int dim) {
+  const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz(), m = tr.num_constraints();
+  tr.jacobian_values(z.data(), buf.jv.data());
+  tr.hessian_values(z.data(), 1.0, lam.data(), buf.hv.data());
+  std::vector<int> irn, jcn;
+  std::vector<double> a;
+  irn.reserve(static_cast<std::size_t>(nnzh + nnzj + dim));
+  jcn.reserve(irn.capacity());
+  a.reserve(irn.capacity());
+  auto push = [&](int i, int j, double v) {  // 1-based, any triangle (MUMPS sums duplicates)
+    irn.push_back(i + 1);
+    jcn.push_back(j + 1);
+    a.push_back(v);
+  };
+  for (int k = 0; k < nnzh; ++k) {
+    const auto sk = static_cast<std::size_t>(k);
+    const int i = pos_var[static_cast<std::size_t>(buf.hr[sk])], j = pos_var[static_cast<std::size_t>(buf.hc[sk])];
+    if (i >= 0 && j >= 0) push(i, j, buf.hv[sk]);
+  }
+  for (int k = 0; k < nnzj; ++k) {
+    const auto sk = static_cast<std::size_t>(k);
+    const int c = pos_var[static_cast<std::size_t>(buf.jc[sk])];
+    if (c >= 0) push(pos_con[static_cast<std::size_t>(buf.jr[sk])], c, buf.jv[sk]);
+  }
+  for (int i = 0; i < dim; ++i) push(i, i, 0.0);
+  const std::lock_guard<std::mutex> lock(mumps_mutex());
+  DMUMPS_STRUC_C id{};
+  id.comm_fortran = -987654;  // USE_COMM_WORLD (sequential MUMPS)
+  id.par = 1;
+  id.sym = 2;  // general symmetric (indefinite)
+  id.job = -1;
+  dmumps_c(&id);
+  id.icntl[0] = -1;  // no output
+  id.icntl[1] = -1;
+  id.icntl[2] = -1;
+  id.icntl[3] = 0;
+  id.icntl[13] = 1000;  // ICNTL(14): workspace relaxation [%] (as Ipopt's mumps_mem_percent)
+  id.n = dim;
+  id.nnz = static_cast<MUMPS_INT8>(a.size());
+  id.irn = irn.data();
+  id.jcn = jcn.data();
+  id.a = a.data();
+  id.job = 4;  // analysis + factorization
+  dmumps_c(&id);
+  const bool ok = id.infog[0] >= 0 && id.infog[11] == m;
+  id.job = -2;
+  dmumps_c(&id);
+  return ok;
+}
+
+}  // namespace ddscara::planner::detail

@@ -1,0 +1,30 @@
+#pragma once
+// Private to src/planner: the linear algebra of the Newton-KKT path and the certificate - a banded
+// LU with partial pivoting for the time-ordered KKT matrix, and the inertia of the KKT matrix from
+// MUMPS' symmetric indefinite LDLᵀ.
+
+#include "planner_detail.hpp"
+
+#include <vector>
+
+namespace ddscara::planner::detail {
+
+// Banded LU with partial pivoting, in LAPACK's dgbtrf storage (column j holds rows j - kl - ku .. j + kl
+// at ab[kl + ku + i - j + ldab j], ldab = 2 kl + ku + 1, the top kl rows for fill-in; ipiv 0-based).
+// Written out instead of calling LAPACK: at this bandwidth (~25) dgbtrf runs its unblocked dgbtf2,
+// whose per-column BLAS calls (dger, idamax, dswap) cost more than the arithmetic (perf: 40 % of a warm
+// re-solve). Returns false for an exactly singular pivot.
+bool band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept;
+//! Solves A x = b in place with band_lu's factors.
+void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv, double* b) noexcept;
+
+//! Second-order sufficiency at a KKT point: the KKT matrix [H Jᵀ; J 0] (H the Hessian of the
+//! Lagrangian at (z, λ)) over the variables with pos_var[j] >= 0 and the rows at pos_con must have
+//! exactly m negative and dim - m positive eigenvalues (reduced Hessian positive definite, J full
+//! rank). Inertia from MUMPS's symmetric indefinite LDLᵀ (INFOG(12)), under mumps_mutex(). `buf` must
+//! hold tr's sparsity (KktBuffers::load); its values are overwritten.
+bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<double>& z,
+                        const std::vector<double>& lam, const std::vector<int>& pos_var,
+                        const std::vector<int>& pos_con, int dim);
+
+}  // namespace ddscara::planner::detail

@@ -1,0 +1,169 @@
+// The Newton-KKT iteration of the fast path (see newton_kkt.hpp and docs/planner.md).
+#include "newton_kkt.hpp"
+
+#include "kkt_linear_algebra.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <utility>
+
+namespace ddscara::planner::detail {
+
+const char* to_string(NewtonStop s) noexcept {
+  switch (s) {
+    case NewtonStop::Converged: return "converged";
+    case NewtonStop::BadMultipliers: return "multipliers of the wrong size";
+    case NewtonStop::StartOnBound: return "start not strictly inside the bounds";
+    case NewtonStop::Singular: return "singular KKT matrix";
+    case NewtonStop::NonFinite: return "non-finite step";
+    case NewtonStop::LeftBounds: return "an iterate reached a bound";
+    case NewtonStop::NotConverged: return "not converged";
+    case NewtonStop::ResultOnBound: return "a bound is active at the result";
+    case NewtonStop::NotMinimum: return "KKT inertia not that of a strict minimum";
+  }
+  return "unknown";
+}
+
+NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuffers& buf, std::vector<double> z,
+                               std::vector<double> lam, int max_iter, bool certify, bool iterates_inside,
+                               double tol, double constr_viol_tol) {
+  NewtonOutcome out;
+  auto stop = [&](NewtonStop s, int it) {
+    out.stop = s;
+    out.iterations = it;
+    return std::move(out);
+  };
+  const std::vector<double>& x_l = bounds.x_l;
+  const std::vector<double>& x_u = bounds.x_u;
+  const int n = tr.num_vars(), m = tr.num_constraints();
+  const auto un = static_cast<std::size_t>(n);
+  if (lam.size() != static_cast<std::size_t>(m)) return stop(NewtonStop::BadMultipliers, 0);
+  // Time-interleaved positions of the free variables (pos_var) and constraint rows (pos_con): the
+  // KKT matrix [H Jᵀ; J 0] is then banded (point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...).
+  std::vector<int> pos_var(un, -1), pos_con(static_cast<std::size_t>(m), -1);
+  int dim = 0;
+  auto place_point = [&](int p) {
+    for (int j = kV * p; j < kV * (p + 1); ++j) {
+      const auto sj = static_cast<std::size_t>(j);
+      if (bounds.fixed(sj)) {
+        z[sj] = x_l[sj];  // fixed: the new boundary value
+      } else {
+        pos_var[sj] = dim++;
+      }
+    }
+  };
+  place_point(0);
+  for (int k = 0; k < tr.segments(); ++k) {
+    place_point(2 * k + 1);
+    for (int i = 0; i < HermiteSimpson::kConsPerSegment; ++i) pos_con[static_cast<std::size_t>(8 * k + i)] = dim++;
+    place_point(2 * k + 2);
+  }
+  for (std::size_t j = 0; j < un && iterates_inside; ++j)
+    if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::StartOnBound, 0);
+  const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
+  buf.load(tr);
+  const std::vector<int>&jr = buf.jr, &jc = buf.jc, &hr = buf.hr, &hc = buf.hc;
+  std::vector<double>&jv = buf.jv, &hv = buf.hv;
+  grad_.resize(un);
+  g_val_.resize(static_cast<std::size_t>(m));
+  res_.resize(static_cast<std::size_t>(dim));
+  // Bandwidth from the actual pattern.
+  int kl = 0;
+  for (int k = 0; k < nnzj; ++k) {
+    const int c = pos_var[static_cast<std::size_t>(jc[static_cast<std::size_t>(k)])];
+    if (c >= 0) kl = std::max(kl, std::abs(pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])] - c));
+  }
+  for (int k = 0; k < nnzh; ++k) {
+    const int a = pos_var[static_cast<std::size_t>(hr[static_cast<std::size_t>(k)])];
+    const int b = pos_var[static_cast<std::size_t>(hc[static_cast<std::size_t>(k)])];
+    if (a >= 0 && b >= 0) kl = std::max(kl, std::abs(a - b));
+  }
+  const int ku = kl, ldab = 2 * kl + ku + 1;
+  ab_.resize(static_cast<std::size_t>(ldab) * static_cast<std::size_t>(dim));
+  ipiv_.resize(static_cast<std::size_t>(dim));
+  auto add = [&](int i, int j, double v) {
+    ab_[static_cast<std::size_t>(kl + ku + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)] += v;
+  };
+  int it = 0;
+  bool converged = false, have_factor = false;
+  for (; it <= max_iter; ++it) {
+    tr.constraints(z.data(), g_val_.data());
+    tr.objective_gradient(z.data(), grad_.data());
+    tr.jacobian_values(z.data(), jv.data());
+    // Residuals: stationarity ∇f + Jᵀλ over the free variables, feasibility g.
+    std::fill(res_.begin(), res_.end(), 0.0);
+    for (std::size_t j = 0; j < un; ++j)
+      if (pos_var[j] >= 0) res_[static_cast<std::size_t>(pos_var[j])] = grad_[j];
+    for (int k = 0; k < nnzj; ++k) {
+      const auto sk = static_cast<std::size_t>(k);
+      const int c = pos_var[static_cast<std::size_t>(jc[sk])];
+      if (c >= 0) res_[static_cast<std::size_t>(c)] += jv[sk] * lam[static_cast<std::size_t>(jr[sk])];
+    }
+    double dual = 0.0, primal = 0.0, lam_sum = 0.0;
+    for (std::size_t j = 0; j < un; ++j)
+      if (pos_var[j] >= 0) dual = std::max(dual, std::abs(res_[static_cast<std::size_t>(pos_var[j])]));
+    for (int i = 0; i < m; ++i) {
+      const auto si = static_cast<std::size_t>(i);
+      res_[static_cast<std::size_t>(pos_con[si])] = g_val_[si];
+      primal = std::max(primal, std::abs(g_val_[si]));
+      lam_sum += std::abs(lam[si]);
+    }
+    // Ipopt's dual-infeasibility scaling s_d = max(100, mean |λ|) / 100; same tolerances.
+    const double s_d = std::max(100.0, lam_sum / std::max(1, m)) / 100.0;
+    if (primal <= constr_viol_tol && dual / s_d <= tol) {
+      converged = true;
+      break;
+    }
+    if (it == max_iter) break;
+    // Near convergence a chord step (the previous factorization) suffices: the error then
+    // contracts like the step size, and the Hessian and factorization are skipped.
+    const bool chord = have_factor && primal < 1e-7 && dual / s_d < 1e-6;
+    if (!chord) {
+      tr.hessian_values(z.data(), 1.0, lam.data(), hv.data());
+      std::fill(ab_.begin(), ab_.end(), 0.0);
+      for (int k = 0; k < nnzh; ++k) {
+        const auto sk = static_cast<std::size_t>(k);
+        const int a = pos_var[static_cast<std::size_t>(hr[sk])];
+        const int b = pos_var[static_cast<std::size_t>(hc[sk])];
+        if (a < 0 || b < 0) continue;
+        add(a, b, hv[sk]);
+        if (a != b) add(b, a, hv[sk]);
+      }
+      for (int k = 0; k < nnzj; ++k) {
+        const auto sk = static_cast<std::size_t>(k);
+        const int c = pos_var[static_cast<std::size_t>(jc[sk])];
+        if (c < 0) continue;
+        const int row = pos_con[static_cast<std::size_t>(jr[sk])];
+        add(row, c, jv[sk]);
+        add(c, row, jv[sk]);
+      }
+      // A singular KKT matrix is Ipopt's job.
+      if (!band_lu(dim, kl, ku, ab_.data(), ldab, ipiv_.data())) return stop(NewtonStop::Singular, it);
+      have_factor = true;
+    }
+    for (double& v : res_) v = -v;
+    band_solve(dim, kl, ku, ab_.data(), ldab, ipiv_.data(), res_.data());
+    for (std::size_t j = 0; j < un; ++j) {
+      if (pos_var[j] < 0) continue;
+      const double d = res_[static_cast<std::size_t>(pos_var[j])];
+      if (!std::isfinite(d)) return stop(NewtonStop::NonFinite, it);
+      z[j] += d;
+      // A bound would become active.
+      if (iterates_inside && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::LeftBounds, it);
+    }
+    for (int i = 0; i < m; ++i)
+      lam[static_cast<std::size_t>(i)] += res_[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
+  }
+  if (!converged) return stop(NewtonStop::NotConverged, it);
+  // The KKT point of the equality-constrained problem is one of the bounded NLP only if no bound is
+  // active or violated there (inactive bounds then carry zero multipliers).
+  for (std::size_t j = 0; j < un; ++j)
+    if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::ResultOnBound, it);
+  if (certify && !inertia_is_minimum(tr, buf, z, lam, pos_var, pos_con, dim)) return stop(NewtonStop::NotMinimum, it);
+  out.z = std::move(z);
+  out.lambda = std::move(lam);
+  return stop(NewtonStop::Converged, it);
+}
+
+}  // namespace ddscara::planner::detail
