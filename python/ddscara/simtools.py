@@ -1,59 +1,76 @@
-"""Thin adapters between the command line / report and the compiled servo, simulator and planner.
+"""Adapters between the command line / report and the compiled servo, simulator and planner.
 
-They convert the extension's result objects into plain numpy arrays with fixed names, so the rest
-of the pure-Python layer does not depend on the exact spelling of every bound attribute. When a
-needed piece is absent they raise :class:`MissingApiError` naming it — never a silent default.
+They turn the extension's result objects into plain numpy arrays (:class:`SimLog`, :class:`Bode`)
+and build the tasks of the seed's study. The extension's names, as its stub ``_ddscara.pyi``
+spells them, are the contract: they are used as they are, never guessed. A component the build
+lacks (the servo, planner and simulator are CMake options) is found by :func:`missing`, the one
+probe of the package, and reported by :class:`MissingApiError` naming it — never a silent default.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from dataclasses import field as dc_field
-from typing import Any, Optional, Sequence
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
 
 import numpy as np
 
-DEG = math.pi / 180.0
+from .units import DEG  # noqa: F401  (re-exported: ddscara.simtools.DEG)
+
+if TYPE_CHECKING:
+    from ._ddscara import (CollocationTrajectory, FrequencyResponse, PlantConfig, Robot, ScurveTrajectory,
+                           SequencePlan, ServoConfig, Trajectory, TrajectorySequence)
+    from ._ddscara import SimLog as BoundSimLog
+
+    #: What ``ddscara.Trajectory(...)`` accepts.
+    AnyTrajectory = Union[Trajectory, ScurveTrajectory, TrajectorySequence, CollocationTrajectory]
 
 
 class MissingApiError(RuntimeError):
     """A part of the extension module this build does not contain."""
 
 
-def resolve(obj: Any, dotted: str) -> Any:
-    """``obj.a.b.c`` or None."""
-    for part in dotted.split("."):
-        obj = getattr(obj, part, None)
-        if obj is None:
-            return None
-    return obj
+def missing(module: object, *names: str) -> list[str]:
+    """The dotted names (``"ServoConfig.paper_default"``) that ``module`` lacks, in the order given:
+    the one probe of the extension's optional components."""
+    out = []
+    for n in names:
+        obj: object = module
+        for part in n.split("."):
+            obj = getattr(obj, part, None)
+            if obj is None:
+                out.append(n)
+                break
+    return out
 
 
-def require(dd: Any, *names: str) -> None:
+def require(dd: ModuleType, *names: str) -> None:
     """Raises MissingApiError naming every dotted attribute of ``dd`` that is absent."""
-    missing = [n for n in names if resolve(dd, n) is None]
-    if missing:
+    absent = missing(dd, *names)
+    if absent:
         raise MissingApiError(
-            "this build of the ddscara extension lacks " + ", ".join(f"`ddscara.{n}`" for n in missing)
+            "this build of the ddscara extension lacks " + ", ".join(f"`ddscara.{n}`" for n in absent)
             + " (rebuild with the servo/simulator/planner components, see README)")
 
 
 def field(obj: Any, *names: str) -> Any:
-    """The first of ``names`` that ``obj`` has (called if it is a method without arguments)."""
+    """The first of ``names`` that ``obj`` has. Used only by :func:`frequency_response`, whose
+    margins and peaks move into the C++ linear model (issue 9, item 1); nothing else may guess."""
     for n in names:
         if hasattr(obj, n):
             return getattr(obj, n)
     raise MissingApiError(f"{type(obj).__name__} has none of the attributes {', '.join(names)}")
 
 
-def as_trajectory(dd: Any, traj: Any) -> Any:
+def as_trajectory(dd: ModuleType, traj: AnyTrajectory) -> Trajectory:
     """Wraps any bound trajectory in ``dd.Trajectory`` (vectorized ``sample``)."""
     if isinstance(traj, dd.Trajectory):
         return traj
     return dd.Trajectory(traj)
 
 
-def sample(dd: Any, traj: Any, n: int = 801) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def sample(dd: ModuleType, traj: AnyTrajectory, n: int = 801) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(t, q, v, a) of a trajectory at n uniform samples over its duration."""
     tr = as_trajectory(dd, traj)
     t = np.linspace(0.0, float(tr.duration), n)
@@ -68,17 +85,17 @@ class SimLog:
 
     t: np.ndarray  #: [s], (n,)
     q_ref: np.ndarray  #: [rad], (n, 2)
-    q: np.ndarray  #: measured link position [rad], (n, 2)
-    v: np.ndarray  #: link velocity [rad/s], (n, 2)
+    q: np.ndarray  #: measured motor-side position [rad], (n, 2)
+    v: np.ndarray  #: motor-side velocity [rad/s], (n, 2)
     current: np.ndarray  #: q-axis current [A], (n, 2)
-    current_ff: Optional[np.ndarray]  #: DFF current [A], (n, 2) or None
+    current_ff: Optional[np.ndarray]  #: DFF current [A], (n, 2)
     mae_deg: np.ndarray  #: (2,)
     max_error_deg: np.ndarray  #: (2,)
     copper_loss: np.ndarray  #: [J], (2,)
     peak_current: np.ndarray  #: [A], (2,)
     rms_current: np.ndarray  #: [A], (2,)
-    faults: Any
-    raw: Any
+    faults: int  #: latched ServoFault bits at the end (0: none)
+    raw: BoundSimLog  #: the simulator's own log
 
     @property
     def error(self) -> np.ndarray:
@@ -86,118 +103,56 @@ class SimLog:
         return self.q_ref - self.q
 
 
-def _arr(log: Any, *names: str) -> Optional[np.ndarray]:
-    """The first of ``names`` on the log or on its ``metrics``, as a float array (None if absent)."""
-    for holder in (log, getattr(log, "metrics", None)):
-        if holder is None:
-            continue
-        for n in names:
-            if hasattr(holder, n):
-                return np.asarray(getattr(holder, n), dtype=float)
-    return None
-
-
-def to_simlog(log: Any) -> SimLog:
+def to_simlog(log: BoundSimLog) -> SimLog:
     """Converts a bound simulation log into a :class:`SimLog`."""
-    t = _arr(log, "t", "time")
-    q_ref = _arr(log, "q_ref", "q_reference", "setpoint_q")
-    q = _arr(log, "q", "q_measured", "position")
-    cur = _arr(log, "current", "current_q", "i_q", "currents")
-    if t is None or q_ref is None or q is None or cur is None:
-        raise MissingApiError("the simulation log lacks t, q_ref, q or current")
-    v = _arr(log, "velocity", "v", "qd", "v_link")
-    if v is None:
-        v = np.gradient(q, t, axis=0)
-    iff = _arr(log, "current_ff", "i_ff", "dff_current")
-    mae = _arr(log, "mae_deg")
-    mae = np.degrees(np.mean(np.abs(q_ref - q), axis=0)) if mae is None else mae
-    mx = _arr(log, "max_error_deg")
-    mx = np.degrees(np.max(np.abs(q_ref - q), axis=0)) if mx is None else mx
-    loss = _arr(log, "copper_loss")
-    peak = _arr(log, "peak_current")
-    peak = np.max(np.abs(cur), axis=0) if peak is None else peak
-    rms = _arr(log, "rms_current")
-    dur = float(t[-1] - t[0]) if len(t) > 1 else 1.0
-    rms = np.sqrt(np.trapezoid(cur**2, t, axis=0) / dur) if rms is None else rms
-    if loss is None:
-        raise MissingApiError("the simulation log lacks copper_loss")
-    return SimLog(t=t, q_ref=q_ref, q=q, v=v, current=cur, current_ff=iff, mae_deg=np.asarray(mae),
-                  max_error_deg=np.asarray(mx), copper_loss=np.asarray(loss), peak_current=np.asarray(peak),
-                  rms_current=np.asarray(rms), faults=_faults(log), raw=log)
+
+    def arr(x: object) -> np.ndarray:
+        return np.asarray(x, dtype=float)
+
+    return SimLog(t=arr(log.t), q_ref=arr(log.q_ref), q=arr(log.q), v=arr(log.velocity), current=arr(log.current),
+                  current_ff=arr(log.current_ff), mae_deg=arr(log.mae_deg), max_error_deg=arr(log.max_error_deg),
+                  copper_loss=arr(log.copper_loss), peak_current=arr(log.peak_current),
+                  rms_current=arr(log.rms_current), faults=int(log.faults), raw=log)
 
 
-def _faults(log: Any) -> Any:
-    for n in ("final_faults", "faults"):
-        if hasattr(log, n):
-            f = getattr(log, n)
-            if isinstance(f, (list, tuple, np.ndarray)) and len(f) and all(
-                    isinstance(x, (int, np.integer)) for x in np.asarray(f).ravel()[:1]):
-                return int(np.bitwise_or.reduce(np.asarray(f, dtype=np.uint64)))
-            return f
-    return None
-
-
-def faults_text(faults: Any) -> str:
-    """'' when there is no fault, else a readable description."""
-    if faults is None:
+def faults_text(faults: int) -> str:
+    """'' when no ServoFault bit is set in ``faults``, else their names (``ddscara.fault_names``)."""
+    if int(faults) == 0:
         return ""
-    if isinstance(faults, (int, np.integer)):
-        if int(faults) == 0:
-            return ""
-        try:
-            import ddscara as dd  # noqa: PLC0415
+    import ddscara as dd  # noqa: PLC0415
 
-            names = getattr(dd, "fault_names")(int(faults))
-            return ", ".join(names) or f"fault bits 0x{int(faults):x}"
-        except (AttributeError, TypeError):
-            return f"fault bits 0x{int(faults):x}"
-    if isinstance(faults, (list, tuple)):
-        return "; ".join(str(f) for f in faults)
-    s = str(faults)
-    return "" if s in ("", "0", "None", "[]", "ServoFault.None") else s
+    return ", ".join(dd.fault_names(int(faults))) or f"fault bits 0x{int(faults):x}"
 
 
-def run_simulation(dd: Any, robot: Any, traj: Any, servo: Any, plant: Any, log_every: int = 10) -> SimLog:
+def run_simulation(dd: ModuleType, robot: Robot, traj: AnyTrajectory, servo: ServoConfig, plant: PlantConfig,
+                   log_every: int = 10) -> SimLog:
     """``dd.simulate(robot, traj, servo=servo, plant=plant)`` as a :class:`SimLog`.
 
     The log keeps every ``log_every``-th servo tick (2 kHz at the default 20 kHz current loop);
     the simulator's metrics (MAE, copper loss, peak current) use every tick regardless.
     """
     require(dd, "simulate")
-    kw: dict[str, Any] = {}
-    if hasattr(dd, "SimOptions"):
-        opts = dd.SimOptions()
-        if hasattr(opts, "log_every"):
-            opts.log_every = int(log_every)
-        kw["options"] = opts
-    log = dd.simulate(robot, traj, servo=servo, plant=plant, **kw)
-    status = getattr(log, "status", None)
-    if status is not None and str(getattr(status, "name", status)) not in ("Ok", "0"):
-        raise RuntimeError(f"the simulation stopped: {status}")
+    opts = dd.SimOptions()
+    opts.log_every = int(log_every)
+    log = dd.simulate(robot, traj, servo=servo, plant=plant, options=opts)
+    if log.status != dd.SimStatus.Ok:
+        raise RuntimeError(f"the simulation stopped: {log.status}")
     return to_simlog(log)
 
 
-def paper_servo(dd: Any, robot: Any, *, dff: bool = True, filters: bool = True) -> Any:
+def paper_servo(dd: ModuleType, robot: Robot, *, dff: bool = True, filters: bool = True) -> ServoConfig:
     """The paper-default servo configuration with the DFF and filter switches set."""
     require(dd, "ServoConfig.paper_default")
     s = dd.ServoConfig.paper_default(robot)
-    set_switch(s, dff, "dff_enabled")
-    set_switch(s, filters, "filters_enabled")
+    s.dff_enabled = bool(dff)
+    s.filters_enabled = bool(filters)
     return s
 
 
-def set_switch(cfg: Any, value: bool, name: str) -> None:
-    """Sets a boolean switch of a bound configuration, loudly if it is not bound."""
-    if not hasattr(cfg, name):
-        raise MissingApiError(f"{type(cfg).__name__}.{name} is not bound")
-    setattr(cfg, name, bool(value))
-
-
-def paper_plant(dd: Any, robot: Any) -> Any:
+def paper_plant(dd: ModuleType, robot: Robot) -> PlantConfig:
     """The paper-default plant configuration."""
     require(dd, "PlantConfig.paper_default")
     return dd.PlantConfig.paper_default(robot)
-
 
 # ----------------------------------------------------------------------------- frequency response
 @dataclass
@@ -223,7 +178,7 @@ class Bode:
     crossover_hz: float  #: the 0 dB crossing where the phase margin is smallest
     phase_margin_deg: float
     gain_margin_db: float
-    raw: Any
+    raw: FrequencyResponse
     margins: Optional[Margins] = None  #: all of them, incl. every 0 dB crossing
 
 
@@ -289,7 +244,7 @@ def margins(f: np.ndarray, L: np.ndarray) -> Margins:
                    float("nan") if unstable else sens, fcs, pms)
 
 
-def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: float, axis: int,
+def frequency_response(dd: ModuleType, robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2: float, axis: int,
                        f: np.ndarray) -> Bode:
     """Open-loop response of ``axis`` at posture ``theta2`` [rad] at the frequencies ``f`` [Hz]."""
     require(dd, "frequency_response")
@@ -317,7 +272,7 @@ def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: floa
     return Bode(fo, 20 * np.log10(np.abs(L)), ph, m.crossover_hz, m.phase_margin_deg, m.gain_margin_db, res, m)
 
 
-def margins_entry(b: Bode) -> dict[str, Any]:
+def margins_entry(b: Bode) -> dict[str, Union[float, list[float]]]:
     """The margins of ``b`` as written to margins JSON files: the phase margin and the crossover it
     is read at (the 0 dB crossing where it is smallest), ∠L there, every 0 dB crossing with its
     margin, and the gain margin (negative for an unstable loop; inf is written as null)."""
@@ -351,35 +306,14 @@ def resonance_peaks(f: np.ndarray, mag_db: np.ndarray, min_prominence_db: float 
     return out
 
 
+
 # ----------------------------------------------------------------------------- square task
-def square_waypoints(dd: Any, robot: Any) -> tuple[np.ndarray, np.ndarray]:
+def square_waypoints(dd: ModuleType, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """(corner points A, B, C, D [m] (4, 2), joint waypoints [rad] (5, 2): A B C D A) of the square
     task (Fig. 15), from the simulator's square-task builder."""
-    for name in ("square_task_corners", "square_corners", "SQUARE_CORNERS"):
-        obj = getattr(dd, name, None)
-        if obj is not None:
-            if callable(obj):
-                try:
-                    obj = obj()
-                except TypeError:
-                    obj = obj(robot)
-            xy = np.asarray(obj, dtype=float).reshape(-1, 2)[:4]
-            break
-    else:
-        task = None
-        for name in ("square_task", "make_square_task"):
-            if hasattr(dd, name):
-                task = getattr(dd, name)
-                break
-        if task is None:
-            raise MissingApiError("this build of the ddscara extension lacks the square-task builder "
-                                  "(`ddscara.square_task` / `ddscara.square_task_corners`)")
-        t = task(robot, tm=0.4)
-        xy = np.asarray(field(t, "corners", "corners_xy", "points"), dtype=float).reshape(-1, 2)[:4]
-    if hasattr(dd, "square_task_joint_targets"):
-        q = np.asarray(dd.square_task_joint_targets(robot), dtype=float).reshape(-1, 2)[:4]
-    else:
-        q = np.asarray(robot.inverse_kinematics(xy, 1), dtype=float)
+    require(dd, "square_task_corners", "square_task_joint_targets")
+    xy = np.asarray(dd.square_task_corners(), dtype=float).reshape(-1, 2)[:4]
+    q = np.asarray(dd.square_task_joint_targets(robot), dtype=float).reshape(-1, 2)[:4]
     return xy, np.vstack([q, q[:1]])
 
 
@@ -400,23 +334,27 @@ def peaks_of(bode: "Bode") -> Optional[list[tuple[float, float]]]:
     return out
 
 
-def square_trajectories(dd: Any, robot: Any, tm: float, segments: int, rest: float = 0.1,
-                        alpha: float = 0.2, beta: float = 0.2) -> dict[str, Any]:
+
+def square_trajectories(dd: ModuleType, robot: Robot, tm: float, segments: int, rest: float = 0.1,
+                        alpha: float = 0.2, beta: float = 0.2) -> SquareTask:
     """The square task at motion time ``tm``: {'scurve': Trajectory, 'dcm': Trajectory,
-    'plan': the SequencePlan, 'corners': (4, 2) m}. Needs ``dd.plan_sequence``."""
+    'plan': the SequencePlan, 'corners': (4, 2) m, 'waypoints': (5, 2) rad}. Needs ``dd.plan_sequence``."""
     require(dd, "plan_sequence")
     xy, wq = square_waypoints(dd, robot)
     sp = dd.plan_sequence(robot, [tuple(r) for r in wq], tm, rest=rest, segments=segments, alpha=alpha, beta=beta)
-    ok = getattr(sp, "ok", True)
-    if not ok:
+    if not sp.ok:
         raise RuntimeError(f"planning the square task failed at tm = {tm} s: statuses "
-                           f"{[str(s) for s in getattr(sp, 'move_statuses', [])]}")
+                           f"{[str(s) for s in sp.move_statuses]}")
     return {"scurve": as_trajectory(dd, sp.scurve), "dcm": as_trajectory(dd, sp.trajectory), "plan": sp,
             "corners": xy, "waypoints": wq}
 
 
-def scurve_sequence(dd: Any, waypoints: Sequence[np.ndarray], tm: float, rest: float = 0.1,
-                    alpha: float = 0.2, beta: float = 0.2) -> Any:
+#: What :func:`square_trajectories` returns (keys scurve, dcm, plan, corners, waypoints).
+SquareTask = dict[str, Union["Trajectory", "SequencePlan", np.ndarray]]
+
+
+def scurve_sequence(dd: ModuleType, waypoints: Sequence[np.ndarray], tm: float, rest: float = 0.1,
+                    alpha: float = 0.2, beta: float = 0.2) -> Trajectory:
     """S-curve moves between joint waypoints, each followed by a rest (core only)."""
     seq = dd.TrajectorySequence()
     for a, b in zip(waypoints[:-1], waypoints[1:]):

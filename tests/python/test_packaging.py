@@ -33,7 +33,7 @@ def _floor(spec: str) -> tuple[str, tuple[int, ...]]:
 
 
 def _sources() -> str:
-    return "\n".join(p.read_text() for p in sorted(PKG.glob("*.py")))
+    return "\n".join(p.read_text() for p in sorted(PKG.rglob("*.py")))
 
 
 def test_numpy_floor_covers_the_numpy_functions_used() -> None:
