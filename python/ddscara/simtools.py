@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Optional, Sequence, TypedDict, Union
 
 import numpy as np
 
@@ -335,6 +335,16 @@ def peaks_of(bode: "Bode") -> Optional[list[tuple[float, float]]]:
 
 
 
+class SquareTask(TypedDict):
+    """What :func:`square_trajectories` returns (a plain dict at run time)."""
+
+    scurve: Trajectory  #: the S-curve moves with their rests
+    dcm: Trajectory  #: the minimum-loss moves with their rests
+    plan: SequencePlan  #: the planner's result (losses per move, statuses)
+    corners: np.ndarray  #: A, B, C, D [m], (4, 2)
+    waypoints: np.ndarray  #: joint waypoints A B C D A [rad], (5, 2)
+
+
 def square_trajectories(dd: ModuleType, robot: Robot, tm: float, segments: int, rest: float = 0.1,
                         alpha: float = 0.2, beta: float = 0.2) -> SquareTask:
     """The square task at motion time ``tm``: {'scurve': Trajectory, 'dcm': Trajectory,
@@ -347,10 +357,6 @@ def square_trajectories(dd: ModuleType, robot: Robot, tm: float, segments: int, 
                            f"{[str(s) for s in sp.move_statuses]}")
     return {"scurve": as_trajectory(dd, sp.scurve), "dcm": as_trajectory(dd, sp.trajectory), "plan": sp,
             "corners": xy, "waypoints": wq}
-
-
-#: What :func:`square_trajectories` returns (keys scurve, dcm, plan, corners, waypoints).
-SquareTask = dict[str, Union["Trajectory", "SequencePlan", np.ndarray]]
 
 
 def scurve_sequence(dd: ModuleType, waypoints: Sequence[np.ndarray], tm: float, rest: float = 0.1,

@@ -5,7 +5,7 @@ import argparse
 import math
 import sys
 from types import ModuleType
-from typing import TYPE_CHECKING, Callable, Union
+from typing import TYPE_CHECKING, Callable, Union, cast
 
 import numpy as np
 
@@ -219,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
               f"{np.degrees(q1).round(3).tolist()}°")
     if "planner_status" in info:
         out_print(f"planner: {info['planner_status']}, {info['planner_iterations']} iterations, "
-                  f"{float(info['planner_solve_time_s']) * 1e3:.1f} ms, objective {info['planner_objective_J']:.6g} J")
+                  f"{cast(float, info['planner_solve_time_s']) * 1e3:.1f} ms, objective {info['planner_objective_J']:.6g} J")
     out_print(f"copper loss (eq. 29): axis 0 {loss[0]:.6g} J, axis 1 {loss[1]:.6g} J, total {loss.sum():.6g} J")
     out_print(f"peak current: {stats['peak_A'][0]:.4g} A, {stats['peak_A'][1]:.4g} A; "
               f"RMS current: {stats['rms_A'][0]:.4g} A, {stats['rms_A'][1]:.4g} A")

@@ -6,7 +6,7 @@ reported loudly in the report and makes :func:`run` return a non-zero status):
 1. Coupling disturbance of axis 1 on axis 0 for N = 1, 20, 100 (Figs. 3-4)         core only
 2. Table 2, S-curve rows: copper loss of the A -> B move, DDSCARA and reducer        core only
 3. Table 2, DCM rows, with the currents and paths of Figs. 9-10                    planner
-4. Bode plot of axis 0 at θ2 = 47°, without / with the scheduled filters (Fig. 13)  servo + simulator
+4. Bode plot of the elbow (axis 1) at θ2 = 47°, without / with the filters (Fig. 13) servo + simulator
 5. DFF off / on: position error and currents (Fig. 14)                             servo + simulator
 6. Square task for several tm, S-curve vs DCM in closed loop (Figs. 16-20, Table 6) servo + simulator + planner
 
@@ -123,7 +123,9 @@ def run(
     (:func:`ddscara.io.commit_staged_dir`): an interrupted run leaves ``out`` as it was.
     """
     if dd is None:
-        import ddscara as dd  # noqa: PLC0415
+        import ddscara  # noqa: PLC0415
+
+        dd = ddscara
     # SECTIONS is read here, at call time: a caller may replace the list (the tests do).
     selected = [s for s in SECTIONS if settings.sections is None or s[0] in with_needs(settings.sections)]
     final = Path(out)

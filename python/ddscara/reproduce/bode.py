@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
@@ -26,8 +26,15 @@ LOOP_KEYS = {"without filters": "without_filters", "low-pass only": "low_pass_on
 #: Postures of the stability sweep [deg] (within the elbow's joint limits).
 SWEEP_DEG = (-150.0, 150.0, 25.0)
 
-#: A figure of the per-posture summary: a list per axis, a radius or a flag.
-OverValue = Union[list[float], float, bool]
+class PostureSweep(TypedDict):
+    """One servo over the postures of the sweep (fig13_margins.json's ``over_postures`` entries)."""
+
+    worst_phase_margin_deg: list[float]  #: per axis
+    worst_at_theta2_deg: list[float]  #: where it occurs, per axis
+    max_spectral_radius: float
+    min_spectral_radius: float
+    stable_everywhere: bool
+    unstable_everywhere: bool
 
 
 def low_pass_only(servo: ServoConfig) -> ServoConfig:
@@ -66,7 +73,7 @@ class BodeResult:
     shoulder: st.Bode  #: axis 0 with the scheduled filters
     shoulder_off: st.Bode  #: axis 0 without filters
     sweep: np.ndarray  #: postures θ2 of the sweep [rad]
-    over: dict[str, dict[str, OverValue]]  #: per servo: worst margins and radii over the sweep
+    over: dict[str, PostureSweep]  #: per servo: worst margins and radii over the sweep
     tuned_worst_pm: list[float]  #: tune_filters rerun: worst phase margin per axis [deg]
     tuned_stable: bool
     same_as_preset: bool  #: the rerun reproduces the preset's schedules
@@ -104,7 +111,7 @@ def compute(ctx: Context) -> BodeResult:
     lo, hi, step = SWEEP_DEG
     sweep = np.radians(np.arange(lo, hi + 1e-9, step))
     sweep = sweep[(sweep >= j1.position_min - 1e-12) & (sweep <= j1.position_max + 1e-12)]
-    over: dict[str, dict[str, OverValue]] = {}
+    over: dict[str, PostureSweep] = {}
     for name, sv in (("without filters", servo_off), ("scheduled filters", preset), (frozen_name(), frozen)):
         pms = [[dd.frequency_response(ctx.robot, sv, plant, theta2=float(t), axis=a).phase_margin_deg for t in sweep]
                for a in (0, 1)]
