@@ -397,29 +397,43 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
       });
 
   // ---- trajectories ----
+  py::enum_<Continuity>(m, "Continuity", "How many derivatives of q a trajectory keeps continuous (Ck).")
+      .value("C0", Continuity::C0)
+      .value("C1", Continuity::C1)
+      .value("C2", Continuity::C2)
+      .value("C3", Continuity::C3)
+      .value("C4", Continuity::C4);
   py::class_<AnyTrajectory> traj(m, "Trajectory",
                                  "Any joint-space trajectory: duration [s] and sample(t) -> (q, v, a).");
   traj.def_property_readonly("duration", &AnyTrajectory::duration, "[s]")
       .def("sample", &sample_py<AnyTrajectory>, py::arg("t"),
            "(q [rad], v [rad/s], a [rad/s²]) at t [s]: (2,) arrays for a scalar t, (n, 2) for an array.")
-      .def("breakpoints", &AnyTrajectory::breakpoints, "Instants [s] where the trajectory is not smooth.");
+      .def("breakpoints", &AnyTrajectory::breakpoints, "Instants [s] where the trajectory is not smooth.")
+      .def_property_readonly("continuity", &AnyTrajectory::continuity,
+                             "Continuity (C0 for a type that states none)");
 
   py::class_<ScurveTrajectory>(m, "ScurveTrajectory", "Jerk-limited S-curve PTP move (Fig. 8), see scurve().")
       .def_property_readonly("duration", &ScurveTrajectory::duration, "tm [s]")
       .def("sample", &sample_py<ScurveTrajectory>, py::arg("t"), "(q, v, a) at t [s], like Trajectory.sample.")
       .def(
           "jerk", [](const ScurveTrajectory& s, double t) { return s.jerk(t); }, py::arg("t"), "[rad/s³]")
+      .def(
+          "snap", [](const ScurveTrajectory& s, double t) { return s.sample(t).snap; }, py::arg("t"),
+          "[rad/s⁴] (0 unless jerk_smoothing > 0)")
       .def("breakpoints", &ScurveTrajectory::breakpoints)
+      .def_property_readonly("continuity", &ScurveTrajectory::continuity,
+                             "C1 (alpha = 0), C2 (the seed's profile) or C4 (jerk_smoothing > 0)")
       .def(py::pickle(
           [](const ScurveTrajectory& s) {
             return py::make_tuple(kPickleVersion, s.q_start(), s.q_end(), s.duration(), s.profile().alpha(),
-                                  s.profile().beta());
+                                  s.profile().beta(), s.profile().jerk_smoothing());
           },
           [](const py::tuple& t) {
-            check_state(t, 5, "ScurveTrajectory");
+            check_state(t, 6, "ScurveTrajectory");
             return ScurveTrajectory(t[1].cast<JointVec<>>(), t[2].cast<JointVec<>>(), t[3].cast<double>(),
-                                    t[4].cast<double>(), t[5].cast<double>());
+                                    t[4].cast<double>(), t[5].cast<double>(), t[6].cast<double>());
           }))
+      .def_property_readonly("jerk_smoothing", [](const ScurveTrajectory& s) { return s.profile().jerk_smoothing(); })
       .def_property_readonly("alpha", [](const ScurveTrajectory& s) { return s.profile().alpha(); })
       .def_property_readonly("beta", [](const ScurveTrajectory& s) { return s.profile().beta(); })
       .def_property_readonly("q_start", &ScurveTrajectory::q_start)
@@ -440,7 +454,9 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
           "[rad/s³] per joint (0 when alpha = 0)")
       .def("__repr__", [](const ScurveTrajectory& s) {
         return "ScurveTrajectory(tm=" + std::to_string(s.duration()) + ", alpha=" + std::to_string(s.profile().alpha()) +
-               ", beta=" + std::to_string(s.profile().beta()) + ")";
+               ", beta=" + std::to_string(s.profile().beta()) +
+               (s.profile().jerk_smoothing() > 0.0 ? ", jerk_smoothing=" + std::to_string(s.profile().jerk_smoothing()) : "") +
+               ")";
       });
   traj.def(py::init<ScurveTrajectory>());
   py::implicitly_convertible<ScurveTrajectory, AnyTrajectory>();
@@ -455,22 +471,27 @@ Angles in rad, rates in rad/s, accelerations in rad/s², torques in N·m, curren
       .def_property_readonly("duration", &TrajectorySequence::duration, "[s]")
       .def("sample", &sample_py<TrajectorySequence>, py::arg("t"))
       .def("breakpoints", &TrajectorySequence::breakpoints)
+      .def_property_readonly("continuity", &TrajectorySequence::continuity, "the lowest of its moves")
       .def("__len__", &TrajectorySequence::size);
   traj.def(py::init<TrajectorySequence>());
   py::implicitly_convertible<TrajectorySequence, AnyTrajectory>();
 
   m.def(
       "scurve",
-      [](const py::object& q_start, const py::object& q_end, double tm, double alpha, double beta) {
+      [](const py::object& q_start, const py::object& q_end, double tm, double alpha, double beta,
+         double jerk_smoothing) {
         return ScurveTrajectory(as_joint(pair_arg(q_start, "q_start")), as_joint(pair_arg(q_end, "q_end")), tm, alpha,
-                                beta);
+                                beta, jerk_smoothing);
       },
       py::arg("q_start"), py::arg("q_end"), py::arg("tm"), py::arg("alpha") = 0.2, py::arg("beta") = 0.2,
+      py::arg("jerk_smoothing") = 0.0,
       R"doc(Joint-space S-curve q(t) = q0 + (q1 - q0) s(t) (Fig. 8, Table 5).
 
 q_start, q_end [rad]; tm motion time [s]; alpha = share of tm in the four jerk phases;
 beta = share at constant velocity. Requires tm >= 1e-6 s, 0 <= beta < 1, 0 <= alpha <= 1 - beta
-(alpha 0 or large enough that the peak jerk is finite). Sampling at a non-finite t is a ValueError.)doc");
+(alpha 0 or large enough that the peak jerk is finite). Sampling at a non-finite t is a ValueError.
+jerk_smoothing in [0, 0.5]: 0 = the seed's profile (C2); > 0 replaces each jerk pulse by one of the same
+length and area with smoothstep edges over that share of it (snap-continuous, C4; same tm, V, A).)doc");
 
   m.def(
       "copper_loss",

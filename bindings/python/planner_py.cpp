@@ -180,6 +180,8 @@ void define_planner(py::module_& m) {
            py::arg("tm"), py::arg("x_knot"), py::arg("a_knot"), py::arg("u_knot"), py::arg("u_mid"),
            "From uniform knots: tm [s]; x_knot (N+1, 4) θ1, θ2 [rad], θ̇1, θ̇2 [rad/s]; a_knot (N+1, 2) θ̈ "
            "[rad/s²]; u_knot (N+1, 2) and u_mid (N, 2) torques [N·m]. Used by `ddscara simulate --trajectory`.")
+      .def_property_readonly("continuity", &CollocationTrajectory::continuity,
+                             "C2 when the planned end accelerations are zero, else C1")
       .def_property_readonly("duration", &CollocationTrajectory::duration, "tm [s]")
       .def(
           "sample",

@@ -176,7 +176,14 @@ constexpr auto kServoFields = std::make_tuple(
     &ServoConfig::back_emf_decoupling, &ServoConfig::dq_decoupling, &ServoConfig::filters_enabled,
     &ServoConfig::filter_update, &ServoConfig::filter_update_threshold,
     &ServoConfig::dff_coulomb_width, &ServoConfig::current_input, &ServoConfig::velocity_gain_scheduling,
-    &ServoConfig::velocity_gain_reference_theta2);
+    &ServoConfig::velocity_gain_reference_theta2, &ServoConfig::dff_model, &ServoConfig::dff_elastic);
+
+constexpr auto kElasticJointFields = std::make_tuple(&ElasticJointModel::stiffness, &ElasticJointModel::damping,
+                                                     &ElasticJointModel::transferred_inertia);
+constexpr auto kElasticBaseFields = std::make_tuple(&ElasticBaseModel::enabled, &ElasticBaseModel::inertia,
+                                                    &ElasticBaseModel::stiffness, &ElasticBaseModel::damping);
+constexpr auto kElasticFields = std::make_tuple(&ElasticFeedforwardConfig::joints, &ElasticFeedforwardConfig::base,
+                                                &ElasticFeedforwardConfig::reference_filter_cutoff);
 
 }  // namespace
 
@@ -197,6 +204,40 @@ void define_servo(py::module_& m) {
   py::enum_<FilterUpdate>(m, "FilterUpdate", "How the servo's filter banks follow the posture (docs/servo.md).")
       .value("Incremental", FilterUpdate::Incremental)
       .value("EveryTick", FilterUpdate::EveryTick);
+
+  py::enum_<DffModel>(m, "DffModel", "Which dynamics feedforward the servo adds (ServoConfig.dff_model).")
+      .value("Rigid", DffModel::Rigid, "eq. (25) on the link reference")
+      .value("Elastic", DffModel::Elastic, "inverse compliant model: motor-side references + current");
+  py::class_<ElasticJointModel>(m, "ElasticJointModel", "One joint's transmission as the elastic feedforward assumes it.")
+      .def(py::init<>())
+      .def_readwrite("stiffness", &ElasticJointModel::stiffness, "K_S [N·m/rad], > 0")
+      .def_readwrite("damping", &ElasticJointModel::damping, "K_CV [N·m·s/rad], >= 0")
+      .def_readwrite("transferred_inertia", &ElasticJointModel::transferred_inertia,
+                     "ΔJ, motor side of the compliance [kg·m²], >= 0")
+      .def(struct_pickle<ElasticJointModel>(kElasticJointFields, "ElasticJointModel"));
+  py::class_<ElasticBaseModel>(m, "ElasticBaseModel", "The flexible mounting as the elastic feedforward assumes it.")
+      .def(py::init<>())
+      .def_readwrite("enabled", &ElasticBaseModel::enabled, "False: rigid ground")
+      .def_readwrite("inertia", &ElasticBaseModel::inertia, "J_B [kg·m²]")
+      .def_readwrite("stiffness", &ElasticBaseModel::stiffness, "K_B [N·m/rad]")
+      .def_readwrite("damping", &ElasticBaseModel::damping, "D_B [N·m·s/rad]")
+      .def(struct_pickle<ElasticBaseModel>(kElasticBaseFields, "ElasticBaseModel"));
+  py::class_<ElasticFeedforwardConfig>(m, "ElasticFeedforwardConfig",
+                                       R"doc(Parameters of DffModel.Elastic (ServoConfig.dff_elastic).
+
+joints[i]: ElasticJointModel (live references); base: ElasticBaseModel; reference_filter_cutoff [Hz]:
+0 = use the setpoint's jerk and snap (needs a C4 reference, e.g. scurve(..., jerk_smoothing=0.25)),
+> 0 = derive them from the acceleration by a critically damped 2nd-order filter.
+paper_default(robot) copies PlantConfig.paper_default's documented values.)doc")
+      .def(py::init<>())
+      .def_static("paper_default", [](const Robot& r) { return ElasticFeedforwardConfig::paper_default(r.model()); },
+                  py::arg("robot"))
+      .def_property_readonly(
+          "joints", [](py::object self) { return refs_tuple(self.cast<ElasticFeedforwardConfig&>().joints, self); },
+          "(joint 0, joint 1) ElasticJointModel, live references")
+      .def_readwrite("base", &ElasticFeedforwardConfig::base, "ElasticBaseModel")
+      .def_readwrite("reference_filter_cutoff", &ElasticFeedforwardConfig::reference_filter_cutoff, "[Hz], 0 = off")
+      .def(struct_pickle<ElasticFeedforwardConfig>(kElasticFields, "ElasticFeedforwardConfig"));
 
   py::enum_<ServoFault>(m, "ServoFault", py::arithmetic(), "Fault bits of ServoOutput.faults (latched).")
       .value("None_", ServoFault::None)
@@ -475,6 +516,9 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readwrite("filter_update_threshold", &ServoConfig::filter_update_threshold,
                      "Incremental: theta2 change that triggers a slot reload [rad], [0, 0.01]")
       .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
+      .def_readwrite("dff_model", &ServoConfig::dff_model,
+                     "DffModel.Rigid (eq. 25) or Elastic (motor-side references θL + δ and the compliant-model current)")
+      .def_readwrite("dff_elastic", &ServoConfig::dff_elastic, "ElasticFeedforwardConfig used by DffModel.Elastic")
       .def_readwrite("current_input", &ServoConfig::current_input, "CurrentInput.QAxis or PhaseCurrents")
       .def_readwrite("velocity_gain_scheduling", &ServoConfig::velocity_gain_scheduling,
                      "scale Kvp, Kvi by J(θ2)/J(reference θ2)")
@@ -499,7 +543,9 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readonly("current_ff", &ServoOutput::current_ff, "DFF part, eq. (25) [A]")
       .def_readonly("position", &ServoOutput::position, "link, from the encoder [rad]")
       .def_readonly("velocity_estimate", &ServoOutput::velocity_estimate, "[rad/s]")
-      .def_readonly("following_error", &ServoOutput::following_error, "[rad]")
+      .def_readonly("following_error", &ServoOutput::following_error, "position_reference - position [rad]")
+      .def_readonly("position_reference", &ServoOutput::position_reference,
+                    "what the position loop tracks: the link reference, or θL + δ with DffModel.Elastic [rad]")
       .def_readonly("velocity_command", &ServoOutput::velocity_command, "[rad/s]")
       .def_readonly("i2t_level", &ServoOutput::i2t_level, "trips at 1")
       .def_readonly("voltage_d", &ServoOutput::voltage_d, "[V] (PhaseCurrents only)")

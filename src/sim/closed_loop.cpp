@@ -87,6 +87,20 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
   // Sizes first (before the servo, the plant or the log allocate anything): the run length in
   // ticks, in floating point so that a huge settle_time cannot overflow the tick counter.
   servo_config.validate<true>();
+  // The elastic feedforward differentiates the reference to its 4th derivative (elastic_feedforward.hpp):
+  // refuse a reference that is not smooth enough for it, unless its derivative filter is configured.
+  const bool elastic = servo_config.dff_enabled && servo_config.dff_model == DffModel::Elastic;
+  if (elastic) {
+    const Continuity have = trajectory.continuity(), need = required_reference_continuity(servo_config.dff_elastic);
+    if (static_cast<int>(have) < static_cast<int>(need)) {
+      std::ostringstream m;
+      m << "simulate: trajectory continuity = " << to_string(have) << " is invalid: must be >= " << to_string(need)
+        << " for ServoConfig.dff_model = Elastic with dff_elastic.reference_filter_cutoff = "
+        << servo_config.dff_elastic.reference_filter_cutoff
+        << " Hz (use a jerk-smoothed S-curve, jerk_smoothing > 0, or set dff_elastic.reference_filter_cutoff > 0)";
+      throw ConfigError(m.str());
+    }
+  }
   const double dt = 1.0 / servo_config.current_loop_rate;
   const double T = trajectory.duration();
   {
@@ -163,6 +177,8 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
     if (t > T) {  // the settle: the reference holds the end point at rest (a trajectory may end with a != 0)
       sp.v.setZero();
       sp.a.setZero();
+      sp.jerk.setZero();
+      sp.snap.setZero();
     }
     const PlantMeasurement meas = plant.measure();
     ServoInput in;
@@ -192,7 +208,9 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
 
     // Metrics (every tick) on the state at t_k.
     const JointVec<> qm = plant.motor_position();
-    const JointVec<> e = sp.q - qm;
+    // The servo's following error: against the reference its position loop tracks (motor side with the
+    // elastic feedforward, the link reference otherwise).
+    const JointVec<> e = (elastic ? out.position_reference : sp.q) - qm;
     const JointVec<> i = plant.current();
     e_last = e;
     if (k < n_traj) {  // rectangle rule over [0, T): tick k covers [t_k, t_k + dt)

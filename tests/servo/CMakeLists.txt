@@ -1,3 +1,6 @@
 # Servo core tests (header-only: filters, posture schedules, filter bank, two-axis servo).
 ddscara_add_gtest(servo_tests biquad_test.cpp posture_schedule_test.cpp filter_bank_test.cpp servo_test.cpp
                   servo_protection_test.cpp)
+# Compliance-aware feedforward (elastic_feedforward.hpp) and its servo wiring; its own executable because it
+# installs the counting allocator of support/alloc_counter.hpp.
+ddscara_add_gtest(elastic_ff_tests elastic_feedforward_test.cpp)

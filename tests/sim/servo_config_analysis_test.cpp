@@ -41,13 +41,13 @@ constexpr double kTheta2 = 2.2;  // analysed posture [rad] (126°), far from the
                                 bus_voltage_max, voltage_limit_factor, dff_enabled, velocity_ff_enabled,
                                 back_emf_decoupling, dq_decoupling, filters_enabled, filter_update,
                                 filter_update_threshold, dff_coulomb_width, current_input,
-                                velocity_gain_scheduling, velocity_gain_reference_theta2] = c;
+                                velocity_gain_scheduling, velocity_gain_reference_theta2, dff_model, dff_elastic] = c;
 }
 const std::vector<std::string> kServoConfigFields{
     "current_loop_rate", "outer_loop_divider", "axes", "bus_voltage_nominal", "bus_voltage_min", "bus_voltage_max",
     "voltage_limit_factor", "dff_enabled", "velocity_ff_enabled", "back_emf_decoupling", "dq_decoupling",
     "filters_enabled", "filter_update", "filter_update_threshold", "dff_coulomb_width", "current_input", "velocity_gain_scheduling",
-    "velocity_gain_reference_theta2"};
+    "velocity_gain_reference_theta2", "dff_model", "dff_elastic"};
 [[maybe_unused]] void axis_servo_config_fields(const AxisServoConfig& a) {
   [[maybe_unused]] const auto& [position_gain, velocity_command_limit, velocity_gain, velocity_integral_gain,
                                 velocity_filter_cutoff, filters, current_limit, current_gain, current_integral_gain,
@@ -121,6 +121,16 @@ std::vector<Field> servo_fields() {
        [](ServoConfig& s) { s.velocity_gain_scheduling = !s.velocity_gain_scheduling; }},
       {"velocity_gain_reference_theta2", Role::Modelled, "J_ref of the scale (scheduling on in the base)",
        [](ServoConfig& s) { s.velocity_gain_reference_theta2 = 1.2; }},
+      {"dff_model", Role::Irrelevant,
+       "feedforward: the elastic model shapes the references and the current from the setpoint alone, outside the "
+       "feedback loop (like dff_enabled); at rest its deflection and base model are zero",
+       [](ServoConfig& s) { s.dff_model = ddscara::DffModel::Elastic; }},
+      {"dff_elastic", Role::Irrelevant, "parameters of that feedforward (the same reason)",
+       [](ServoConfig& s) {
+         s.dff_model = ddscara::DffModel::Elastic;
+         s.dff_elastic.joints[0].stiffness *= 2.0;
+         s.dff_elastic.base.enabled = !s.dff_elastic.base.enabled;
+       }},
   };
 }
 

@@ -61,6 +61,7 @@
 
 #include <ddscara/core/biquad.hpp>
 #include <ddscara/core/dynamics.hpp>
+#include <ddscara/core/elastic_feedforward.hpp>
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/paper_filter_schedule.hpp>
@@ -151,6 +152,11 @@ struct ServoConfig {
   FilterUpdate filter_update{FilterUpdate::Incremental};  ///< how the banks follow θ2 (see FilterUpdate)
   double filter_update_threshold{1e-4};   ///< Incremental: θ2 change that triggers a slot reload [rad], in [0, 0.01]
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
+  //! Rigid: eq. (25) on the link reference, the position loop tracks the link reference. Elastic: the
+  //! inverse compliant model (elastic_feedforward.hpp) gives the current and the motor-side position/rate
+  //! references θL + δ, θ̇L + δ̇ that the position loop (and the following-error trip) then track.
+  DffModel dff_model{DffModel::Rigid};
+  ElasticFeedforwardConfig dff_elastic{};  ///< the compliance the Elastic model assumes (used only then)
   CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
   //! Scale Kvp and Kvi of each axis by J(θ2) / J(velocity_gain_reference_theta2), the link-side
   //! inertia the axis sees with the other axis locked, J_i = A_ii of reflected_mass_matrix
@@ -232,7 +238,10 @@ struct ServoOutput {
   JointVec<> current_ff{JointVec<>::Zero()};         ///< DFF part, eq. (25) [A]
   JointVec<> position{JointVec<>::Zero()};           ///< measured link position from the encoder [rad]
   JointVec<> velocity_estimate{JointVec<>::Zero()};  ///< link side [rad/s]
-  JointVec<> following_error{JointVec<>::Zero()};    ///< q_ref − q [rad]
+  JointVec<> following_error{JointVec<>::Zero()};    ///< position_reference − q [rad]
+  //! What the position loop tracks [rad]: the link reference, or with DffModel::Elastic the motor-side
+  //! reference θL + δ (held between outer ticks).
+  JointVec<> position_reference{JointVec<>::Zero()};
   JointVec<> velocity_command{JointVec<>::Zero()};   ///< position-loop output [rad/s]
   JointVec<> i2t_level{JointVec<>::Zero()};          ///< i²t energy / trip level [-], trips at 1
   JointVec<> voltage_d{JointVec<>::Zero()};          ///< d-axis voltage [V] (0 unless PhaseCurrents)
@@ -334,6 +343,9 @@ class Servo {
   JointVec<> gain_scale_{JointVec<>::Ones()};
   JointVec<> i2t_trip_{JointVec<>::Ones()};           // (Ilim² − Ic²) · i2t_time per axis [A²·s]
   std::array<AxisState, kNumJoints> axes_;
+  ElasticFeedforward elastic_{};                      // DffModel::Elastic state (base model, filter)
+  JointVec<> elastic_offset_{JointVec<>::Zero()};     // δ of the last outer tick [rad]
+  JointVec<> elastic_rate_offset_{JointVec<>::Zero()};  // δ̇ of the last outer tick [rad/s]
   std::array<std::int64_t, kNumJoints> max_jump_{};
   std::uint32_t faults_{0};
   std::array<std::uint32_t, kNumJoints> axis_faults_{};
@@ -367,8 +379,12 @@ bool ServoConfig::validate(std::string* why) const {
             "ServoConfig.filter_update_threshold", filter_update_threshold, "in [0, 0.01] rad");
   c.require(filter_update == FilterUpdate::Incremental || filter_update == FilterUpdate::EveryTick,
             "ServoConfig.filter_update", static_cast<int>(filter_update), "0 (Incremental) or 1 (EveryTick)");
+  c.require(dff_model == DffModel::Rigid || dff_model == DffModel::Elastic, "ServoConfig.dff_model",
+            static_cast<int>(dff_model), "0 (Rigid) or 1 (Elastic)");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
+  if (dff_model == DffModel::Elastic && !dff_elastic.validate<Throw>("ServoConfig.dff_elastic", f_outer, why))
+    return false;
   for (int i = 0; i < kNumJoints; ++i) {
     const AxisServoConfig& a = axes[static_cast<std::size_t>(i)];
     const std::string p = "ServoConfig.axes[" + std::to_string(i) + "].";
@@ -480,6 +496,7 @@ inline double velocity_gain_scale(const ScaraModel& model, const ServoConfig& co
 
 inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
   ServoConfig cfg;
+  cfg.dff_elastic = ElasticFeedforwardConfig::paper_default(model);  // the plant preset's documented values
   constexpr double kTwoPi = detail::kTwoPi;
   const double theta_nom = 47.0 * kTwoPi / 360.0;  // Fig. 13 posture
   const double wc = kTwoPi * 1000.0;               // current-loop bandwidth [rad/s]
@@ -535,7 +552,8 @@ inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ServoConf
 }
 
 inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
-    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(config)) {
+    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(config)),
+      elastic_(config.dff_elastic, dt_ * config.outer_loop_divider) {
   for (int i = 0; i < kNumJoints; ++i) {
     const AxisServoConfig& a = config_.axes[static_cast<std::size_t>(i)];
     rad_per_count_(i) = detail::kTwoPi / (static_cast<double>(a.encoder_counts_per_rev) * model_.ratio()(i));
@@ -593,6 +611,9 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   faults_ = keep;
   axis_faults_ = keep_axis;
   gain_scale_.setOnes();
+  elastic_.reset();
+  elastic_offset_.setZero();
+  elastic_rate_offset_.setZero();
   tick_ = 0;
   first_ = true;
 }
@@ -625,7 +646,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
 
   // --- inputs
   const TrajectorySample& sp = in.setpoint;
-  const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite();
+  const bool elastic = c.dff_enabled && c.dff_model == DffModel::Elastic;  // also needs jerk and snap
+  const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite() &&
+                         (!elastic || (sp.jerk.allFinite() && sp.snap.allFinite()));
   for (int i = 0; i < kNumJoints; ++i) {
     const bool cur_ok = c.current_input == CurrentInput::PhaseCurrents
                             ? std::isfinite(in.phase_currents[static_cast<std::size_t>(i)][0]) &&
@@ -681,7 +704,13 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   tick_ = (tick_ + 1) % c.outer_loop_divider;
   const double Td = dt_ * c.outer_loop_divider;
   JointVec<> i_ff = JointVec<>::Zero();
-  if (outer && c.dff_enabled && sp_finite) {
+  if (outer && elastic && sp_finite) {
+    const ElasticReference<double> r = elastic_.step(model_, sp, c.dff_coulomb_width);  // elastic_feedforward.hpp
+    const bool ok = r.current.allFinite() && r.deflection.allFinite() && r.velocity.allFinite();
+    i_ff = ok ? r.current : JointVec<>::Zero();
+    elastic_offset_ = ok ? r.deflection : JointVec<>::Zero();
+    elastic_rate_offset_ = ok ? JointVec<>(r.velocity - sp.v) : JointVec<>::Zero();
+  } else if (outer && c.dff_enabled && sp_finite) {
     i_ff = feedforward_current<double>(model_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
     if (!i_ff.allFinite()) i_ff.setZero();
   }
@@ -699,7 +728,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   for (int i = 0; i < kNumJoints; ++i) {
     AxisState& s = axes_[static_cast<std::size_t>(i)];
     const AxisServoConfig& a = c.axes[static_cast<std::size_t>(i)];
-    const double e_q = sp_finite ? sp.q(i) - q(i) : 0.0;
+    const double q_ref = elastic ? sp.q(i) + elastic_offset_(i) : sp.q(i);  // motor side with Elastic
+    const double e_q = sp_finite ? q_ref - q(i) : 0.0;
+    out.position_reference(i) = q_ref;
     out.following_error(i) = e_q;
     if (std::abs(e_q) > a.following_error_limit) trip(i, ServoFault::FollowingError);
     if (outer) {
@@ -714,7 +745,8 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
       }
       if (std::abs(s.velocity) > a.velocity_limit) trip(i, ServoFault::OverVelocity);
       // Position P + velocity feedforward.
-      double v_cmd = a.position_gain * e_q + (c.velocity_ff_enabled && sp_finite ? sp.v(i) : 0.0);
+      const double v_ref = elastic ? sp.v(i) + elastic_rate_offset_(i) : sp.v(i);
+      double v_cmd = a.position_gain * e_q + (c.velocity_ff_enabled && sp_finite ? v_ref : 0.0);
       v_cmd = std::clamp(v_cmd, -a.velocity_command_limit, a.velocity_command_limit);
       s.velocity_cmd = v_cmd;
       // Velocity PI with clamp + conditional integration.
@@ -851,6 +883,7 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   if (faults_ != 0u) safe_state(&out);
   if (!out.velocity_estimate.allFinite()) out.velocity_estimate.setZero();
   if (!out.following_error.allFinite()) out.following_error.setZero();
+  if (!out.position_reference.allFinite()) out.position_reference.setZero();
   return out;
 }
 

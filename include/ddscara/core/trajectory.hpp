@@ -22,7 +22,54 @@ struct TrajectorySample {
   JointVec<> q{JointVec<>::Zero()};  ///< Angles [rad].
   JointVec<> v{JointVec<>::Zero()};  ///< Rates [rad/s].
   JointVec<> a{JointVec<>::Zero()};  ///< Accelerations [rad/s²].
+  //! Jerk d³q/dt³ [rad/s³] where the trajectory provides it (the S-curves), else 0. Continuous only for
+  //! continuity >= C3 (see Continuity).
+  JointVec<> jerk{JointVec<>::Zero()};
+  //! Snap d⁴q/dt⁴ [rad/s⁴] where the trajectory provides it (the jerk-smoothed S-curve), else 0.
+  //! Continuous only for continuity C4.
+  JointVec<> snap{JointVec<>::Zero()};
 };
+
+//! How many time derivatives of q a trajectory keeps continuous over its whole definition domain,
+//! including its start and end (where it is held at rest: q̇ = q̈ = ... = 0 outside [0, duration]).
+//! Ck: q, q̇, ..., q^(k) are continuous; q^(k+1) may jump (and is reported 0 by sample() if k+1 > 2
+//! unless the type provides it). The compliance-aware feedforward (elastic_feedforward.hpp) needs C4.
+enum class Continuity : int {
+  C0 = 0,  ///< position only (a step setpoint)
+  C1 = 1,  ///< rate continuous, acceleration may jump
+  C2 = 2,  ///< acceleration continuous, jerk may jump (the jerk-limited S-curve of Fig. 8)
+  C3 = 3,  ///< jerk continuous, snap may jump
+  C4 = 4,  ///< snap continuous (the jerk-smoothed S-curve)
+};
+
+//! "C0" ... "C4".
+constexpr const char* to_string(Continuity c) noexcept {
+  switch (c) {
+    case Continuity::C0: return "C0";
+    case Continuity::C1: return "C1";
+    case Continuity::C2: return "C2";
+    case Continuity::C3: return "C3";
+    case Continuity::C4: return "C4";
+  }
+  return "C?";
+}
+
+//! A trajectory type that states its continuity.
+template <typename T>
+concept HasContinuity = requires(const T& tr) {
+  { tr.continuity() } noexcept -> std::same_as<Continuity>;
+};
+
+//! The continuity of tr: its own statement, or C0 for a type that makes none (nothing is assumed).
+template <typename T>
+Continuity continuity_of(const T& tr) noexcept {
+  if constexpr (HasContinuity<T>) {
+    return tr.continuity();
+  } else {
+    (void)tr;
+    return Continuity::C0;
+  }
+}
 
 //! A joint-space trajectory on [0, duration()]: sample(t) is defined for every t (held at the
 //! end points outside the interval), noexcept and allocation-free.
@@ -55,6 +102,8 @@ class AnyTrajectory {
   TrajectorySample sample(double t) const noexcept { return impl_ ? impl_->sample(t) : TrajectorySample{}; }
   //! Instants [s] in (0, duration) where the trajectory is not smooth.
   std::vector<double> breakpoints() const { return impl_ ? impl_->breakpoints() : std::vector<double>{}; }
+  //! The wrapped trajectory's continuity (continuity_of); C4 for an empty wrapper (a rest is C-infinity).
+  Continuity continuity() const noexcept { return impl_ ? impl_->continuity() : Continuity::C4; }
   //! The wrapped object when it is a T, else nullptr.
   template <typename T>
   const T* target() const noexcept {
@@ -68,12 +117,14 @@ class AnyTrajectory {
     virtual double duration() const noexcept = 0;
     virtual TrajectorySample sample(double t) const noexcept = 0;
     virtual std::vector<double> breakpoints() const = 0;
+    virtual Continuity continuity() const noexcept = 0;
   };
   template <typename T>
   struct Model final : Concept {
     explicit Model(T t) : tr(std::move(t)) {}
     double duration() const noexcept override { return tr.duration(); }
     TrajectorySample sample(double t) const noexcept override { return tr.sample(t); }
+    Continuity continuity() const noexcept override { return continuity_of(tr); }
     std::vector<double> breakpoints() const override {
       if constexpr (PiecewiseSmoothTrajectory<T>) {
         return tr.breakpoints();
@@ -134,7 +185,7 @@ class TrajectorySequence {
     if (std::isnan(t)) {  // NaN in, NaN out (a rest would otherwise return its hold position)
       TrajectorySample nan;
       nan.q.setConstant(std::numeric_limits<double>::quiet_NaN());
-      nan.v = nan.a = nan.q;
+      nan.v = nan.a = nan.jerk = nan.snap = nan.q;
       return nan;
     }
     // Segment containing t (the last one whose start is <= t).
@@ -153,6 +204,14 @@ class TrajectorySequence {
       for (double b : segments_[k].move.breakpoints()) out.push_back(starts_[k] + b);
     }
     return out;
+  }
+  //! The lowest continuity of its moves (rests are at rest, and every move starts and ends at rest in
+  //! the derivatives its continuity covers); C4 for an empty sequence.
+  Continuity continuity() const noexcept {
+    int c = static_cast<int>(Continuity::C4);
+    for (const Segment& s : segments_)
+      if (!s.move.empty()) c = std::min(c, static_cast<int>(s.move.continuity()));
+    return static_cast<Continuity>(c);
   }
   //! Number of segments (moves and rests).
   std::size_t size() const noexcept { return segments_.size(); }

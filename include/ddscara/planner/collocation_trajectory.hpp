@@ -79,6 +79,19 @@ class CollocationTrajectory {
     return (l0 * u_.row(k) + lm * um_.row(k) + l1 * u_.row(k + 1)).transpose();
   }
 
+  //! Continuity over [0, tm] and the holds outside it: the sampled (q, v, a) are continuous inside
+  //! (C2: the jerk, the slope of the quadratic a, jumps at every knot); the holds have a = 0, so the whole is
+  //! C2 only when the planned end accelerations are (numerically) zero, |θ̈| <= kRestAccelerationTolerance,
+  //! and C1 otherwise (the seed's formulation leaves the boundary acceleration free, eqs. 26-33).
+  Continuity continuity() const noexcept {
+    if (a_.rows() == 0) return Continuity::C4;
+    const bool rest = a_.row(0).cwiseAbs().maxCoeff() <= kRestAccelerationTolerance &&
+                      a_.row(a_.rows() - 1).cwiseAbs().maxCoeff() <= kRestAccelerationTolerance;
+    return rest ? Continuity::C2 : Continuity::C1;
+  }
+  //! End accelerations at most this large count as zero for continuity() [rad/s²].
+  static constexpr double kRestAccelerationTolerance = 1e-9;
+
   //! Interior knot times [s].
   std::vector<double> breakpoints() const {
     std::vector<double> b;

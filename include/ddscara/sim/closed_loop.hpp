@@ -62,7 +62,10 @@ struct SimOptions {
 };
 
 //! Metrics of a run (per axis unless stated). Errors are q_ref - q_motor, with q_motor the true
-//! rotor angle relative to its stator (what the encoder measures, before quantization).
+//! rotor angle relative to its stator (what the encoder measures, before quantization), and q_ref the
+//! reference the servo's position loop tracks: the link reference, or with ServoConfig::dff_model = Elastic
+//! the motor-side reference θL + δ (ServoOutput::position_reference), which leads the link by the deflection.
+//! mae_link_deg is always against the link reference.
 struct SimMetrics {
   JointVec<> mae_deg{JointVec<>::Zero()};        ///< Mean |error| over the ticks in [0, T_traj) (rectangle rule) [deg].
   JointVec<> max_error_deg{JointVec<>::Zero()};  ///< Max |error| over the ticks in [0, T_traj) [deg].
@@ -87,7 +90,7 @@ struct SimLog {
   std::vector<JointVec<>> v_ref;            ///< [rad/s]
   std::vector<JointVec<>> q;                ///< True motor-side angle (link units) [rad].
   std::vector<JointVec<>> q_link;           ///< True load-side angle θL [rad].
-  std::vector<JointVec<>> following_error;  ///< q_ref - q [rad].
+  std::vector<JointVec<>> following_error;  ///< Position-loop reference - q [rad] (see SimMetrics).
   std::vector<JointVec<>> velocity;         ///< True motor-side rate (link units) [rad/s].
   std::vector<JointVec<>> velocity_estimate;///< Servo's encoder velocity [rad/s].
   std::vector<JointVec<>> current;          ///< True q-axis current [A].

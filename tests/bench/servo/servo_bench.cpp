@@ -10,6 +10,7 @@
 #include <support/full_filter_bank.hpp>
 
 #include <ddscara/core/dynamics.hpp>
+#include <ddscara/core/elastic_feedforward.hpp>
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/presets.hpp>
@@ -232,6 +233,33 @@ void BM_Dff(benchmark::State& state) {
   });
 }
 BENCHMARK(BM_Dff);
+
+// The compliance-aware feedforward (elastic_feedforward.hpp) on the same setpoints, beside BM_Dff (eq. 25):
+// the stateless inversion, and the servo's stateful form with the base model integrated (paper_default).
+void BM_DffElastic(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  ElasticFeedforwardConfig c = ElasticFeedforwardConfig::paper_default(m);
+  c.base.enabled = false;
+  const auto& rec = inputs();
+  timed_ticks(state, [&](std::size_t k) {
+    const TrajectorySample& s = rec[k].setpoint;
+    benchmark::DoNotOptimize(
+        elastic_feedforward<double>(m, c, s.q, s.v, s.a, s.jerk, s.snap, BaseMotion<double>{}, 0.01).current);
+  });
+}
+BENCHMARK(BM_DffElastic);
+
+void BM_DffElasticWithBase(benchmark::State& state) {
+  const ScaraModel m(paper_ddscara());
+  ElasticFeedforward ff(ElasticFeedforwardConfig::paper_default(m), 5e-5);
+  ff.reset();
+  const auto& rec = inputs();
+  timed_ticks(state, [&](std::size_t k) {
+    if (k == 0) ff.reset();
+    benchmark::DoNotOptimize(ff.step(m, rec[k].setpoint, 0.01).current);
+  });
+}
+BENCHMARK(BM_DffElasticWithBase);
 
 }  // namespace
 

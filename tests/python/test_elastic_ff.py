@@ -1,0 +1,117 @@
+"""Compliance-aware feedforward (DffModel.Elastic) on the paper plant, measured with dd.simulate (issue 13).
+
+The figures are those of tools/elastic_ff_table (Table-2 S-curve move, tm = 0.4 s, PlantConfig.paper_default);
+the assertions are what was measured, with margin (docs/servo.md, "Compliance-aware feedforward"), not the
+issue's targets where they were not reached.
+"""
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ddscara as dd
+
+if not hasattr(dd, "simulate") or not hasattr(dd, "DffModel"):
+    pytest.skip("extension built without the simulator or the elastic feedforward", allow_module_level=True)
+
+_TOOL = Path(__file__).resolve().parents[2] / "tools" / "elastic_ff_table"
+
+
+def _table_tool():
+    loader = importlib.machinery.SourceFileLoader("elastic_ff_table", str(_TOOL))
+    spec = importlib.util.spec_from_loader("elastic_ff_table", loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def table():
+    robot = dd.Robot.paper_ddscara()
+    return _table_tool().measure(dd, robot, jerk_smoothing=0.25, filter_hz=400.0)
+
+
+def test_servo_preset_copies_the_plant_presets_compliance(robot):
+    e = dd.ElasticFeedforwardConfig.paper_default(robot)
+    p = dd.PlantConfig.paper_default(robot)
+    for k in (0, 1):
+        assert e.joints[k].stiffness == p.joints[k].stiffness
+        assert e.joints[k].damping == pytest.approx(p.joints[k].damping, rel=1e-15)
+        assert e.joints[k].transferred_inertia == p.joints[k].transferred_inertia
+    assert e.base.enabled == p.base.enabled
+    assert e.base.inertia == p.base.inertia
+    assert e.base.stiffness == pytest.approx(p.base.stiffness, rel=1e-15)
+    assert e.base.damping == pytest.approx(p.base.damping, rel=1e-15)
+    s = dd.ServoConfig.paper_default(robot)
+    assert s.dff_elastic.joints[0].stiffness == p.joints[0].stiffness
+
+
+def test_link_error_elastic_against_off_and_rigid(table):
+    # Measured (seed S-curve, 400 Hz reference filter): link MAE off / elastic x40 / x32, rigid / elastic x26 / x13.
+    for ref in ("seed", "smooth"):
+        r = table[ref]
+        off, rigid, el = (np.asarray(r[k]["mae_link_deg"]) for k in ("off", "rigid", "elastic"))
+        assert np.all(off / el >= 10.0), (ref, off / el)  # the issue's target, reached with margin
+        assert np.all(rigid / el >= 3.0), (ref, rigid / el)  # reached with margin
+        # The rigid feedforward alone does not get there on the link side (x1.6 / x2.4 measured).
+        assert np.all(off / rigid < 5.0)
+
+
+def test_elastic_under_stiffness_error(table):
+    # Servo stiffness off by +-20 % (plant nominal): measured rigid / elastic >= x3.8 on both axes.
+    for key in ("K x0.8", "K x1.2"):
+        v = table["mismatch"][key]
+        ratio = np.asarray(v["rigid"]["mae_link_deg"]) / np.asarray(v["elastic"]["mae_link_deg"])
+        assert np.all(ratio >= 2.0), (key, ratio)
+
+
+def test_elastic_under_payload_error(table):
+    # Plant payload off by +-50 % (servo nominal). Measured rigid / elastic: axis 0 x2.1 (x0.5) and x4.4 (x1.5);
+    # axis 1 x2.2 (x1.5) but x0.6 with the lighter payload (the issue's x2 target is NOT reached there: the
+    # feedforward's torque error is the same for both models and the rigid model's deflection error happens to
+    # cancel part of it). What is asserted: axis 0 >= x1.5, axis 1 heavy >= x1.5, and the light case bounded.
+    m = table["mismatch"]
+    light, heavy = m["payload x0.5"], m["payload x1.5"]
+    r_light = np.asarray(light["rigid"]["mae_link_deg"]) / np.asarray(light["elastic"]["mae_link_deg"])
+    r_heavy = np.asarray(heavy["rigid"]["mae_link_deg"]) / np.asarray(heavy["elastic"]["mae_link_deg"])
+    assert r_light[0] >= 1.5 and r_heavy[0] >= 1.5 and r_heavy[1] >= 1.5, (r_light, r_heavy)
+    assert light["elastic"]["mae_link_deg"][1] < 0.02
+
+
+def test_simulate_refuses_a_reference_not_smooth_enough(robot):
+    q = dd.square_task_joint_targets(robot)
+    s = dd.ServoConfig.paper_default(robot)
+    s.dff_model = dd.DffModel.Elastic
+    s.dff_elastic.reference_filter_cutoff = 0.0
+    c2 = dd.scurve(q[0], q[1], 0.2)
+    assert c2.continuity == dd.Continuity.C2
+    with pytest.raises(dd.ConfigError, match=r"simulate: trajectory continuity = C2 is invalid: must be >= C4"):
+        dd.simulate(robot, c2, servo=s, settle_time=0.01)
+    c4 = dd.scurve(q[0], q[1], 0.2, jerk_smoothing=0.25)
+    assert c4.continuity == dd.Continuity.C4
+    log = dd.simulate(robot, c4, servo=s, settle_time=0.01)
+    assert log.faults == 0
+    s.dff_elastic.reference_filter_cutoff = 400.0  # with the derivative filter any reference is accepted
+    assert dd.simulate(robot, c2, servo=s, settle_time=0.01).faults == 0
+
+
+def test_pickling_keeps_the_new_fields(robot):
+    s = dd.ServoConfig.paper_default(robot)
+    s.dff_model = dd.DffModel.Elastic
+    s.dff_elastic.joints[1].stiffness = 1234.0
+    s.dff_elastic.base.enabled = False
+    s.dff_elastic.reference_filter_cutoff = 123.0
+    t = pickle.loads(pickle.dumps(s))
+    assert t.dff_model == dd.DffModel.Elastic
+    assert t.dff_elastic.joints[1].stiffness == 1234.0
+    assert t.dff_elastic.base.enabled is False
+    assert t.dff_elastic.reference_filter_cutoff == 123.0
+    tr = dd.scurve([0.0, 0.0], [1.0, -1.0], 0.4, jerk_smoothing=0.3)
+    tr2 = pickle.loads(pickle.dumps(tr))
+    assert tr2.jerk_smoothing == 0.3 and tr2.continuity == dd.Continuity.C4
+    np.testing.assert_array_equal(tr2.snap(0.003), tr.snap(0.003))
