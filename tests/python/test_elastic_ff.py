@@ -52,7 +52,8 @@ def test_servo_preset_copies_the_plant_presets_compliance(robot):
 
 
 def test_link_error_elastic_against_off_and_rigid(table):
-    # Measured (seed S-curve, 400 Hz reference filter): link MAE off / elastic x40 / x32, rigid / elastic x26 / x13.
+    # Measured (seed S-curve, 400 Hz reference filter): link MAE off / elastic x52 / x42, rigid / elastic x33 / x17;
+    # smoothed S-curve with exact derivatives x65 / x50 and x41 / x21.
     for ref in ("seed", "smooth"):
         r = table[ref]
         off, rigid, el = (np.asarray(r[k]["mae_link_deg"]) for k in ("off", "rigid", "elastic"))
@@ -63,7 +64,8 @@ def test_link_error_elastic_against_off_and_rigid(table):
 
 
 def test_elastic_under_stiffness_error(table):
-    # Servo stiffness off by +-20 % (plant nominal): measured rigid / elastic >= x3.8 on both axes.
+    # Servo stiffness off by +-20 % (plant nominal): measured rigid / elastic x3.9 / x4.7 (K x0.8), x7.0 / x7.0
+    # (K x1.2).
     for key in ("K x0.8", "K x1.2"):
         v = table["mismatch"][key]
         ratio = np.asarray(v["rigid"]["mae_link_deg"]) / np.asarray(v["elastic"]["mae_link_deg"])
@@ -71,7 +73,7 @@ def test_elastic_under_stiffness_error(table):
 
 
 def test_elastic_under_payload_error(table):
-    # Plant payload off by +-50 % (servo nominal). Measured rigid / elastic: axis 0 x2.1 (x0.5) and x4.4 (x1.5);
+    # Plant payload off by +-50 % (servo nominal). Measured rigid / elastic: axis 0 x2.3 (x0.5) and x4.2 (x1.5);
     # axis 1 x2.2 (x1.5) but x0.6 with the lighter payload (the x2 target is NOT reached there: the
     # feedforward's torque error is the same for both models and the rigid model's deflection error happens to
     # cancel part of it). What is asserted: axis 0 >= x1.5, axis 1 heavy >= x1.5, and the light case bounded.

@@ -12,7 +12,7 @@
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/presets.hpp>
 #include <ddscara/core/scurve.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 
 #include <gtest/gtest.h>
 
