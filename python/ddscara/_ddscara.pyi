@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'Continuity', 'CurrentInput', 'DffModel', 'ElasticBaseModel', 'ElasticFeedforwardConfig', 'ElasticJointModel', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -390,6 +390,62 @@ class Robot:
     @property
     def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         ...
+class Continuity:
+    """
+    How many derivatives of q a trajectory keeps continuous (Ck).
+    
+    Members:
+    
+      C0
+    
+      C1
+    
+      C2
+    
+      C3
+    
+      C4
+    """
+    C0: typing.ClassVar[Continuity]
+    C1: typing.ClassVar[Continuity]
+    C2: typing.ClassVar[Continuity]
+    C3: typing.ClassVar[Continuity]
+    C4: typing.ClassVar[Continuity]
+    __members__: typing.ClassVar[dict[str, Continuity]]
+    @typing.overload
+    def __eq__(self, other: Continuity) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Continuity) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class Trajectory:
     """
     Any joint-space trajectory: duration [s] and sample(t) -> (q, v, a).
@@ -412,6 +468,11 @@ class Trajectory:
         (q [rad], v [rad/s], a [rad/s²]) at t [s]: (2,) arrays for a scalar t, (n, 2) for an array.
         """
     @property
+    def continuity(self) -> Continuity:
+        """
+        Continuity (C0 for a type that states none)
+        """
+    @property
     def duration(self) -> float:
         """
         [s]
@@ -420,7 +481,7 @@ class ScurveTrajectory:
     """
     Jerk-limited S-curve PTP move (Fig. 8), see scurve().
     """
-    def __getstate__(self) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], float, float, float]:
+    def __getstate__(self) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], float, float, float, float]:
         ...
     def __repr__(self) -> str:
         ...
@@ -436,6 +497,10 @@ class ScurveTrajectory:
         """
         (q, v, a) at t [s], like Trajectory.sample.
         """
+    def snap(self, t: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [rad/s⁴] (0 unless jerk_smoothing > 0)
+        """
     @property
     def alpha(self) -> float:
         ...
@@ -443,10 +508,18 @@ class ScurveTrajectory:
     def beta(self) -> float:
         ...
     @property
+    def continuity(self) -> Continuity:
+        """
+        C1 (alpha = 0), C2 (the seed's profile) or C4 (jerk_smoothing > 0)
+        """
+    @property
     def duration(self) -> float:
         """
         tm [s]
         """
+    @property
+    def jerk_smoothing(self) -> float:
+        ...
     @property
     def peak_acceleration(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
@@ -486,6 +559,11 @@ class TrajectorySequence:
         ...
     def sample(self, t: typing.Any) -> tuple:
         ...
+    @property
+    def continuity(self) -> Continuity:
+        """
+        the lowest of its moves
+        """
     @property
     def duration(self) -> float:
         """
@@ -682,6 +760,168 @@ class FilterUpdate:
         ...
     @property
     def value(self) -> int:
+        ...
+class DffModel:
+    """
+    Which dynamics feedforward the servo adds (ServoConfig.dff_model).
+    
+    Members:
+    
+      Rigid : eq. (25) on the link reference
+    
+      Elastic : inverse compliant model: motor-side references + current
+    """
+    Elastic: typing.ClassVar[DffModel]
+    Rigid: typing.ClassVar[DffModel]
+    __members__: typing.ClassVar[dict[str, DffModel]]
+    @typing.overload
+    def __eq__(self, other: DffModel) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: DffModel) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ElasticJointModel:
+    """
+    One joint's transmission as the elastic feedforward assumes it.
+    """
+    def __getstate__(self) -> tuple:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    @property
+    def damping(self) -> float:
+        """
+        K_CV [N·m·s/rad], >= 0
+        """
+    @damping.setter
+    def damping(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stiffness(self) -> float:
+        """
+        K_S [N·m/rad], > 0
+        """
+    @stiffness.setter
+    def stiffness(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def transferred_inertia(self) -> float:
+        """
+        ΔJ, motor side of the compliance [kg·m²], >= 0
+        """
+    @transferred_inertia.setter
+    def transferred_inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ElasticBaseModel:
+    """
+    The flexible mounting as the elastic feedforward assumes it.
+    """
+    def __getstate__(self) -> tuple:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    @property
+    def damping(self) -> float:
+        """
+        D_B [N·m·s/rad]
+        """
+    @damping.setter
+    def damping(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def enabled(self) -> bool:
+        """
+        False: rigid ground
+        """
+    @enabled.setter
+    def enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def inertia(self) -> float:
+        """
+        J_B [kg·m²]
+        """
+    @inertia.setter
+    def inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stiffness(self) -> float:
+        """
+        K_B [N·m/rad]
+        """
+    @stiffness.setter
+    def stiffness(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ElasticFeedforwardConfig:
+    """
+    Parameters of DffModel.Elastic (ServoConfig.dff_elastic).
+    
+    joints[i]: ElasticJointModel (live references); base: ElasticBaseModel; reference_filter_cutoff [Hz]:
+    0 = use the setpoint's jerk and snap (needs a C4 reference, e.g. scurve(..., jerk_smoothing=0.25)),
+    > 0 = derive them from the acceleration by a critically damped 2nd-order filter.
+    paper_default(robot) copies PlantConfig.paper_default's documented values.
+    """
+    @staticmethod
+    def paper_default(robot: Robot) -> ElasticFeedforwardConfig:
+        ...
+    def __getstate__(self) -> tuple:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    @property
+    def base(self) -> ElasticBaseModel:
+        """
+        ElasticBaseModel
+        """
+    @base.setter
+    def base(self, arg0: ElasticBaseModel) -> None:
+        ...
+    @property
+    def joints(self) -> tuple:
+        """
+        (joint 0, joint 1) ElasticJointModel, live references
+        """
+    @property
+    def reference_filter_cutoff(self) -> float:
+        """
+        [Hz], 0 = off
+        """
+    @reference_filter_cutoff.setter
+    def reference_filter_cutoff(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class ServoFault:
     """
@@ -1277,12 +1517,28 @@ class ServoConfig:
     def dff_coulomb_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def dff_elastic(self) -> ElasticFeedforwardConfig:
+        """
+        ElasticFeedforwardConfig used by DffModel.Elastic
+        """
+    @dff_elastic.setter
+    def dff_elastic(self, arg0: ElasticFeedforwardConfig) -> None:
+        ...
+    @property
     def dff_enabled(self) -> bool:
         """
         dynamics feedforward, eq. (25)
         """
     @dff_enabled.setter
     def dff_enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def dff_model(self) -> DffModel:
+        """
+        DffModel.Rigid (eq. 25) or Elastic (motor-side references θL + δ and the compliant-model current)
+        """
+    @dff_model.setter
+    def dff_model(self, arg0: DffModel) -> None:
         ...
     @property
     def dq_decoupling(self) -> bool:
@@ -1385,7 +1641,7 @@ class ServoOutput:
     @property
     def following_error(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
-        [rad]
+        position_reference - position [rad]
         """
     @property
     def i2t_level(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
@@ -1396,6 +1652,11 @@ class ServoOutput:
     def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         link, from the encoder [rad]
+        """
+    @property
+    def position_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        what the position loop tracks: the link reference, or θL + δ with DffModel.Elastic [rad]
         """
     @property
     def posture(self) -> float:
@@ -1765,6 +2026,11 @@ class CollocationTrajectory:
     def torque(self, t: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         Planned motor torques [N·m] at t [s] (quadratic per segment)
+        """
+    @property
+    def continuity(self) -> Continuity:
+        """
+        C2 when the planned end accelerations are zero, else C1
         """
     @property
     def duration(self) -> float:
@@ -2804,13 +3070,15 @@ def plant_modes(robot: Robot, plant: PlantConfig, theta2: typing.SupportsFloat |
     """
     Undamped flexible-mode frequencies [Hz] of the plant at elbow angle theta2 [rad].
     """
-def scurve(q_start: typing.Any, q_end: typing.Any, tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> ScurveTrajectory:
+def scurve(q_start: typing.Any, q_end: typing.Any, tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2, jerk_smoothing: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> ScurveTrajectory:
     """
     Joint-space S-curve q(t) = q0 + (q1 - q0) s(t) (Fig. 8, Table 5).
     
     q_start, q_end [rad]; tm motion time [s]; alpha = share of tm in the four jerk phases;
     beta = share at constant velocity. Requires tm >= 1e-6 s, 0 <= beta < 1, 0 <= alpha <= 1 - beta
     (alpha 0 or large enough that the peak jerk is finite). Sampling at a non-finite t is a ValueError.
+    jerk_smoothing in [0, 0.5]: 0 = the seed's profile (C2); > 0 replaces each jerk pulse by one of the same
+    length and area with smoothstep edges over that share of it (snap-continuous, C4; same tm, V, A).
     """
 def simulate(robot: Robot, trajectory: typing.Any, servo: ServoConfig | None = None, plant: PlantConfig | None = None, options: SimOptions | None = None, settle_time: typing.SupportsFloat | typing.SupportsIndex | None = None) -> SimLog:
     """
