@@ -133,7 +133,7 @@ constexpr auto kPlantStatsFields = std::make_tuple(&PlantStats::steps, &PlantSta
 constexpr std::vector<JointVec<>> SimLog::* kLogSeries[] = {
     &SimLog::q_ref,   &SimLog::v_ref,       &SimLog::q,          &SimLog::q_link,
     &SimLog::following_error, &SimLog::velocity, &SimLog::velocity_estimate, &SimLog::current,
-    &SimLog::current_ref, &SimLog::current_ff, &SimLog::voltage};
+    &SimLog::current_ref, &SimLog::current_ff, &SimLog::voltage, &SimLog::position_reference};
 constexpr std::size_t kLogSeriesCount = sizeof(kLogSeries) / sizeof(kLogSeries[0]);
 
 std::vector<JointVec<>> unrows(const Array& a, const char* what) {
@@ -314,7 +314,10 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_property_readonly("v_ref", [](const SimLog& l) { return rows(l.v_ref); }, "[rad/s]")
       .def_property_readonly("q", [](const SimLog& l) { return rows(l.q); }, "true motor-side angle [rad]")
       .def_property_readonly("q_link", [](const SimLog& l) { return rows(l.q_link); }, "load-side angle [rad]")
-      .def_property_readonly("following_error", [](const SimLog& l) { return rows(l.following_error); }, "[rad]")
+      .def_property_readonly("following_error", [](const SimLog& l) { return rows(l.following_error); },
+                             "position_reference - q [rad]")
+      .def_property_readonly("position_reference", [](const SimLog& l) { return rows(l.position_reference); },
+                             "what the position loop tracked: q_ref, or q_ref + deflection with DffModel.Elastic [rad]")
       .def_property_readonly("velocity", [](const SimLog& l) { return rows(l.velocity); }, "motor side [rad/s]")
       .def_property_readonly("v", [](const SimLog& l) { return rows(l.velocity); }, "alias of velocity [rad/s]")
       .def_property_readonly("velocity_estimate", [](const SimLog& l) { return rows(l.velocity_estimate); }, "[rad/s]")

@@ -2764,7 +2764,7 @@ class SimLog:
     @property
     def following_error(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        [rad]
+        position_reference - q [rad]
         """
     @property
     def mae_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
@@ -2794,6 +2794,11 @@ class SimLog:
     @property
     def plant_steps(self) -> int:
         ...
+    @property
+    def position_reference(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        what the position loop tracked: q_ref, or q_ref + deflection with DffModel.Elastic [rad]
+        """
     @property
     def posture(self) -> numpy.typing.NDArray[numpy.float64]:
         """

@@ -141,7 +141,7 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
 
   SimLog log;
   const auto n_log = static_cast<std::size_t>(n_total / opt.log_every + 1);
-  for (auto* v : {&log.q_ref, &log.v_ref, &log.q, &log.q_link, &log.following_error, &log.velocity,
+  for (auto* v : {&log.q_ref, &log.v_ref, &log.q, &log.q_link, &log.following_error, &log.position_reference, &log.velocity,
                   &log.velocity_estimate, &log.current, &log.current_ref, &log.current_ff, &log.voltage})
     v->reserve(n_log);
   log.t.reserve(n_log);
@@ -231,6 +231,7 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
       log.q.push_back(qm);
       log.q_link.push_back(plant.link_position());
       log.following_error.push_back(e);
+      log.position_reference.push_back(elastic ? out.position_reference : sp.q);
       log.velocity.push_back(plant.motor_velocity());
       log.velocity_estimate.push_back(out.velocity_estimate);
       log.current.push_back(i);

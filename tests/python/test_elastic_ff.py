@@ -117,3 +117,45 @@ def test_pickling_keeps_the_new_fields(robot):
     tr2 = pickle.loads(pickle.dumps(tr))
     assert tr2.jerk_smoothing == 0.3 and tr2.continuity == dd.Continuity.C4
     np.testing.assert_array_equal(tr2.snap(0.003), tr.snap(0.003))
+
+
+def test_log_carries_the_motor_side_reference(robot):
+    """With Elastic, SimLog.following_error and mae_deg are against the motor-side reference the servo tracked
+    (log.position_reference = q_ref + deflection); mae_link_deg against the link reference."""
+    q = dd.square_task_joint_targets(robot)
+    tr = dd.scurve(q[0], q[1], 0.25, jerk_smoothing=0.25)
+    s = dd.ServoConfig.paper_default(robot)
+    s.dff_model = dd.DffModel.Elastic
+    opts = dd.SimOptions()
+    opts.settle_time = 0.02
+    opts.log_every = 1
+    log = dd.simulate(robot, tr, servo=s, options=opts)
+    assert log.faults == 0
+    np.testing.assert_allclose(log.following_error, log.position_reference - log.q, atol=1e-15)
+    lead = np.abs(log.position_reference - log.q_ref).max(axis=0)
+    assert np.all(lead > 1e-4), lead  # the motor leads the link by the deflection [rad]
+    k = log.t < tr.duration - 1e-12
+    np.testing.assert_allclose(log.mae_deg, np.degrees(np.abs(log.following_error[k])).mean(axis=0), rtol=1e-9)
+    np.testing.assert_allclose(log.mae_link_deg, np.degrees(np.abs(log.q_ref - log.q_link)[k]).mean(axis=0),
+                               rtol=1e-9)
+    # Rigid: the position reference is the link reference.
+    s.dff_model = dd.DffModel.Rigid
+    rig = dd.simulate(robot, tr, servo=s, options=opts)
+    np.testing.assert_array_equal(rig.position_reference, rig.q_ref)
+
+
+@pytest.mark.skipif(not hasattr(dd, "CollocationTrajectory"), reason="built without the planner")
+def test_planned_trajectory_states_its_continuity():
+    x = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.2, 0.0, 0.0]])
+    u = np.zeros((2, 2))
+    um = np.zeros((1, 2))
+    free = dd.CollocationTrajectory(0.4, x, np.array([[3.0, 1.0], [-3.0, -1.0]]), u, um)
+    rest = dd.CollocationTrajectory(0.4, x, np.zeros((2, 2)), u, um)
+    assert free.continuity == dd.Continuity.C1  # the acceleration steps at the boundaries (the seed's DCM)
+    assert rest.continuity == dd.Continuity.C2
+    seq = dd.TrajectorySequence()
+    seq.add_move(dd.Trajectory(dd.scurve([0.0, 0.0], [0.5, 0.2], 0.4, jerk_smoothing=0.25)))
+    assert seq.continuity == dd.Continuity.C4
+    seq.add_move(dd.Trajectory(dd.CollocationTrajectory(0.4, x[::-1].copy(), np.zeros((2, 2)), u, um)))
+    assert seq.continuity == dd.Continuity.C2
+    assert dd.Trajectory(free).continuity == dd.Continuity.C1

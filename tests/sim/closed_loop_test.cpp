@@ -148,6 +148,7 @@ TEST(ClosedLoop, LogIsConsistent) {
     EXPECT_NEAR(log.t[k], 4.0 * dt * static_cast<double>(k), 1e-12);
     EXPECT_LT((log.q_ref[k] - tr.sample(log.t[k]).q).norm(), 1e-12);
     EXPECT_LT((log.following_error[k] - (log.q_ref[k] - log.q[k])).norm(), 1e-15);
+    EXPECT_EQ(log.position_reference[k], log.q_ref[k]);  // Rigid: the position loop tracks the link reference
     EXPECT_LE(log.voltage[k].cwiseAbs().maxCoeff(), 310.0 / std::sqrt(3.0) + 1e-9);  // SVPWM limit
   }
   // Peak current bounds every logged sample; the metrics use every tick.

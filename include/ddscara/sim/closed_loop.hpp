@@ -90,7 +90,10 @@ struct SimLog {
   std::vector<JointVec<>> v_ref;            ///< [rad/s]
   std::vector<JointVec<>> q;                ///< True motor-side angle (link units) [rad].
   std::vector<JointVec<>> q_link;           ///< True load-side angle θL [rad].
-  std::vector<JointVec<>> following_error;  ///< Position-loop reference - q [rad] (see SimMetrics).
+  std::vector<JointVec<>> following_error;  ///< position_reference - q [rad] (see SimMetrics).
+  //! What the servo's position loop tracked (ServoOutput::position_reference) [rad]: q_ref, or with
+  //! DffModel::Elastic the motor-side reference q_ref + δ.
+  std::vector<JointVec<>> position_reference;
   std::vector<JointVec<>> velocity;         ///< True motor-side rate (link units) [rad/s].
   std::vector<JointVec<>> velocity_estimate;///< Servo's encoder velocity [rad/s].
   std::vector<JointVec<>> current;          ///< True q-axis current [A].
