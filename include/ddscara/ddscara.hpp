@@ -4,6 +4,7 @@
 #include <ddscara/core/cancel.hpp>
 #include <ddscara/core/copper_loss.hpp>
 #include <ddscara/core/dynamics.hpp>
+#include <ddscara/core/elastic_feedforward.hpp>
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/kinematics.hpp>
 #include <ddscara/core/plausibility.hpp>

@@ -22,6 +22,7 @@ namespace ddscara {
 
 inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
   ServoConfig cfg;
+  cfg.dff_elastic = ElasticFeedforwardConfig::paper_default(model);  // the plant preset's documented values
   constexpr double kTwoPi = detail::kTwoPi;
   const double theta_nom = 47.0 * kTwoPi / 360.0;  // Fig. 13 posture
   const double wc = kTwoPi * 1000.0;               // current-loop bandwidth [rad/s]

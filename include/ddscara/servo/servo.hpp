@@ -15,6 +15,9 @@
 //! posture update and the DFF every k-th tick (f_cur / k), holding i_ref in between. q and v are
 //! the link-side angle and rate measured by the motor encoder: q = counts · 2π / (cpr · N), v the
 //! count difference over one outer period. θ2 for the schedules is the measured elbow angle.
+//! With ServoConfig::dff_model = DffModel::Elastic the DFF is the inverse compliant model of
+//! core/elastic_feedforward.hpp: I_FF from it, and q_ref, v_ref above are its motor-side references θL + δ,
+//! θ̇L + δ̇ (ServoOutput::position_reference), also for the following-error trip.
 //!
 //! The blocks, each with its own comment and tests:
 //!   encoder.hpp                 AxisEncoder (counts, unwrapping, jump check), VelocityEstimator
@@ -33,6 +36,7 @@
 //! Real-time contract: step() is noexcept, allocation-free and takes/returns fixed-size structs.
 //! Configuration is validated in the constructor (throws ConfigError naming field, value, limit).
 
+#include <ddscara/core/elastic_feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/feedforward.hpp>
 #include <ddscara/core/scara_model.hpp>
@@ -133,6 +137,10 @@ class Servo {
   JointVec<> reference_inertia_{JointVec<>::Ones()};  // J(θ2_ref) per axis [kg·m²]
   JointVec<> gain_scale_{JointVec<>::Ones()};
   std::array<AxisState, kNumJoints> axes_;
+  ElasticFeedforward elastic_{};                        // DffModel::Elastic state (base model, filter)
+  JointVec<> elastic_offset_{JointVec<>::Zero()};       // δ of the last outer tick [rad]
+  JointVec<> elastic_rate_offset_{JointVec<>::Zero()};  // δ̇ of the last outer tick [rad/s]
+  JointVec<> elastic_current_{JointVec<>::Zero()};      // its feedforward current [A]
   FaultLatch faults_;
   int tick_{0};
 };
@@ -147,7 +155,8 @@ inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ScaraMode
 }
 
 inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
-    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(model, config)) {
+    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(model, config)),
+      elastic_(config.dff_elastic, dt_ * config.outer_loop_divider) {
   for (int i = 0; i < kNumJoints; ++i)
     reference_inertia_(i) = detail::axis_inertia(model_, i, config_.velocity_gain_reference_theta2);
   reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));  // position unknown until the first reading
@@ -169,6 +178,10 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   }
   faults_.clear(keep_i2t);
   gain_scale_.setOnes();
+  elastic_.reset();
+  elastic_offset_.setZero();
+  elastic_rate_offset_.setZero();
+  elastic_current_.setZero();
   tick_ = 0;
 }
 
@@ -187,7 +200,9 @@ inline void Servo::outer_loops(const TrajectorySample& sp, bool sp_finite, const
                                const JointVec<>& e_q) noexcept {
   const ServoConfig& c = config_;
   JointVec<> i_ff = JointVec<>::Zero();
-  if (c.dff_enabled && sp_finite) {
+  if (c.dff_enabled && sp_finite && c.dff_model == DffModel::Elastic) {
+    i_ff = elastic_current_;  // elastic_feedforward.hpp, evaluated by step() for this outer tick
+  } else if (c.dff_enabled && sp_finite) {
     i_ff = feedforward_current<double>(model_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
     if (!i_ff.allFinite()) i_ff.setZero();
   }
@@ -205,7 +220,9 @@ inline void Servo::outer_loops(const TrajectorySample& sp, bool sp_finite, const
     AxisState& s = axis(i);
     const double v = s.velocity.update(s.encoder.take_counts_since_velocity_sample());
     if (std::abs(v) > c.axes[static_cast<std::size_t>(i)].velocity_limit) faults_.trip(i, ServoFault::OverVelocity);
-    const double v_ff = c.velocity_ff_enabled && sp_finite ? sp.v(i) : 0.0;
+    const bool elastic = c.dff_enabled && c.dff_model == DffModel::Elastic;
+    const double v_ref = elastic ? sp.v(i) + elastic_rate_offset_(i) : sp.v(i);  // motor side with Elastic
+    const double v_ff = c.velocity_ff_enabled && sp_finite ? v_ref : 0.0;
     const double i_pi = s.loop.step(e_q(i), v_ff, v, gain_scale_(i));
     // Filter bank on the current command, scheduled on the measured θ2.
     double i_fb = i_pi;
@@ -223,7 +240,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   ServoOutput out;
   const ServoConfig& c = config_;
   const TrajectorySample& sp = in.setpoint;
-  const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite();
+  const bool elastic = c.dff_enabled && c.dff_model == DffModel::Elastic;  // also needs jerk and snap
+  const bool sp_finite = sp.q.allFinite() && sp.v.allFinite() && sp.a.allFinite() &&
+                         (!elastic || (sp.jerk.allFinite() && sp.snap.allFinite()));
   check_inputs(in, c, sp_finite, &faults_);
 
   // --- encoder: measured position (unwrapped), plausibility
@@ -238,14 +257,23 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   out.posture = q(1);
 
   // --- outer loops (velocity estimate, position P, velocity PI, filter bank, DFF) every k-th tick
+  const bool outer = tick_ == 0;
+  if (outer && elastic && sp_finite) {  // motor-side references and current of the elastic model
+    const ElasticReference<double> r = elastic_.step(model_, sp, c.dff_coulomb_width);
+    const bool ok = r.current.allFinite() && r.deflection.allFinite() && r.velocity.allFinite();
+    elastic_current_ = ok ? r.current : JointVec<>::Zero();
+    elastic_offset_ = ok ? r.deflection : JointVec<>::Zero();
+    elastic_rate_offset_ = ok ? JointVec<>(r.velocity - sp.v) : JointVec<>::Zero();
+  }
   JointVec<> e_q;
   for (int i = 0; i < kNumJoints; ++i) {
-    e_q(i) = sp_finite ? sp.q(i) - q(i) : 0.0;
+    const double q_ref = elastic ? sp.q(i) + elastic_offset_(i) : sp.q(i);  // motor side with Elastic
+    out.position_reference(i) = q_ref;
+    e_q(i) = sp_finite ? q_ref - q(i) : 0.0;
     if (std::abs(e_q(i)) > c.axes[static_cast<std::size_t>(i)].following_error_limit)
       faults_.trip(i, ServoFault::FollowingError);
   }
   out.following_error = e_q;
-  const bool outer = tick_ == 0;
   tick_ = (tick_ + 1) % c.outer_loop_divider;
   if (outer) outer_loops(sp, sp_finite, q, e_q);
   out.velocity_gain_scale = gain_scale_;
@@ -302,6 +330,7 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   if (out.faults != 0u) safe_state(&out);
   if (!out.velocity_estimate.allFinite()) out.velocity_estimate.setZero();
   if (!out.following_error.allFinite()) out.following_error.setZero();
+  if (!out.position_reference.allFinite()) out.position_reference.setZero();
   return out;
 }
 

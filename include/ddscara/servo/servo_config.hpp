@@ -5,6 +5,7 @@
 //! limit. ServoConfig::paper_default (the paper's design) is declared here and defined in
 //! <ddscara/servo/paper_design.hpp>, which <ddscara/servo/servo.hpp> includes.
 
+#include <ddscara/core/elastic_feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/robot_params.hpp>
 #include <ddscara/core/scara_model.hpp>
@@ -89,6 +90,11 @@ struct ServoConfig {
   FilterUpdate filter_update{FilterUpdate::Incremental};  ///< how the banks follow θ2 (see FilterUpdate)
   double filter_update_threshold{1e-4};   ///< Incremental: θ2 change that triggers a slot reload [rad], in [0, 0.01]
   double dff_coulomb_width{0.01};         ///< tanh smoothing of sign(v) in the DFF [rad/s], 0 = exact
+  //! Rigid: eq. (25) on the link reference, the position loop tracks the link reference. Elastic: the
+  //! inverse compliant model (elastic_feedforward.hpp) gives the current and the motor-side position/rate
+  //! references θL + δ, θ̇L + δ̇ that the position loop (and the following-error trip) then track.
+  DffModel dff_model{DffModel::Rigid};
+  ElasticFeedforwardConfig dff_elastic{};  ///< the compliance the Elastic model assumes (used only then)
   CurrentInput current_input{CurrentInput::QAxis};  ///< measurement used by the current loop
   //! Scale Kvp and Kvi of each axis by J(θ2) / J(velocity_gain_reference_theta2), the link-side
   //! inertia the axis sees with the other axis locked, J_i = A_ii of reflected_mass_matrix
@@ -138,8 +144,12 @@ bool ServoConfig::validate(std::string* why) const {
             "ServoConfig.filter_update_threshold", filter_update_threshold, "in [0, 0.01] rad");
   c.require(filter_update == FilterUpdate::Incremental || filter_update == FilterUpdate::EveryTick,
             "ServoConfig.filter_update", static_cast<int>(filter_update), "0 (Incremental) or 1 (EveryTick)");
+  c.require(dff_model == DffModel::Rigid || dff_model == DffModel::Elastic, "ServoConfig.dff_model",
+            static_cast<int>(dff_model), "0 (Rigid) or 1 (Elastic)");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
+  if (dff_model == DffModel::Elastic && !dff_elastic.validate<Throw>("ServoConfig.dff_elastic", f_outer, why))
+    return false;
   for (int i = 0; i < kNumJoints; ++i) {
     const AxisServoConfig& a = axes[static_cast<std::size_t>(i)];
     const std::string p = "ServoConfig.axes[" + std::to_string(i) + "].";

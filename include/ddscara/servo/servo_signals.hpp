@@ -33,7 +33,10 @@ struct ServoOutput {
   JointVec<> current_ff{JointVec<>::Zero()};         ///< DFF part, eq. (25) [A]
   JointVec<> position{JointVec<>::Zero()};           ///< measured link position from the encoder [rad]
   JointVec<> velocity_estimate{JointVec<>::Zero()};  ///< link side [rad/s]
-  JointVec<> following_error{JointVec<>::Zero()};    ///< q_ref − q [rad]
+  JointVec<> following_error{JointVec<>::Zero()};    ///< position_reference − q [rad]
+  //! What the position loop tracks [rad]: the link reference, or with DffModel::Elastic the motor-side
+  //! reference θL + δ (held between outer ticks).
+  JointVec<> position_reference{JointVec<>::Zero()};
   JointVec<> velocity_command{JointVec<>::Zero()};   ///< position-loop output [rad/s]
   JointVec<> i2t_level{JointVec<>::Zero()};          ///< i²t energy / trip level [-], trips at 1
   JointVec<> voltage_d{JointVec<>::Zero()};          ///< d-axis voltage [V] (0 unless PhaseCurrents)
