@@ -16,7 +16,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = ["RestVibration", "rest_intervals", "residual_vibration", "residual_vibration_of_log"]
+__all__ = ["RestVibration", "rest_intervals", "residual_vibration", "residual_vibration_of_log", "DampedModes",
+           "damped_modes"]
 
 
 @dataclass(frozen=True)
@@ -129,3 +130,59 @@ def residual_vibration_of_log(log: Any, min_duration: float = 0.05, window: Opti
             raise ValueError(f"window = {window} is invalid: must be > 0 [s]")
         intervals[:, 1] = np.minimum(intervals[:, 1], intervals[:, 0] + window)
     return residual_vibration(t, np.asarray(log.q_ref, dtype=float), np.asarray(log.q_link, dtype=float), intervals)
+
+
+@dataclass(frozen=True)
+class DampedModes:
+    """Modes fitted to a free response, one per conjugate pair (positive frequency), by frequency.
+
+    Attributes:
+        frequency: (m,) natural frequency |s| / 2π [Hz].
+        damping_ratio: (m,) ζ = −Re(s) / |s| [-].
+        amplitude: (m,) |residue| of the mode in the fitted signal (twice it for the real pair) [signal units].
+    """
+
+    frequency: np.ndarray
+    damping_ratio: np.ndarray
+    amplitude: np.ndarray
+
+
+def damped_modes(y: np.ndarray, dt: float, order: int, pencil: Optional[int] = None) -> DampedModes:
+    """Fits y[k] = Σ r_i z_i^k (a sum of damped exponentials) by the matrix-pencil method (Hua & Sarkar,
+    IEEE Trans. ASSP 38(5), 1990: SVD of the Hankel matrix of the samples, rank ``order``, poles from the
+    shifted right singular vectors) and returns the oscillatory modes s_i = ln(z_i) / dt.
+
+    A time-domain estimate of modal frequency and damping ratio that uses no model: e.g. of a closed-loop
+    response after a step disturbance, to check the eigenvalues of the linearized loop against a simulation.
+
+    Args:
+        y: (n,) samples, uniformly spaced.
+        dt: sample spacing [s], > 0.
+        order: number of exponentials (a real pole counts one, an oscillatory pair two), 1 <= order < n / 3.
+        pencil: pencil parameter L, default n // 3 (between order and n - order).
+
+    Returns:
+        :class:`DampedModes` of the poles with Im(s) > 0.
+    """
+    y = np.asarray(y, dtype=float).ravel()
+    n = y.size
+    if not (dt > 0.0):
+        raise ValueError(f"dt = {dt} is invalid: must be > 0 [s]")
+    if not (1 <= order < n / 3):
+        raise ValueError(f"order = {order} is invalid: must be in [1, n/3) with n = {n} samples")
+    L = n // 3 if pencil is None else int(pencil)
+    if not (order <= L <= n - order):
+        raise ValueError(f"pencil = {L} is invalid: must be in [order, n - order] = [{order}, {n - order}]")
+    Y = np.lib.stride_tricks.sliding_window_view(y, L + 1)  # (n - L, L + 1) Hankel matrix
+    _, _, vh = np.linalg.svd(Y, full_matrices=False)
+    V = vh[:order].T
+    z = np.linalg.eigvals(np.linalg.pinv(V[:-1]) @ V[1:]).astype(complex)
+    # Residues by least squares on the Vandermonde matrix of the poles.
+    Z = z[None, :] ** np.arange(n)[:, None]
+    r = np.linalg.lstsq(Z, y.astype(complex), rcond=None)[0]
+    s = np.log(z) / dt
+    keep = s.imag > 0.0
+    s, r = s[keep], r[keep]
+    idx = np.argsort(np.abs(s))
+    s, r = s[idx], r[idx]
+    return DampedModes(np.abs(s) / (2.0 * np.pi), -s.real / np.abs(s), 2.0 * np.abs(r))

@@ -82,3 +82,24 @@ def test_square_task_residual_vibration_rigid_below_compliant(robot):
         assert np.all(np.isfinite(r.peak_link_error))
         res[name] = r.peak_link_error.max(axis=0)
     assert np.all(res["rigid"] < res["paper"])
+
+
+def test_damped_modes_recovers_synthetic_modes():
+    """Two damped oscillations, a decaying real pole and an offset, sampled at 1 kHz: the matrix pencil
+    returns the two oscillatory modes exactly (noise-free) and ignores the real ones."""
+    dt = 1e-3
+    k = np.arange(400)
+    t = k * dt
+    modes = [(12.0, 0.05, 1.0), (31.0, 0.2, 0.4)]  # f [Hz], ζ, amplitude
+    y = 0.3 + 0.7 * np.exp(-25.0 * t)
+    for f, z, a in modes:
+        wn = 2 * np.pi * f
+        y += a * np.exp(-z * wn * t) * np.cos(wn * np.sqrt(1 - z * z) * t + 0.3)
+    m = vib.damped_modes(y, dt, order=6)
+    np.testing.assert_allclose(m.frequency, [12.0, 31.0], rtol=1e-6)
+    np.testing.assert_allclose(m.damping_ratio, [0.05, 0.2], rtol=1e-6)
+    np.testing.assert_allclose(m.amplitude, [1.0, 0.4], rtol=1e-6)
+    with pytest.raises(ValueError, match="order = 200 is invalid"):
+        vib.damped_modes(y, dt, order=200)
+    with pytest.raises(ValueError, match="dt = 0"):
+        vib.damped_modes(y, 0.0, order=6)
