@@ -450,10 +450,30 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
       py::arg("frequencies") = py::none(), py::arg("points") = 1200, py::arg("f_min") = 1.0, py::arg("f_max") = 0.0,
       "Open-loop (velocity loop), closed-loop and plant response of `axis` at elbow angle theta2 [rad].");
 
+  py::class_<ClosedLoopMode>(m, "ClosedLoopMode",
+                             "A closed-loop mode: eigenvalue z of the sampled-data loop, s = ln(z) / T.")
+      .def_readonly("eigenvalue", &ClosedLoopMode::eigenvalue, "z [-]")
+      .def_readonly("frequency", &ClosedLoopMode::frequency, "natural frequency |s| / 2pi [Hz]")
+      .def_readonly("damping_ratio", &ClosedLoopMode::damping_ratio, "zeta = -Re(s) / |s| [-]")
+      .def_readonly("damped_frequency", &ClosedLoopMode::damped_frequency, "|Im s| / 2pi [Hz]")
+      .def("__repr__", [](const ClosedLoopMode& c) {
+        return "ClosedLoopMode(frequency=" + std::to_string(c.frequency) + ", damping_ratio=" +
+               std::to_string(c.damping_ratio) + ")";
+      });
   py::class_<StabilityResult>(m, "StabilityResult", "Sampled-data closed-loop stability.")
       .def_readonly("spectral_radius", &StabilityResult::spectral_radius)
       .def_readonly("stable", &StabilityResult::stable)
       .def_readonly("dominant_frequency", &StabilityResult::dominant_frequency, "[Hz]")
+      .def_readonly("modes", &StabilityResult::modes,
+                    "oscillatory modes (one per conjugate pair, negative real z too), by damped frequency")
+      .def_readonly("slowest_mode_frequency", &StabilityResult::slowest_mode_frequency,
+                    "natural frequency of the oscillatory mode of lowest damped frequency [Hz] (NaN: none)")
+      .def_readonly("slowest_mode_damping_ratio", &StabilityResult::slowest_mode_damping_ratio,
+                    "its damping ratio [-] (NaN: none)")
+      .def_readonly("least_damped_mode_frequency", &StabilityResult::least_damped_mode_frequency,
+                    "natural frequency of the oscillatory mode of smallest damping ratio [Hz] (NaN: none)")
+      .def_readonly("least_damped_mode_damping_ratio", &StabilityResult::least_damped_mode_damping_ratio,
+                    "its damping ratio [-] (NaN: none)")
       .def("__repr__", [](const StabilityResult& s) {
         return "StabilityResult(spectral_radius=" + std::to_string(s.spectral_radius) + ", stable=" +
                (s.stable ? "True" : "False") + ")";

@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'ClosedLoopMode', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -2692,6 +2692,32 @@ class FrequencyResponse:
     @property
     def theta2(self) -> float:
         ...
+class ClosedLoopMode:
+    """
+    A closed-loop mode: eigenvalue z of the sampled-data loop, s = ln(z) / T.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def damped_frequency(self) -> float:
+        """
+        |Im s| / 2pi [Hz]
+        """
+    @property
+    def damping_ratio(self) -> float:
+        """
+        zeta = -Re(s) / |s| [-]
+        """
+    @property
+    def eigenvalue(self) -> complex:
+        """
+        z [-]
+        """
+    @property
+    def frequency(self) -> float:
+        """
+        natural frequency |s| / 2pi [Hz]
+        """
 class StabilityResult:
     """
     Sampled-data closed-loop stability.
@@ -2702,6 +2728,31 @@ class StabilityResult:
     def dominant_frequency(self) -> float:
         """
         [Hz]
+        """
+    @property
+    def least_damped_mode_damping_ratio(self) -> float:
+        """
+        its damping ratio [-] (NaN: none)
+        """
+    @property
+    def least_damped_mode_frequency(self) -> float:
+        """
+        natural frequency of the oscillatory mode of smallest damping ratio [Hz] (NaN: none)
+        """
+    @property
+    def modes(self) -> list[ClosedLoopMode]:
+        """
+        oscillatory modes (one per conjugate pair, negative real z too), by damped frequency
+        """
+    @property
+    def slowest_mode_damping_ratio(self) -> float:
+        """
+        its damping ratio [-] (NaN: none)
+        """
+    @property
+    def slowest_mode_frequency(self) -> float:
+        """
+        natural frequency of the oscillatory mode of lowest damped frequency [Hz] (NaN: none)
         """
     @property
     def spectral_radius(self) -> float:

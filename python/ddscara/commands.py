@@ -388,7 +388,9 @@ def bode(args: argparse.Namespace) -> int:
         if hasattr(dd, "closed_loop_stability") and servo.outer_loop_divider == 1:
             sr = dd.closed_loop_stability(robot, servo, plant, th2)  # exact, both axes closed
             e.update(stable=bool(sr.stable), spectral_radius=float(sr.spectral_radius),
-                     dominant_Hz=float(sr.dominant_frequency))
+                     dominant_Hz=float(sr.dominant_frequency),
+                     slowest_mode_Hz=float(sr.slowest_mode_frequency),
+                     slowest_mode_damping_ratio=float(sr.slowest_mode_damping_ratio))
         return e
 
     m = {"theta2_deg": args.theta2, "axis": args.axis, "without_filters": entry(off, servo_off),
@@ -401,7 +403,8 @@ def bode(args: argparse.Namespace) -> int:
     for name, b, key in (("without filters", off, "without_filters"), ("with filters", on, "with_filters")):
         e = m[key]
         stab = (f"; sampled-data loop {'stable' if e['stable'] else 'UNSTABLE'} (spectral radius "
-                f"{e['spectral_radius']:.5f}, {e['dominant_Hz']:.0f} Hz)") if "stable" in e else ""
+                f"{e['spectral_radius']:.5f}, {e['dominant_Hz']:.0f} Hz; slowest mode {e['slowest_mode_Hz']:.3g} Hz, "
+                f"ζ = {e['slowest_mode_damping_ratio']:.3f})") if "stable" in e else ""
         xs = ", ".join(f"{fx:.4g} Hz ({px:.3g}°)" for fx, px in zip(e["crossings_Hz"], e["crossing_phase_margins_deg"]))
         out_print(f"{name}: phase margin {b.phase_margin_deg:.3g}° at the crossover {b.crossover_hz:.4g} Hz "
                   f"(0 dB crossings: {xs or 'none'}), gain margin {b.gain_margin_db:.3g} dB{stab}")

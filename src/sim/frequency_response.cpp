@@ -318,6 +318,31 @@ FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig&
 
 namespace {
 
+//! StabilityResult::modes and the slowest / least-damped summaries from the eigenvalues z of the
+//! transition matrix over one tick T: s = ln(z) / T (principal branch), f = |s| / 2π, ζ = -Re(s) / |s|.
+void fill_modes(const Eigen::VectorXcd& ev, double T, StabilityResult* res) {
+  for (Eigen::Index i = 0; i < ev.size(); ++i) {
+    const cd z = ev(i);
+    if (!(std::abs(z) > 0.0)) continue;  // the delay line's dead-beat eigenvalues
+    const bool negative_real = z.imag() == 0.0 && z.real() < 0.0;
+    if (!(z.imag() > 0.0) && !negative_real) continue;  // one of each conjugate pair; real z > 0 does not ring
+    const cd sp = std::log(z) / T;
+    // A pair split off the real axis by rounding only (|Im s| ~ 1e-6 |s|) does not ring either.
+    if (!negative_real && std::abs(sp.imag()) <= 1e-6 * std::abs(sp)) continue;
+    res->modes.push_back(ClosedLoopMode{z, std::abs(sp) / kTwoPi, -sp.real() / std::abs(sp), std::abs(sp.imag()) / kTwoPi});
+  }
+  std::sort(res->modes.begin(), res->modes.end(),
+            [](const ClosedLoopMode& a, const ClosedLoopMode& b) { return a.damped_frequency < b.damped_frequency; });
+  if (res->modes.empty()) return;
+  res->slowest_mode_frequency = res->modes.front().frequency;
+  res->slowest_mode_damping_ratio = res->modes.front().damping_ratio;
+  const auto least = std::min_element(res->modes.begin(), res->modes.end(), [](const ClosedLoopMode& a, const ClosedLoopMode& b) {
+    return a.damping_ratio < b.damping_ratio;
+  });
+  res->least_damped_mode_frequency = least->frequency;
+  res->least_damped_mode_damping_ratio = least->damping_ratio;
+}
+
 //! closed_loop_stability() on a given linearization.
 StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
                              const PlantLinearization& lin, double theta2, const CancelHook& cancel = {}) {
@@ -431,6 +456,7 @@ StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& s, cons
   res.spectral_radius = ev.cwiseAbs().maxCoeff(&imax);
   res.stable = res.spectral_radius < 1.0;
   res.dominant_frequency = std::abs(std::arg(ev(imax))) / (kTwoPi * T);
+  fill_modes(ev, T, &res);
   return res;
 }
 

@@ -301,6 +301,7 @@ def test_bode_shows_the_unstable_unfiltered_elbow_and_tune_filters_reproduces_th
     code, out, err = run_cli(capsys, "bode", "--points", "400", "--out", str(tmp_path / "b0"))
     assert code == 0, err
     assert "UNSTABLE" in out
+    assert "slowest mode" in out and "ζ = " in out  # issue 13: the slowest closed-loop mode beside the radius
     preset = json.loads((tmp_path / "b0" / "margins.json").read_text())
     assert preset["axis"] == 1
     assert preset["without_filters"]["phase_margin_deg"] < 0 and not preset["without_filters"]["stable"]

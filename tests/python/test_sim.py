@@ -135,6 +135,29 @@ def test_frequency_response_paper_plant_and_tuning(robot):
                                on.phase_margin_deg, rtol=1e-6)
 
 
+def test_closed_loop_modes_are_bound_and_follow_from_the_eigenvalues(robot):
+    """StabilityResult.modes (issue 13): s = ln(z) / T of each eigenvalue, f = |s| / 2π, ζ = -Re s / |s|,
+    recomputed here from the bound eigenvalue; sorted by damped frequency; the summaries name the
+    slowest and the least damped mode. The ringing test against the simulated arm is the C++
+    ClosedLoopStability.SlowestModeIsTheRingingOfTheSimulatedArm."""
+    plant = dd.PlantConfig.paper_default(robot)
+    servo = dd.ServoConfig.paper_default(robot)
+    st = dd.closed_loop_stability(robot, servo, plant, 47 * np.pi / 180)
+    T = 1.0 / servo.current_loop_rate
+    assert st.stable and len(st.modes) > 3
+    for m in st.modes:
+        s = np.log(complex(m.eigenvalue)) / T
+        assert m.frequency == pytest.approx(abs(s) / (2 * np.pi), rel=1e-9)
+        assert m.damping_ratio == pytest.approx(-s.real / abs(s), rel=1e-9, abs=1e-12)
+        assert m.damped_frequency == pytest.approx(abs(s.imag) / (2 * np.pi), rel=1e-9)
+    damped = [m.damped_frequency for m in st.modes]
+    assert damped == sorted(damped)
+    assert st.slowest_mode_frequency == st.modes[0].frequency
+    assert st.slowest_mode_damping_ratio == st.modes[0].damping_ratio
+    assert st.least_damped_mode_damping_ratio == min(m.damping_ratio for m in st.modes)
+    assert 5.0 < st.slowest_mode_frequency < 40.0 and 0.0 < st.slowest_mode_damping_ratio < 1.0
+
+
 def test_faults_and_errors(robot):
     q0 = np.array([0.2, 0.8])
     hold = dd.scurve(q0, q0 + 0.02, 0.05)

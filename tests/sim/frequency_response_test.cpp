@@ -6,12 +6,15 @@
 #include <ddscara/sim/closed_loop.hpp>
 #include <ddscara/sim/frequency_response.hpp>
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <numbers>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -155,6 +158,105 @@ TEST(ClosedLoopStability, PredictionMatchesNonlinearSimulation) {
     EXPECT_NEAR(f_sim / sb.dominant_frequency, 1.0, 0.2);
     std::printf("[ stability ] simulated oscillation %.0f Hz vs predicted %.0f Hz\n", f_sim, sb.dominant_frequency);
   }
+}
+
+//! Holds q0 for `length` seconds.
+struct Hold {
+  JointVec<> q0;
+  double length;
+  double duration() const { return length; }
+  ddscara::TrajectorySample sample(double) const noexcept {
+    ddscara::TrajectorySample s;
+    s.q = q0;
+    return s;
+  }
+};
+
+//! Continuous poles s [1/s] of the free response y (sampled every dt) by Prony's method: least-squares
+//! linear prediction y[n] = Σ a_k y[n-k] of the given order (minimum-norm solution, the order may exceed
+//! the modes present), roots of the predictor polynomial mapped by s = ln(z) / dt.
+std::vector<std::complex<double>> prony_poles(const std::vector<double>& y, int order, double dt) {
+  const int rows = static_cast<int>(y.size()) - order;
+  Eigen::MatrixXd H(rows, order);
+  Eigen::VectorXd rhs(rows);
+  for (int n = 0; n < rows; ++n) {
+    for (int k = 0; k < order; ++k) H(n, k) = y[static_cast<std::size_t>(n + order - 1 - k)];
+    rhs(n) = y[static_cast<std::size_t>(n + order)];
+  }
+  const Eigen::VectorXd a = H.completeOrthogonalDecomposition().solve(rhs);
+  Eigen::MatrixXd companion = Eigen::MatrixXd::Zero(order, order);
+  companion.row(0) = a.transpose();
+  for (int k = 1; k < order; ++k) companion(k, k - 1) = 1.0;
+  const Eigen::VectorXcd z = companion.eigenvalues();
+  std::vector<std::complex<double>> s;
+  for (Eigen::Index k = 0; k < z.size(); ++k)
+    if (std::abs(z(k)) > 1e-12) s.push_back(std::log(z(k)) / dt);
+  return s;
+}
+
+TEST(ClosedLoopStability, SlowestModeIsTheRingingOfTheSimulatedArm) {
+  // Issue 13 item 4: the slowest closed-loop mode (frequency, ζ = -Re s / |s|, s = ln z / T) of the
+  // sampled-data analysis against the real Servo::step on the simulated compliant arm: a small torque
+  // step on the shoulder link, then the free ringing of q_link fitted by Prony's method (independent of
+  // the linear model: CVODE on the plant, the real servo, a least-squares fit). The identified pole
+  // nearest the predicted one must match it in frequency and damping ratio.
+  const ScaraModel m = paper();
+  PlantConfig plant = PlantConfig::paper_default(m);
+  plant.friction_scale = 0.0;  // Coulomb friction is not linear (and not in the linearization)
+  ServoConfig servo = ServoConfig::paper_default(m);
+  servo.dff_enabled = false;
+  servo.velocity_ff_enabled = false;
+  for (int a = 0; a < 2; ++a) {  // 30-bit encoders: quantization far below the test signal
+    servo.axes[static_cast<std::size_t>(a)].encoder_counts_per_rev = std::int64_t{1} << 30;
+    plant.encoder_counts_per_rev[static_cast<std::size_t>(a)] = std::int64_t{1} << 30;
+  }
+  const auto st = ddscara::sim::closed_loop_stability(m, servo, plant, kTheta47);
+  ASSERT_TRUE(st.stable);
+  ASSERT_FALSE(st.modes.empty());
+  ASSERT_TRUE(std::isfinite(st.slowest_mode_frequency));
+  // The summaries are the modes they name.
+  EXPECT_EQ(st.slowest_mode_frequency, st.modes.front().frequency);
+  double least = 1e9;
+  for (const auto& md : st.modes) {
+    EXPECT_GE(md.damped_frequency, st.modes.front().damped_frequency);
+    least = std::min(least, md.damping_ratio);
+    // s = ln z / T: |z| = exp(-ζ ω T), ω = 2π f.
+    EXPECT_NEAR(std::abs(md.eigenvalue), std::exp(-md.damping_ratio * 2.0 * kPi * md.frequency / servo.current_loop_rate),
+                1e-12);
+  }
+  EXPECT_EQ(st.least_damped_mode_damping_ratio, least);
+  const double wn = 2.0 * kPi * st.slowest_mode_frequency, zeta = st.slowest_mode_damping_ratio;
+  const std::complex<double> s_pred(-zeta * wn, wn * std::sqrt(1.0 - zeta * zeta));
+
+  const double t_torque = 0.02, length = 1.0;
+  ddscara::sim::SimOptions so;
+  so.settle_time = 0.0;
+  so.faults.external_torque_time = t_torque;
+  so.faults.external_torque = JointVec<>(0.5, 0.0);  // [N·m]
+  const auto log = ddscara::sim::simulate(m, Hold{JointVec<>(0.0, kTheta47), length}, servo, plant, so);
+  ASSERT_EQ(log.final_faults, 0u);
+  // Free response from 60 ms after the step (the fast modes have died out), decimated to 2 kHz.
+  std::vector<double> y;
+  const int every = 10;
+  const double dt = every / servo.current_loop_rate;
+  for (std::size_t j = 0; j < log.t.size(); j += every)
+    if (log.t[j] >= t_torque + 0.06) y.push_back(log.q_link[j](0) - log.q_link.back()(0));
+  // Order 48: enough for every mode left in the tail (order 24 underfits: 13.19 Hz, ζ 0.091).
+  const auto poles = prony_poles(y, 48, dt);
+  std::complex<double> best{};
+  double bd = 1e300;
+  for (const auto& sp : poles)
+    if (std::abs(sp - s_pred) < bd) {
+      bd = std::abs(sp - s_pred);
+      best = sp;
+    }
+  const double f_id = std::abs(best) / (2.0 * kPi), zeta_id = -best.real() / std::abs(best);
+  std::printf("[ modes ] slowest mode: analysis %.3f Hz, zeta %.4f; simulated ringing %.3f Hz, zeta %.4f; "
+              "least damped %.1f Hz, zeta %.4f\n",
+              st.slowest_mode_frequency, zeta, f_id, zeta_id, st.least_damped_mode_frequency,
+              st.least_damped_mode_damping_ratio);
+  EXPECT_NEAR(f_id / st.slowest_mode_frequency, 1.0, 0.005);
+  EXPECT_NEAR(zeta_id, zeta, 0.05 * zeta + 0.002);
 }
 
 //! The paper servo with the filter banks of both axes reduced to slot 0 (the low-pass).

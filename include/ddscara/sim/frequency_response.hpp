@@ -36,6 +36,7 @@
 #include <ddscara/sim/plant.hpp>
 
 #include <complex>
+#include <limits>
 #include <vector>
 
 namespace ddscara::sim {
@@ -105,10 +106,31 @@ FrequencyResponse frequency_response(const ScaraModel& robot, const ServoConfig&
 //! zero-order hold (matrix exponential), servo as its linear difference equations (current PI,
 //! encoder differentiator, velocity PI, filter banks in direct form, position P, back-EMF
 //! decoupling, the inverter's delay line); outer_loop_divider must be 1. Saturations, quantization and friction are left out.
+//! One closed-loop mode: an eigenvalue z of the sampled-data loop's transition matrix, mapped to the
+//! continuous plane by s = ln(z) / T (T = 1 / current_loop_rate; principal branch, so |Im s| <= π / T).
+struct ClosedLoopMode {
+  std::complex<double> eigenvalue{};  ///< z [-]
+  double frequency{0.0};      ///< |s| / 2π, the undamped natural frequency [Hz]
+  //! ζ = -Re(s) / |s| [-]: 1 = no oscillation per decay, 0 = undamped, < 0 = growing (|z| > 1).
+  double damping_ratio{0.0};
+  double damped_frequency{0.0};  ///< |Im s| / 2π, the frequency the mode rings at [Hz]
+};
+
 struct StabilityResult {
   double spectral_radius{0.0};  ///< max |eigenvalue|; < 1 = stable [-].
   bool stable{false};
   double dominant_frequency{0.0};  ///< Frequency of the eigenvalue with the largest modulus [Hz].
+  //! The oscillatory modes, one per complex-conjugate pair (Im z > 0) plus the negative real eigenvalues
+  //! (which alternate sign every tick: damped frequency 1 / 2T), sorted by damped frequency. Real positive
+  //! eigenvalues (non-oscillatory) and z = 0 (the inverter's delay line, dead-beat) are left out.
+  std::vector<ClosedLoopMode> modes;
+  //! The oscillatory mode of the lowest damped frequency (NaN fields if there is none): on the compliant
+  //! arm the base / joint mode under the position-velocity cascade, the one issue 13 wants at ζ >= 0.2.
+  double slowest_mode_frequency{std::numeric_limits<double>::quiet_NaN()};      ///< its natural frequency [Hz]
+  double slowest_mode_damping_ratio{std::numeric_limits<double>::quiet_NaN()};  ///< its ζ [-]
+  //! The oscillatory mode of the smallest ζ (NaN fields if there is none).
+  double least_damped_mode_frequency{std::numeric_limits<double>::quiet_NaN()};      ///< its natural frequency [Hz]
+  double least_damped_mode_damping_ratio{std::numeric_limits<double>::quiet_NaN()};  ///< its ζ [-]
 };
 //! `cancel` is polled while the transition matrix is built (throws Cancelled when it returns true).
 StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
