@@ -218,8 +218,8 @@ void define_planner(py::module_& m) {
       .def_property_readonly("newton_kkt", [](const PyPlan& p) { return p.result.newton_kkt; },
                              "True when a Newton-KKT path (warm, or cold with the inertia certificate; no Ipopt call) produced the plan")
       .def_property_readonly("path", [](const PyPlan& p) { return p.result.path; },
-                             "Which path produced the plan: newton_cold, newton_warm, ipopt, ipopt_warm, "
-                             "ipopt_scurve_start, ipopt_continuation or precheck")
+                             "Which path produced the plan: newton_cold, newton_active_set, newton_damped, newton_warm, "
+                             "ipopt, ipopt_warm, ipopt_scurve_start, ipopt_continuation or precheck")
       .def_property_readonly("kkt_residual", [](const PyPlan& p) { return p.result.kkt_residual; },
                              "max |dJ/dz + J^T lambda - z_L + z_U| over the free variables (NaN on failure)")
       .def_property_readonly("inertia_certified", [](const PyPlan& p) { return p.result.inertia_certified; },

@@ -1837,7 +1837,7 @@ class Plan:
     @property
     def path(self) -> str:
         """
-        Which path produced the plan: newton_cold, newton_warm, ipopt, ipopt_warm, ipopt_scurve_start, ipopt_continuation or precheck
+        Which path produced the plan: newton_cold, newton_active_set, newton_damped, newton_warm, ipopt, ipopt_warm, ipopt_scurve_start, ipopt_continuation or precheck
         """
     @property
     def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:

@@ -27,7 +27,7 @@ const char* to_string(NewtonStop s) noexcept {
 
 NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuffers& buf, std::vector<double> z,
                                std::vector<double> lam, int max_iter, bool certify, bool iterates_inside,
-                               double tol, double constr_viol_tol) {
+                               double tol, double constr_viol_tol, bool damped) {
   NewtonOutcome out;
   auto stop = [&](NewtonStop s, int it) {
     out.stop = s;
@@ -85,30 +85,40 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   auto add = [&](int i, int j, double v) {
     ab_[static_cast<std::size_t>(kl + ku + i - j) + static_cast<std::size_t>(ldab) * static_cast<std::size_t>(j)] += v;
   };
-  int it = 0;
-  bool converged = false, have_factor = false;
-  for (; it <= max_iter; ++it) {
-    tr.constraints(z.data(), g_val_.data());
-    tr.objective_gradient(z.data(), grad_.data());
-    tr.jacobian_values(z.data(), jv.data());
-    // Residuals: stationarity ∇f + Jᵀλ over the free variables, feasibility g.
-    std::fill(res_.begin(), res_.end(), 0.0);
+  // Residuals at (zz, ll) into rr: stationarity ∇f + Jᵀλ over the free variables, feasibility g.
+  struct Norms {
+    double primal, dual, lam_sum, squares;
+  };
+  auto residual = [&](const std::vector<double>& zz, const std::vector<double>& ll, std::vector<double>& rr) {
+    tr.constraints(zz.data(), g_val_.data());
+    tr.objective_gradient(zz.data(), grad_.data());
+    tr.jacobian_values(zz.data(), jv.data());
+    std::fill(rr.begin(), rr.end(), 0.0);
     for (std::size_t j = 0; j < un; ++j)
-      if (pos_var[j] >= 0) res_[static_cast<std::size_t>(pos_var[j])] = grad_[j];
+      if (pos_var[j] >= 0) rr[static_cast<std::size_t>(pos_var[j])] = grad_[j];
     for (int k = 0; k < nnzj; ++k) {
       const auto sk = static_cast<std::size_t>(k);
       const int c = pos_var[static_cast<std::size_t>(jc[sk])];
-      if (c >= 0) res_[static_cast<std::size_t>(c)] += jv[sk] * lam[static_cast<std::size_t>(jr[sk])];
+      if (c >= 0) rr[static_cast<std::size_t>(c)] += jv[sk] * ll[static_cast<std::size_t>(jr[sk])];
     }
-    double dual = 0.0, primal = 0.0, lam_sum = 0.0;
+    Norms r{0.0, 0.0, 0.0, 0.0};
     for (std::size_t j = 0; j < un; ++j)
-      if (pos_var[j] >= 0) dual = std::max(dual, std::abs(res_[static_cast<std::size_t>(pos_var[j])]));
+      if (pos_var[j] >= 0) r.dual = std::max(r.dual, std::abs(rr[static_cast<std::size_t>(pos_var[j])]));
     for (int i = 0; i < m; ++i) {
       const auto si = static_cast<std::size_t>(i);
-      res_[static_cast<std::size_t>(pos_con[si])] = g_val_[si];
-      primal = std::max(primal, std::abs(g_val_[si]));
-      lam_sum += std::abs(lam[si]);
+      rr[static_cast<std::size_t>(pos_con[si])] = g_val_[si];
+      r.primal = std::max(r.primal, std::abs(g_val_[si]));
+      r.lam_sum += std::abs(ll[si]);
     }
+    if (damped)
+      for (double v : rr) r.squares += v * v;
+    return r;
+  };
+  int it = 0;
+  bool converged = false, have_factor = false;
+  for (; it <= max_iter; ++it) {
+    const Norms nr = residual(z, lam, res_);
+    const double dual = nr.dual, primal = nr.primal, lam_sum = nr.lam_sum;
     // Ipopt's dual-infeasibility scaling s_d = max(100, mean |λ|) / 100; same tolerances.
     const double s_d = std::max(100.0, lam_sum / std::max(1, m)) / 100.0;
     if (primal <= constr_viol_tol && dual / s_d <= tol) {
@@ -118,7 +128,7 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
     if (it == max_iter) break;
     // Near convergence a chord step (the previous factorization) suffices: the error then
     // contracts like the step size, and the Hessian and factorization are skipped.
-    const bool chord = have_factor && primal < 1e-7 && dual / s_d < 1e-6;
+    const bool chord = !damped && have_factor && primal < 1e-7 && dual / s_d < 1e-6;
     if (!chord) {
       tr.hessian_values(z.data(), 1.0, lam.data(), hv.data());
       std::fill(ab_.begin(), ab_.end(), 0.0);
@@ -144,6 +154,30 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
     }
     for (double& v : res_) v = -v;
     band_solve(dim, kl, ku, ab_.data(), ldab, ipiv_.data(), res_.data());
+    if (damped) {
+      // Backtracking on the squared KKT residual ‖F‖² (the Newton step is a descent direction of it:
+      // its slope at α = 0 is -2‖F‖²), Armijo factor 1e-4.
+      for (double d : res_)
+        if (!std::isfinite(d)) return stop(NewtonStop::NonFinite, it);
+      trial_res_.resize(res_.size());
+      double alpha = 1.0;
+      bool accepted = false;
+      for (int ls = 0; ls < 8 && !accepted; ++ls, alpha *= 0.5) {  // α >= 1/128, else a stall
+        trial_z_ = z;
+        trial_lam_ = lam;
+        for (std::size_t j = 0; j < un; ++j)
+          if (pos_var[j] >= 0) trial_z_[j] += alpha * res_[static_cast<std::size_t>(pos_var[j])];
+        for (int i = 0; i < m; ++i)
+          trial_lam_[static_cast<std::size_t>(i)] +=
+              alpha * res_[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
+        const double phi = residual(trial_z_, trial_lam_, trial_res_).squares;
+        accepted = std::isfinite(phi) && phi <= (1.0 - 2e-4 * alpha) * nr.squares;
+      }
+      if (!accepted) return stop(NewtonStop::NotConverged, it);
+      z.swap(trial_z_);
+      lam.swap(trial_lam_);
+      continue;
+    }
     for (std::size_t j = 0; j < un; ++j) {
       if (pos_var[j] < 0) continue;
       const double d = res_[static_cast<std::size_t>(pos_var[j])];
@@ -158,12 +192,83 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   if (!converged) return stop(NewtonStop::NotConverged, it);
   // The KKT point of the equality-constrained problem is one of the bounded NLP only if no bound is
   // active or violated there (inactive bounds then carry zero multipliers).
-  for (std::size_t j = 0; j < un; ++j)
-    if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::ResultOnBound, it);
-  if (certify && !inertia_is_minimum(tr, buf, z, lam, pos_var, pos_con, dim)) return stop(NewtonStop::NotMinimum, it);
+  // The converged point is returned in every case below (the active-set iteration continues from it).
+  bool inside = true;
+  for (std::size_t j = 0; j < un && inside; ++j)
+    if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) inside = false;
+  const bool minimum = inside && (!certify || inertia_is_minimum(tr, buf, z, lam, pos_var, pos_con, dim));
   out.z = std::move(z);
   out.lambda = std::move(lam);
-  return stop(NewtonStop::Converged, it);
+  return stop(!inside ? NewtonStop::ResultOnBound : !minimum ? NewtonStop::NotMinimum : NewtonStop::Converged, it);
+}
+
+NewtonOutcome NewtonKkt::solve_active_set(HermiteSimpson& tr, const Bounds& bounds, KktBuffers& buf,
+                                          NewtonOutcome start, int max_iter, int max_rounds, double tol,
+                                          double constr_viol_tol, bool damped) {
+  const std::size_t un = bounds.x_l.size();
+  const auto um = static_cast<std::size_t>(tr.num_constraints());
+  Bounds work = bounds;                  // the bounds with the active ones pinned (x_l = x_u)
+  std::vector<signed char> act(un, 0);  // -1: pinned at the lower bound, +1: at the upper
+  NewtonOutcome cur = std::move(start);
+  int steps = cur.iterations;
+  std::vector<double> s(un);
+  for (int round = 0; round < max_rounds; ++round) {
+    if (cur.stop == NewtonStop::ResultOnBound) {
+      // Pin every free variable on or beyond a bound there (a primal active-set step).
+      for (std::size_t j = 0; j < un; ++j) {
+        if (work.fixed(j)) continue;
+        if (cur.z[j] <= bounds.x_l[j]) {
+          act[j] = -1;
+          work.x_l[j] = work.x_u[j] = bounds.x_l[j];
+        } else if (cur.z[j] >= bounds.x_u[j]) {
+          act[j] = 1;
+          work.x_l[j] = work.x_u[j] = bounds.x_u[j];
+        }
+      }
+    } else if (cur.stop == NewtonStop::Converged) {
+      // Bound multipliers of the pinned variables from stationarity: s = ∂J/∂z + Jᵀλ = z_L - z_U.
+      buf.load(tr);
+      tr.objective_gradient(cur.z.data(), s.data());
+      tr.jacobian_values(cur.z.data(), buf.jv.data());
+      for (std::size_t k = 0; k < buf.jv.size(); ++k)
+        s[static_cast<std::size_t>(buf.jc[k])] += buf.jv[k] * cur.lambda[static_cast<std::size_t>(buf.jr[k])];
+      double lam_sum = 0.0;
+      for (double l : cur.lambda) lam_sum += std::abs(l);
+      const double s_d = std::max(100.0, lam_sum / static_cast<double>(std::max<std::size_t>(1, um))) / 100.0;
+      bool released = false;
+      for (std::size_t j = 0; j < un; ++j) {
+        // A multiplier of the wrong sign (beyond the dual tolerance): the bound is not active, release it.
+        if (act[j] != 0 && act[j] * s[j] > tol * s_d) {
+          act[j] = 0;
+          work.x_l[j] = bounds.x_l[j];
+          work.x_u[j] = bounds.x_u[j];
+          released = true;
+        }
+      }
+      if (!released) {
+        cur.z_lower.assign(un, 0.0);
+        cur.z_upper.assign(un, 0.0);
+        for (std::size_t j = 0; j < un; ++j) {
+          if (act[j] < 0) cur.z_lower[j] = std::max(0.0, s[j]);
+          if (act[j] > 0) cur.z_upper[j] = std::max(0.0, -s[j]);
+          if (act[j] != 0) ++cur.active;
+        }
+        cur.iterations = steps;
+        return cur;
+      }
+    } else {
+      cur.iterations = steps;
+      return cur;  // not converged, singular, non-finite: Ipopt's job
+    }
+    std::vector<double> z = std::move(cur.z);
+    for (std::size_t j = 0; j < un; ++j) z[j] = std::clamp(z[j], work.x_l[j], work.x_u[j]);
+    cur = solve(tr, work, buf, std::move(z), std::move(cur.lambda), max_iter, false, false, tol, constr_viol_tol,
+                damped);
+    steps += cur.iterations;
+  }
+  cur.stop = NewtonStop::NotConverged;  // the active set did not settle
+  cur.iterations = steps;
+  return cur;
 }
 
 }  // namespace ddscara::planner::detail

@@ -26,7 +26,9 @@ const char* to_string(NewtonStop s) noexcept;
 struct NewtonOutcome {
   NewtonStop stop{NewtonStop::NotConverged};
   int iterations{0};
-  std::vector<double> z, lambda;  ///< The KKT point (when Converged).
+  std::vector<double> z, lambda;  ///< The last iterate (Converged, ResultOnBound, NotMinimum: the KKT point).
+  std::vector<double> z_lower, z_upper;  ///< Bound multipliers (solve_active_set only).
+  int active{0};                   ///< Bounds active at the result (solve_active_set only).
   bool ok() const noexcept { return stop == NewtonStop::Converged; }
 };
 
@@ -37,14 +39,26 @@ class NewtonKkt {
   //! when the primal residual <= constr_viol_tol and the scaled dual residual <= tol (Ipopt's
   //! s_d = max(100, mean|λ|)/100). Fixed variables take their bound. iterates_inside: every iterate
   //! must stay strictly inside the bounds (else only the result). certify: the result must pass
-  //! inertia_is_minimum. `buf` is (re)loaded with tr's sparsity.
+  //! inertia_is_minimum. `buf` is (re)loaded with tr's sparsity. damped: each step is shortened by
+  //! backtracking until the squared KKT residual decreases (Armijo), no chord steps (a globalized
+  //! Newton for starts where the full steps diverge); otherwise full steps.
   NewtonOutcome solve(HermiteSimpson& tr, const Bounds& bounds, KktBuffers& buf, std::vector<double> z,
                       std::vector<double> lam, int max_iter, bool certify, bool iterates_inside, double tol,
-                      double constr_viol_tol);
+                      double constr_viol_tol, bool damped = false);
+
+  //! Active-set continuation of a Newton attempt that converged onto or beyond bounds
+  //! (start.stop == ResultOnBound): the free variables on or beyond a bound are pinned there (as
+  //! fixed variables of the KKT system) and Newton is run again; a pinned bound whose multiplier,
+  //! from stationarity ∂J/∂z + Jᵀλ = z_L - z_U, has the wrong sign is released; at most max_rounds
+  //! re-solves. Converged: a KKT point of the bounded NLP with its multipliers (z_lower, z_upper,
+  //! complementarity exact); the inertia is left to the certificate (plan_result.cpp).
+  NewtonOutcome solve_active_set(HermiteSimpson& tr, const Bounds& bounds, KktBuffers& buf, NewtonOutcome start,
+                                 int max_iter, int max_rounds, double tol, double constr_viol_tol,
+                                 bool damped = false);
 
  private:
   std::vector<int> ipiv_;
-  std::vector<double> grad_, g_val_, res_, ab_;
+  std::vector<double> grad_, g_val_, res_, ab_, trial_z_, trial_lam_, trial_res_;
 };
 
 }  // namespace ddscara::planner::detail

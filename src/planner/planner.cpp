@@ -34,6 +34,8 @@ struct Planner::Impl {
   detail::Bounds bounds;
   detail::KktBuffers buf;  // shared by the Newton-KKT path and the certificate
   detail::NewtonKkt newton_kkt;
+  detail::NewtonOutcome last_newton;  // the last refused Newton attempt (why, and where it ended)
+  static constexpr int kDampedIter = 12;  // steps of the damped (line-search) Newton attempt
 
   static PlanOptions validated(PlanOptions o) {
     o.validate();
@@ -187,10 +189,13 @@ struct Planner::Impl {
   // The Newton-KKT path from (z, λ) (newton_kkt.cpp). Returns true (and fills r) when it converged
   // strictly inside the bounds and, if certify, the KKT matrix has the inertia of a strict local minimum.
   bool newton(std::vector<double> z, std::vector<double> lam, int max_iter, bool certify, bool iterates_inside,
-              const char* what, PlanResult& r, std::chrono::steady_clock::time_point t_start) {
+              const char* what, PlanResult& r, std::chrono::steady_clock::time_point t_start, bool damped = false) {
     detail::NewtonOutcome o = newton_kkt.solve(*tr, bounds, buf, std::move(z), std::move(lam), max_iter, certify,
-                                               iterates_inside, opt.tol, opt.constr_viol_tol);
-    if (!o.ok()) return false;
+                                               iterates_inside, opt.tol, opt.constr_viol_tol, damped);
+    if (!o.ok()) {
+      last_newton = std::move(o);
+      return false;
+    }
     r.status = PlanStatus::Solved;
     r.iterations = o.iterations;
     r.newton_kkt = true;
@@ -203,6 +208,41 @@ struct Planner::Impl {
     r.z_upper.assign(r.z.size(), 0.0);
     r.lambda = std::move(o.lambda);
     finish(r, r.z, t_start);
+    return true;
+  }
+
+  // The active-set continuation (NewtonKkt::solve_active_set) of a cold Newton attempt that converged
+  // onto or beyond bounds. Accepted only with the certificate of every path (computed by finish():
+  // KKT residual, inertia with the active bounds removed). Fills r on success.
+  bool newton_active_set(detail::NewtonOutcome attempt, const char* start, PlanResult& r,
+                         std::chrono::steady_clock::time_point t_start, bool damped = false) {
+    constexpr int kRounds = 8;
+    if (attempt.stop != detail::NewtonStop::ResultOnBound) return false;
+    detail::NewtonOutcome o =
+        newton_kkt.solve_active_set(*tr, bounds, buf, std::move(attempt), damped ? kDampedIter : opt.cold_newton_max_iter,
+                                    kRounds, opt.tol, opt.constr_viol_tol, damped);
+    if (!o.ok()) {
+      last_newton = std::move(o);
+      return false;
+    }
+    PlanResult a = new_result(r.q_start, r.q_end, r.tm);
+    a.status = PlanStatus::Solved;
+    a.iterations = o.iterations;
+    a.newton_kkt = true;
+    a.path = "newton_active_set";
+    a.message = "cold Newton-KKT solve with " + std::to_string(o.active) + " active bounds (active set from " + start +
+                "), " + std::to_string(o.iterations) + " steps";
+    a.z = std::move(o.z);
+    a.z_lower = std::move(o.z_lower);
+    a.z_upper = std::move(o.z_upper);
+    a.lambda = std::move(o.lambda);
+    finish(a, a.z, t_start);  // certifies, inertia included (a.inertia_certified is false before)
+    if (!a.inertia_certified) {
+      last_newton.stop = detail::NewtonStop::NotMinimum;
+      return false;
+    }
+    a.message += ", KKT inertia certified";
+    r = std::move(a);
     return true;
   }
 
@@ -294,6 +334,7 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
     if (impl_->newton(zc, std::vector<double>(static_cast<std::size_t>(impl_->tr->num_constraints()), 0.0),
                       o.cold_newton_max_iter, true, false, "cold", r, t0))
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+    detail::NewtonOutcome from_eq33 = std::move(impl_->last_newton);
     // From eq. (33)'s zero torques the linearization of the tanh Coulomb term is poor and Newton
     // often diverges; the S-curve guess (inverse-dynamics torques) is nearly feasible: try it too.
     std::vector<double> zs = impl_->scurve_guess(q_start, q_end);
@@ -303,6 +344,30 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
       r.message += " from the S-curve guess";
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
     }
+    detail::NewtonOutcome from_scurve = std::move(impl_->last_newton);
+    std::string why = std::string("; Newton-KKT refused (from eq. (33): ") + detail::to_string(from_eq33.stop) +
+                      ", from the S-curve: " + detail::to_string(from_scurve.stop);
+    // A KKT point with bounds active: continue by an active-set iteration (eq. 33's end point first).
+    const bool on_bound = from_eq33.stop == detail::NewtonStop::ResultOnBound ||
+                          from_scurve.stop == detail::NewtonStop::ResultOnBound;
+    if (impl_->newton_active_set(std::move(from_eq33), "eq. (33)", r, t0) ||
+        impl_->newton_active_set(std::move(from_scurve), "the S-curve", r, t0))
+      return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+    if (on_bound) why += std::string("; active set: ") + detail::to_string(impl_->last_newton.stop);
+    // Full Newton steps diverged: a damped Newton (backtracking on the KKT residual) from the S-curve,
+    // then its active-set continuation.
+    std::vector<double> zd = impl_->scurve_guess(q_start, q_end);
+    impl_->clip_to_bounds(&zd);
+    if (impl_->newton(std::move(zd), std::vector<double>(static_cast<std::size_t>(impl_->tr->num_constraints()), 0.0),
+                      Impl::kDampedIter, true, false, "damped", r, t0, true) ||
+        impl_->newton_active_set(std::move(impl_->last_newton), "a damped Newton from the S-curve", r, t0, true))
+      return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+    why += std::string("; damped: ") + detail::to_string(impl_->last_newton.stop);
+    why += ")";
+    PlanResult res =
+        impl_->second_start(q_start, q_end, tm, impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0), t0);
+    res.message += why;
+    return res;
   }
   return impl_->second_start(q_start, q_end, tm, impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0),
                              t0);

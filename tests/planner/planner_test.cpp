@@ -173,7 +173,7 @@ TEST(Planner, ColdNewtonPathAgreesWithIpopt) {
 
 TEST(Planner, WarmStartWithAnActiveTorqueLimitFallsBackToIpopt) {
   // At 1.5x the estimated minimum time the shoulder torque limit is active (measured |τ1| = 60 N·m):
-  // the Newton-KKT path must refuse (it has no inequality handling) and Ipopt must agree with cold.
+  // the warm Newton-KKT path must refuse (it has no inequality handling) and Ipopt must agree with cold.
   const ScaraModel m(paper_ddscara());
   const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27), b2 = ik(m, 0.277, 0.268);
   const double tm = 1.5 * estimate_min_motion_time(m, a, b);
@@ -181,7 +181,6 @@ TEST(Planner, WarmStartWithAnActiveTorqueLimitFallsBackToIpopt) {
   o.infeasible_precheck_factor = 0.0;
   Planner p(m, o);
   const PlanResult first = p.solve(a, b, tm);
-  EXPECT_FALSE(first.newton_kkt);  // active torque limit: the cold Newton path must refuse too
   ASSERT_TRUE(first.ok()) << first.message;
   ASSERT_NEAR(first.points.u_knot.col(0).cwiseAbs().maxCoeff(), m.torque_limit()(0), 1e-6);
   const PlanResult warm = p.solve_warm(a, b2, tm, first);
@@ -190,6 +189,83 @@ TEST(Planner, WarmStartWithAnActiveTorqueLimitFallsBackToIpopt) {
   ASSERT_TRUE(cold.ok()) << cold.message;
   EXPECT_FALSE(warm.newton_kkt);
   EXPECT_NEAR(warm.objective, cold.objective, 1e-7 * cold.objective);
+}
+
+TEST(Planner, ActiveTorqueLimitIsHandledOnTheNewtonPathByAnActiveSet) {
+  // Issue 14 item 1: with the shoulder torque limit active (tm = 1.5x the estimate) the cold Newton-KKT
+  // path pins the bounds its KKT point violates and releases those whose multiplier has the wrong sign
+  // (active set); the result must be the optimum Ipopt finds from eq. (33), with the same certificate
+  // (KKT residual with the bound multipliers, inertia with the active bounds removed).
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  for (const double f : {1.4, 1.5}) {
+    const double tm = f * estimate_min_motion_time(m, a, b);
+    PlanOptions o = with_segments(30);
+    o.infeasible_precheck_factor = 0.0;
+    PlanOptions oi = o;
+    oi.cold_newton = false;
+    oi.second_start = false;
+    const PlanResult rn = plan_ptp(m, a, b, tm, o), ri = plan_ptp(m, a, b, tm, oi);
+    ASSERT_TRUE(ri.ok()) << ri.message;
+    ASSERT_TRUE(rn.ok()) << rn.message;
+    EXPECT_EQ(rn.path, "newton_active_set") << rn.message;
+    EXPECT_TRUE(rn.newton_kkt);
+    EXPECT_TRUE(rn.inertia_certified);
+    EXPECT_LT(rn.kkt_residual, 1e-6);
+    EXPECT_LT(rn.max_defect, 1e-9);
+    EXPECT_LE(rn.max_bound_violation, 0.0);
+    // Same optimum; Ipopt's point meets the constraints to constr_viol_tol only (λ·g ~ 1e-8 relative here).
+    EXPECT_NEAR(rn.objective, ri.objective, 1e-7 * ri.objective) << f;
+    // Active bounds carry positive multipliers, and they sit on the torque limit.
+    int active = 0;
+    for (std::size_t j = 0; j < rn.z.size(); ++j) {
+      EXPECT_GE(rn.z_lower[j], 0.0);
+      EXPECT_GE(rn.z_upper[j], 0.0);
+      if (rn.z_lower[j] > 1e-6 || rn.z_upper[j] > 1e-6) {
+        ++active;
+        EXPECT_EQ(j % 6, 4u) << j;  // τ1
+        EXPECT_NEAR(std::abs(rn.z[j]), m.torque_limit()(0), 1e-12) << j;
+      }
+    }
+    EXPECT_GT(active, 0);
+  }
+}
+
+TEST(Planner, DampedNewtonAndActiveSetSolveMovesThatWentToIpopt) {
+  // Three random moves (seed 14 of random_moves_bench.py, N = 50, tol 1e-9) that the plain cold
+  // Newton-KKT path refused (full steps diverged from both starts; a bound active at the KKT point):
+  // now solved by the damped Newton and by the active-set iteration, certified, and never above the
+  // objective Ipopt finds from eq. (33) (move 8: a lower local optimum than Ipopt's and CasADi's).
+  struct Case {
+    JointVec<> a, b;
+    double tm;
+    const char* path;
+  };
+  const Case cases[] = {
+      {JointVec<>(2.277253848771251, 1.1912215174355358), JointVec<>(2.5498178774715297, 1.223896727347213),
+       0.5729829315610656, "newton_damped"},
+      {JointVec<>(-1.6485056768756998, -1.4892694597297835), JointVec<>(-1.7693560177420553, 1.5026554135350572),
+       0.4825138794229123, "newton_active_set"},
+      {JointVec<>(1.5191680547507018, 1.3822944471683218), JointVec<>(-1.5260150555961522, 2.113370295644927),
+       0.36308189118229606, "newton_active_set"},
+  };
+  const ScaraModel m(paper_ddscara());
+  PlanOptions o = with_segments(50);
+  o.tol = o.constr_viol_tol = 1e-9;
+  PlanOptions oi = o;
+  oi.cold_newton = false;
+  oi.second_start = false;
+  for (const Case& c : cases) {
+    const PlanResult rn = plan_ptp(m, c.a, c.b, c.tm, o), ri = plan_ptp(m, c.a, c.b, c.tm, oi);
+    ASSERT_TRUE(rn.ok()) << rn.message;
+    ASSERT_TRUE(ri.ok()) << ri.message;
+    EXPECT_EQ(rn.path, c.path) << rn.message;
+    EXPECT_TRUE(rn.inertia_certified) << rn.path;
+    EXPECT_LT(rn.kkt_residual, 1e-6) << rn.path;
+    EXPECT_LT(rn.max_defect, 1e-9) << rn.path;
+    EXPECT_LE(rn.max_bound_violation, 0.0) << rn.path;
+    EXPECT_LE(rn.objective, ri.objective * (1.0 + 1e-8)) << rn.path;
+  }
 }
 
 TEST(Planner, TooShortMotionTimeIsInfeasibleFastWithAnEstimate) {
@@ -480,14 +556,22 @@ TEST(Planner, EveryPathIsCertifiedTheSameWay) {
     EXPECT_TRUE(r->inertia_certified) << r->path;
     EXPECT_LT(r->kkt_residual, 1e-6) << r->path;
   }
-  // Active shoulder torque limit (1.5x the estimate): the bound is removed from the KKT matrix.
+  // Active shoulder torque limit (1.5x the estimate): the bound is removed from the KKT matrix, on the
+  // active-set Newton path (default) and on Ipopt's.
   PlanOptions o = with_segments(30);
   o.infeasible_precheck_factor = 0.0;
-  const PlanResult rt = plan_ptp(m, a, b, 1.5 * estimate_min_motion_time(m, a, b), o);
+  PlanOptions oi = o;
+  oi.cold_newton = false;
+  const double tm = 1.5 * estimate_min_motion_time(m, a, b);
+  const PlanResult rt = plan_ptp(m, a, b, tm, o), rti = plan_ptp(m, a, b, tm, oi);
   ASSERT_TRUE(rt.ok()) << rt.message;
-  EXPECT_EQ(rt.path, "ipopt");
-  EXPECT_TRUE(rt.inertia_certified);
-  EXPECT_LT(rt.kkt_residual, 1e-5);
+  ASSERT_TRUE(rti.ok()) << rti.message;
+  EXPECT_EQ(rt.path, "newton_active_set");
+  EXPECT_EQ(rti.path, "ipopt");
+  for (const PlanResult* r : {&rt, &rti}) {
+    EXPECT_TRUE(r->inertia_certified) << r->path;
+    EXPECT_LT(r->kkt_residual, 1e-5) << r->path;
+  }
   // A failure carries no certificate.
   PlanOptions one = with_segments(20);
   one.second_start = false;

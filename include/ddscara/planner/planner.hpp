@@ -121,9 +121,12 @@ struct PlanResult {
   int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
   bool newton_kkt{false};       ///< True when a Newton-KKT path (warm or cold) produced this plan (no Ipopt call);
                                 ///< iterations then counts Newton steps.
-  //! Which path produced the plan: "newton_cold", "newton_warm", "ipopt" (from eq. 33 or the user's
-  //! guess), "ipopt_warm", "ipopt_scurve_start" (second start), "ipopt_continuation" (continuation in
-  //! tm), "precheck" (infeasible by the pre-check, nothing solved).
+  //! Which path produced the plan: "newton_cold", "newton_active_set" (cold Newton-KKT with active
+  //! bounds pinned, an active-set iteration), "newton_damped" (cold Newton-KKT with a line search),
+  //! "newton_warm", "ipopt" (from eq. 33 or the user's guess), "ipopt_warm", "ipopt_scurve_start"
+  //! (second start), "ipopt_continuation" (continuation in tm), "precheck" (infeasible by the
+  //! pre-check, nothing solved). When a cold plan is not a Newton-KKT one, the message says why each
+  //! Newton-KKT attempt was refused.
   std::string path;
   //! Certificate of a successful plan, computed the same way whatever path produced it: the KKT
   //! residual max_j |∂J/∂z_j + (Jᵀλ)_j - z_L,j + z_U,j| over the variables that are not fixed (NaN on

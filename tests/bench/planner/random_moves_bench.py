@@ -65,7 +65,7 @@ def run_moves(robot, moves, segments=50, tol=1e-9):
                      "dq": [float(abs(b[i] - a[i])) for i in range(2)],
                      "casadi_status": c["status"], "casadi_iterations": c["iterations"],
                      "casadi_objective": c["objective"], "casadi_cpu_s": c_cpu, "casadi_wall_s": c_wall,
-                     "dd_status": str(d.status), "dd_path": d.path, "dd_iterations": d.iterations,
+                     "dd_status": str(d.status), "dd_path": d.path, "dd_message": d.message, "dd_iterations": d.iterations,
                      "dd_objective": d.loss, "dd_cpu_s": d_cpu, "dd_wall_s": d_wall, "dd_gap": gap,
                      "ipopt_status": str(di.status), "ipopt_iterations": di.iterations, "ipopt_objective": di.loss,
                      "ipopt_cpu_s": di_cpu, "ipopt_wall_s": di_wall, "ipopt_gap": gap_i})
