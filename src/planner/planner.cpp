@@ -257,12 +257,16 @@ struct Planner::Impl {
     const double j_scurve = tr->objective(zs.data());
     const bool poor = first.ok() && first.objective > j_scurve;
     const bool always = first.ok() && opt.best_of_two_starts && !first.newton_kkt;
-    if (first.ok() && !poor && !always) return first;
-    PlanResult second = run(q0, q1, tm, zs, false, nullptr, t0);
+    // The damped Newton can end in another local minimum than Ipopt from eq. (33) (measured on one
+    // random move of seed 15: 0.35 % above the reference's): its second start is Ipopt from eq. (33).
+    const bool damped = first.ok() && opt.best_of_two_starts && first.path == "newton_damped";
+    if (first.ok() && !poor && !always && !damped) return first;
+    PlanResult second = run(q0, q1, tm, damped ? default_guess(q0, q1) : zs, false, nullptr, t0);
     // Kept only if clearly better (the same optimum reached from both starts differs by round-off).
     if (second.ok() && (!first.ok() || second.objective < first.objective - 1e-9 * std::abs(first.objective))) {
-      second.path = "ipopt_scurve_start";
-      second.message += " (second start from the S-curve: the first start " +
+      second.path = damped ? "ipopt" : "ipopt_scurve_start";
+      second.message += std::string(damped ? " (second start from eq. (33)" : " (second start from the S-curve") +
+                        ": the first start " +
                         (first.ok() ? "reached J = " + fmt(first.objective) + " J" +
                                           (poor ? ", above the S-curve guess's " + fmt(j_scurve) + " J" : "")
                                     : "ended " + std::string(to_string(first.status))) +
@@ -270,7 +274,7 @@ struct Planner::Impl {
       return second;
     }
     if (first.ok()) {
-      first.message += "; a second start from the S-curve " +
+      first.message += std::string(damped ? "; a second start from eq. (33) " : "; a second start from the S-curve ") +
                        (second.ok() ? "reached J = " + fmt(second.objective) + " J" : std::string("failed")) +
                        ", the first result is kept";
       first.solve_time = elapsed(t0);
