@@ -24,8 +24,18 @@ void require(bool ok, const char* field, double value, const char* limit) {
 
 }  // namespace
 
-HermiteSimpson::HermiteSimpson(const ScaraModel& model, int segments, double tm, double coulomb_width)
-    : model_(model), n_(segments), tm_(tm), h_(0.0), width_(coulomb_width) {
+HermiteSimpson::HermiteSimpson(const ScaraModel& model, int segments, double tm, double coulomb_width,
+                               const TranscriptionLimits& limits)
+    : model_(model), limits_(limits), n_(segments), tm_(tm), h_(0.0), width_(coulomb_width) {
+  require(!std::isnan(limits.max_current_rate) && limits.max_current_rate >= 0.0, "max_current_rate",
+          limits.max_current_rate, ">= 0 A/s (0 or inf: off)");
+  rate_on_ = limits.max_current_rate > 0.0 && std::isfinite(limits.max_current_rate);
+  if (limits.rms_rows) {
+    for (int i = 0; i < kNumJoints; ++i)
+      require(std::isfinite(limits.rms_current(i)) && limits.rms_current(i) > 0.0, "rms_current", limits.rms_current(i),
+              "> 0 A and finite");
+    require(std::isfinite(limits.rms_rest) && limits.rms_rest >= 0.0, "rms_rest", limits.rms_rest, ">= 0 s and finite");
+  }
   require(segments >= 1, "segments", segments, ">= 1");
   require(std::isfinite(tm) && tm > 0.0, "tm", tm, "> 0 s and finite");
   require(std::isfinite(coulomb_width) && coulomb_width > 0.0, "coulomb_width", coulomb_width,
@@ -87,6 +97,56 @@ void HermiteSimpson::constraints(const double* z, double* g) noexcept {
       gk[s] = xm[s] - 0.5 * (xk[s] + x1[s]) - h_ / 8.0 * (fk[s] - f1[s]);
       gk[4 + s] = x1[s] - xk[s] - h_ / 6.0 * (fk[s] + 4.0 * fm[s] + f1[s]);
     }
+  }
+  limit_rows(z, g);
+}
+
+// Current-rate rows (end slopes of the quadratic torque interpolant / Kt) and RMS rows (Simpson sum
+// of i²), see the header.
+void HermiteSimpson::limit_rows(const double* z, double* g) const noexcept {
+  if (rate_on_) {
+    double* gr = g + first_rate_row();
+    for (int k = 0; k < n_; ++k) {
+      const double* uk = z + kVarsPerPoint * (2 * k) + 4;
+      const double* um = z + kVarsPerPoint * (2 * k + 1) + 4;
+      const double* u1 = z + kVarsPerPoint * (2 * k + 2) + 4;
+      for (int i = 0; i < kNumJoints; ++i) {
+        const double c = 1.0 / (h_ * model_.torque_constant()(i));
+        gr[4 * k + 2 * i] = c * (-3.0 * uk[i] + 4.0 * um[i] - u1[i]);
+        gr[4 * k + 2 * i + 1] = c * (uk[i] - 4.0 * um[i] + 3.0 * u1[i]);
+      }
+    }
+  }
+  if (limits_.rms_rows) {
+    double* gs = g + first_rms_row();
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double ik = 1.0 / model_.torque_constant()(i);
+      double s = 0.0;
+      for (int p = 0; p < num_points(); ++p) {
+        const double cur = z[kVarsPerPoint * p + 4 + i] * ik;
+        s += weight(p) * cur * cur;
+      }
+      gs[i] = s;
+    }
+  }
+}
+
+double HermiteSimpson::rms_budget(int axis) const noexcept {
+  if (!limits_.rms_rows) return 0.0;
+  const double ic = limits_.rms_current(axis);
+  return ic * ic * (tm_ + limits_.rms_rest);
+}
+
+void HermiteSimpson::constraint_bounds(double* gl, double* gu, double inf) const noexcept {
+  std::fill(gl, gl + num_defects(), 0.0);
+  std::fill(gu, gu + num_defects(), 0.0);
+  for (int r = first_rate_row(); r < first_rate_row() + num_rate_rows(); ++r) {
+    gl[r] = -limits_.max_current_rate;
+    gu[r] = limits_.max_current_rate;
+  }
+  for (int i = 0; i < num_rms_rows(); ++i) {
+    gl[first_rms_row() + i] = -inf;
+    gu[first_rms_row() + i] = rms_budget(i);
   }
 }
 
@@ -159,19 +219,52 @@ void HermiteSimpson::jacobian_entries(const PointDerivs* d, Emit&& emit) const n
   }
 }
 
+// The limit rows' nonzeros (after the defects'); z == nullptr: structure only.
+template <typename Emit>
+void HermiteSimpson::limit_entries(const double* z, Emit&& emit) const noexcept {
+  if (rate_on_) {
+    for (int k = 0; k < n_; ++k) {
+      const int ck = kVarsPerPoint * (2 * k) + 4, cm = ck + kVarsPerPoint, c1 = cm + kVarsPerPoint;
+      for (int i = 0; i < kNumJoints; ++i) {
+        const double c = 1.0 / (h_ * model_.torque_constant()(i));
+        const int r = first_rate_row() + 4 * k + 2 * i;
+        emit(r, ck + i, -3.0 * c);
+        emit(r, cm + i, 4.0 * c);
+        emit(r, c1 + i, -c);
+        emit(r + 1, ck + i, c);
+        emit(r + 1, cm + i, -4.0 * c);
+        emit(r + 1, c1 + i, 3.0 * c);
+      }
+    }
+  }
+  if (limits_.rms_rows) {
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double ik2 = 1.0 / (model_.torque_constant()(i) * model_.torque_constant()(i));
+      for (int p = 0; p < num_points(); ++p) {
+        const int c = kVarsPerPoint * p + 4 + i;
+        emit(first_rms_row() + i, c, z ? 2.0 * weight(p) * ik2 * z[c] : 0.0);
+      }
+    }
+  }
+}
+
 void HermiteSimpson::jacobian_structure(int* rows, int* cols) const noexcept {
   int n = 0;
-  jacobian_entries(nullptr, [&](int r, int c, double) {
+  auto put = [&](int r, int c, double) {
     rows[n] = r;
     cols[n] = c;
     ++n;
-  });
+  };
+  jacobian_entries(nullptr, put);
+  limit_entries(nullptr, put);
 }
 
 void HermiteSimpson::jacobian_values(const double* z, double* values) noexcept {
   update_derivs(z);
   int n = 0;
-  jacobian_entries(derivs_.data(), [&](int, int, double v) { values[n++] = v; });
+  auto put = [&](int, int, double v) { values[n++] = v; };
+  jacobian_entries(derivs_.data(), put);
+  limit_entries(z, put);
 }
 
 void HermiteSimpson::hessian_structure(int* rows, int* cols) const noexcept {
@@ -191,6 +284,10 @@ void HermiteSimpson::hessian_values(const double* z, double sigma, const double*
   update_derivs(z);
   const double h = h_;
   int n = 0;
+  // RMS rows: λ_r 2 w_p / Kt_i² on the τ_i diagonal (the rate rows are linear).
+  double rms_mult[2] = {0.0, 0.0};
+  for (int i = 0; i < num_rms_rows(); ++i)
+    rms_mult[i] = lambda[first_rms_row() + i] / (model_.torque_constant()(i) * model_.torque_constant()(i));
   for (int p = 0; p < num_points(); ++p) {
     // mu_i: total multiplier on the acceleration a_i(p) (see the constraint rows above).
     double mu[2] = {0.0, 0.0};
@@ -210,7 +307,8 @@ void HermiteSimpson::hessian_values(const double* z, double sigma, const double*
       for (int b = 0; b <= a; ++b) {
         const int hi = Jet5::hidx(b, a);
         double v = mu[0] * d.ha[0][hi] + mu[1] * d.ha[1][hi];
-        if (a == b && a >= 3) v += sigma * 2.0 * weight(p) * loss_coeff_(a - 3);  // objective, τ diagonal
+        if (a == b && a >= 3)  // objective eq. (29) and the RMS rows, τ diagonal
+          v += 2.0 * weight(p) * (sigma * loss_coeff_(a - 3) + rms_mult[a - 3]);
         values[n++] = v;
       }
   }

@@ -2,11 +2,13 @@
 // (an independent path: values use double dynamics, derivatives the jet), at random points.
 #include <ddscara/core/dynamics.hpp>
 #include <ddscara/core/presets.hpp>
+#include <ddscara/planner/collocation_trajectory.hpp>
 #include <ddscara/planner/hermite_simpson.hpp>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -47,8 +49,19 @@ std::vector<double> dense_jac(HermiteSimpson& tr, const std::vector<double>& z) 
 class PlannerHermiteSimpsonDerivs : public ::testing::TestWithParam<int> {};
 
 TEST_P(PlannerHermiteSimpsonDerivs, JacobianAndHessianMatchFiniteDifferences) {
-  const ddscara::ScaraModel model(GetParam() == 0 ? ddscara::paper_ddscara() : ddscara::paper_reducer(100.0));
-  HermiteSimpson tr(model, 4, 0.4, 0.5);
+  // Params 2, 3: the same with the current-rate and RMS rows (issues 13 / 14) appended.
+  const ddscara::ScaraModel model(GetParam() % 2 == 0 ? ddscara::paper_ddscara() : ddscara::paper_reducer(100.0));
+  ddscara::planner::TranscriptionLimits lim;
+  if (GetParam() >= 2) {
+    lim.max_current_rate = 500.0;
+    lim.rms_rows = true;
+    lim.rms_current = ddscara::JointVec<>(15.0, 2.0);
+    lim.rms_rest = 0.1;
+  }
+  HermiteSimpson tr(model, 4, 0.4, 0.5, lim);
+  if (GetParam() >= 2) {
+    ASSERT_EQ(tr.num_constraints(), 8 * 4 + 4 * 4 + 2);
+  }
   const int n = tr.num_vars(), m = tr.num_constraints();
   for (unsigned seed = 1; seed <= 3; ++seed) {
     std::vector<double> z = random_z(tr, seed);
@@ -114,7 +127,74 @@ TEST_P(PlannerHermiteSimpsonDerivs, JacobianAndHessianMatchFiniteDifferences) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Robots, PlannerHermiteSimpsonDerivs, ::testing::Values(0, 1));
+INSTANTIATE_TEST_SUITE_P(Robots, PlannerHermiteSimpsonDerivs, ::testing::Values(0, 1, 2, 3));
+
+// The rate rows are the one-sided end slopes of the quadratic torque interpolant (divided by Kt):
+// compared with central differences of CollocationTrajectory::torque just inside each segment end,
+// and the interpolant's slope anywhere inside a segment lies between the two end slopes (it is
+// linear in t), so bounding the rows bounds |di/dt| on the whole interpolant.
+TEST(PlannerHermiteSimpson, RateRowsAreTheInterpolantsEndSlopes) {
+  const ddscara::ScaraModel model(ddscara::paper_ddscara());
+  ddscara::planner::TranscriptionLimits lim;
+  lim.max_current_rate = 100.0;
+  const int N = 5;
+  const double tm = 0.5;
+  HermiteSimpson tr(model, N, tm, 0.1, lim);
+  ASSERT_EQ(tr.num_rate_rows(), 4 * N);
+  std::vector<double> z = random_z(tr, 7);
+  std::vector<double> g(static_cast<std::size_t>(tr.num_constraints()));
+  tr.constraints(z.data(), g.data());
+  using CT = ddscara::planner::CollocationTrajectory;
+  CT::StateMatrix xk = CT::StateMatrix::Zero(N + 1, 4);
+  CT::ControlMatrix ak = CT::ControlMatrix::Zero(N + 1, 2), uk(N + 1, 2), um(N, 2);
+  for (int p = 0; p < tr.num_points(); ++p)
+    for (int i = 0; i < 2; ++i) (p % 2 == 0 ? uk(p / 2, i) : um(p / 2, i)) = z[static_cast<std::size_t>(6 * p + 4 + i)];
+  const CT traj(tm, xk, ak, uk, um);
+  const double h = tm / N, d = 1e-7;
+  for (int k = 0; k < N; ++k)
+    for (int i = 0; i < 2; ++i) {
+      const double kt = model.torque_constant()(i);
+      auto slope = [&](double t) { return (traj.torque(t + d)(i) - traj.torque(t - d)(i)) / (2 * d) / kt; };
+      const double s0 = g[static_cast<std::size_t>(tr.first_rate_row() + 4 * k + 2 * i)];
+      const double s1 = g[static_cast<std::size_t>(tr.first_rate_row() + 4 * k + 2 * i + 1)];
+      EXPECT_NEAR(slope(k * h + 2 * d), s0, 1e-4 * (1 + std::abs(s0))) << "segment " << k << " axis " << i;
+      EXPECT_NEAR(slope((k + 1) * h - 2 * d), s1, 1e-4 * (1 + std::abs(s1)));
+      for (double f : {0.1, 0.37, 0.5, 0.9}) {
+        const double s = slope((k + f) * h);
+        EXPECT_LE(s, std::max(s0, s1) + 1e-4 * (1 + std::abs(s)));
+        EXPECT_GE(s, std::min(s0, s1) - 1e-4 * (1 + std::abs(s)));
+      }
+    }
+  std::vector<double> gl(g.size()), gu(g.size());
+  tr.constraint_bounds(gl.data(), gu.data());
+  EXPECT_EQ(gl[0], 0.0);
+  EXPECT_EQ(gu[static_cast<std::size_t>(tr.first_rate_row())], 100.0);
+  EXPECT_EQ(gl[static_cast<std::size_t>(tr.first_rate_row())], -100.0);
+}
+
+// The RMS row of an axis is Simpson's rule on i² = (τ / Kt)², i.e. loss_per_axis / (k R), and its
+// bound is Ic² (tm + rest).
+TEST(PlannerHermiteSimpson, RmsRowIsTheLossOverResistanceAndItsBoundTheDutyCycle) {
+  const ddscara::ScaraModel model(ddscara::paper_ddscara());
+  ddscara::planner::TranscriptionLimits lim;
+  lim.rms_rows = true;
+  lim.rms_current = ddscara::JointVec<>(15.0, 12.0);
+  lim.rms_rest = 0.25;
+  HermiteSimpson tr(model, 6, 0.4, 0.1, lim);
+  ASSERT_EQ(tr.num_rms_rows(), 2);
+  std::vector<double> z = random_z(tr, 3);
+  std::vector<double> g(static_cast<std::size_t>(tr.num_constraints())), gl(g.size()), gu(g.size());
+  tr.constraints(z.data(), g.data());
+  tr.constraint_bounds(gl.data(), gu.data(), 1e20);
+  const auto L = tr.loss_per_axis(z.data());
+  const double kp = model.params().copper_loss_phase_factor;
+  for (int i = 0; i < 2; ++i) {
+    const auto r = static_cast<std::size_t>(tr.first_rms_row() + i);
+    EXPECT_NEAR(g[r], L(i) / (kp * model.resistance()(i)), 1e-12 * L(i));
+    EXPECT_DOUBLE_EQ(gu[r], lim.rms_current(i) * lim.rms_current(i) * (0.4 + 0.25));
+    EXPECT_EQ(gl[r], -1e20);
+  }
+}
 
 TEST(PlannerHermiteSimpson, SimpsonObjectiveHasTheKnownErrorForQuadraticTorques) {
   // τ(t) = c0 + c1 t + c2 t² on every point: Simpson's rule on τ² (degree 4) errs by exactly
@@ -147,4 +227,12 @@ TEST(PlannerHermiteSimpson, RejectsBadArguments) {
   EXPECT_THROW(HermiteSimpson(model, 10, 0.0, 0.1), ddscara::ConfigError);
   EXPECT_THROW(HermiteSimpson(model, 10, std::nan(""), 0.1), ddscara::ConfigError);
   EXPECT_THROW(HermiteSimpson(model, 10, 0.4, 0.0), ddscara::ConfigError);
+  ddscara::planner::TranscriptionLimits lim;
+  lim.max_current_rate = -1.0;
+  EXPECT_THROW(HermiteSimpson(model, 10, 0.4, 0.1, lim), ddscara::ConfigError);
+  lim.max_current_rate = std::numeric_limits<double>::infinity();  // off, not an error
+  EXPECT_EQ(HermiteSimpson(model, 10, 0.4, 0.1, lim).num_rate_rows(), 0);
+  lim.rms_rows = true;
+  lim.rms_current = ddscara::JointVec<>(15.0, 0.0);
+  EXPECT_THROW(HermiteSimpson(model, 10, 0.4, 0.1, lim), ddscara::ConfigError);
 }

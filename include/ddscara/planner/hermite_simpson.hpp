@@ -15,6 +15,17 @@
 //!   J = sum_k h/6 (L_k + 4 L_m + L_{k+1}),  L = k_phase * sum_i R_i (τ_i / Kt_i)².
 //! Boundary conditions (30), state box (31) and torque limits (32) are variable bounds (see Planner).
 //!
+//! Optional inequality rows (TranscriptionLimits), appended after the 8N defect rows:
+//!   current rate (issue 13): on segment k the torque interpolant is the quadratic through τ_k, τ_m,
+//!     τ_{k+1} (collocation_trajectory.hpp), so dτ/dt is linear in t on the segment and its extremes
+//!     are the one-sided end slopes (-3 τ_k + 4 τ_m - τ_{k+1}) / h and (τ_k - 4 τ_m + 3 τ_{k+1}) / h.
+//!     Rows 8N + 4k + 2i + e (axis i, e = 0 start / 1 end of the segment) hold these slopes divided by
+//!     Kt_i [A/s], bounded by ±max_current_rate: then |di/dt| <= max_current_rate holds on the whole
+//!     interpolant (one-sided at the knots), not only at the points. Linear rows: no Hessian term.
+//!   RMS current (issue 14): one row per axis, the Simpson sum Σ_p w_p (τ_i,p / Kt_i)² [A²·s] (the same
+//!     quadrature as eq. 29's objective), bounded above by rms_current_i² (tm + rms_rest). Quadratic:
+//!     its Hessian 2 w_p / Kt_i² λ_r falls on the τ_i diagonal entries the objective already has.
+//!
 //! Derivatives are exact: the accelerations, their gradient and Hessian at every point come from
 //! the core's templated forward_dynamics evaluated on a second-order jet (detail/jet.hpp).
 //! Sparsity: Jacobian 72 nonzeros per segment; Hessian of the Lagrangian block diagonal, one dense
@@ -29,6 +40,16 @@
 
 namespace ddscara::planner {
 
+//! Optional inequality rows of the transcription (see the header comment). Default: none.
+struct TranscriptionLimits {
+  //! |di_i/dt| bound on the torque interpolant's current τ_i / Kt_i [A/s]; 0 or +inf: no rows.
+  double max_current_rate{0.0};
+  //! Per-axis continuous current Ic_i [A] of the RMS rows ∫ i_i² dt <= Ic_i² (tm + rms_rest); false: no rows.
+  bool rms_rows{false};
+  JointVec<> rms_current{JointVec<>::Zero()};
+  double rms_rest{0.0};  ///< Rest [s] after the move that belongs to its duty cycle (zero current).
+};
+
 class HermiteSimpson {
  public:
   static constexpr int kVarsPerPoint = 6;    ///< θ1, θ2, θ̇1, θ̇2, τ1, τ2.
@@ -39,13 +60,27 @@ class HermiteSimpson {
 
   //! model: the arm; segments N >= 1; tm [s] > 0; coulomb_width [rad/s, motor side] > 0.
   //! Throws ConfigError for bad arguments.
-  HermiteSimpson(const ScaraModel& model, int segments, double tm, double coulomb_width);
+  //! limits: optional inequality rows (max_current_rate >= 0, rms_current > 0 and rms_rest >= 0, finite).
+  HermiteSimpson(const ScaraModel& model, int segments, double tm, double coulomb_width,
+                 const TranscriptionLimits& limits = {});
 
   int segments() const noexcept { return n_; }
   int num_points() const noexcept { return 2 * n_ + 1; }
   int num_vars() const noexcept { return kVarsPerPoint * num_points(); }
-  int num_constraints() const noexcept { return kConsPerSegment * n_; }
-  int jacobian_nnz() const noexcept { return kJacPerSegment * n_; }
+  //! All rows: the 8N defects, then the current-rate rows, then the RMS rows.
+  int num_constraints() const noexcept { return num_defects() + num_rate_rows() + num_rms_rows(); }
+  int num_defects() const noexcept { return kConsPerSegment * n_; }  ///< Equality rows (= 0).
+  int num_rate_rows() const noexcept { return rate_on_ ? 4 * n_ : 0; }  ///< 2 per segment and axis.
+  int num_rms_rows() const noexcept { return limits_.rms_rows ? 2 : 0; }  ///< 1 per axis.
+  int first_rate_row() const noexcept { return num_defects(); }
+  int first_rms_row() const noexcept { return num_defects() + num_rate_rows(); }
+  int jacobian_nnz() const noexcept { return kJacPerSegment * n_ + 3 * num_rate_rows() + num_rms_rows() * num_points(); }
+  //! Row bounds g_l <= g(z) <= g_u (defects 0; rate ±max_current_rate; RMS -inf .. Ic² (tm + rest)).
+  //! inf is the value used for a missing bound (Ipopt's 1e20 by default).
+  void constraint_bounds(double* gl, double* gu, double inf = 1e20) const noexcept;
+  //! Upper bound of the RMS row of axis i: Ic_i² (tm + rest) [A²·s] (0 when the rows are off).
+  double rms_budget(int axis) const noexcept;
+  const TranscriptionLimits& limits() const noexcept { return limits_; }
   int hessian_nnz() const noexcept { return kHessPerPoint * num_points(); }
   double tm() const noexcept { return tm_; }  ///< [s]
   double h() const noexcept { return h_; }    ///< Segment length [s].
@@ -60,7 +95,7 @@ class HermiteSimpson {
   JointVec<> loss_per_axis(const double* z) const noexcept;
   double objective(const double* z) const noexcept;
   void objective_gradient(const double* z, double* grad) const noexcept;
-  //! The 8N constraint values (defects) at z.
+  //! The constraint values at z: the 8N defects, then the limit rows.
   void constraints(const double* z, double* g) noexcept;
   //! Jacobian of the constraints: structure (rows, cols; zero-based) or values, same order.
   void jacobian_structure(int* rows, int* cols) const noexcept;
@@ -81,8 +116,13 @@ class HermiteSimpson {
   void update_derivs(const double* z) noexcept;
   template <typename Emit>
   void jacobian_entries(const PointDerivs* d, Emit&& emit) const noexcept;
+  template <typename Emit>
+  void limit_entries(const double* z, Emit&& emit) const noexcept;
+  void limit_rows(const double* z, double* g) const noexcept;
 
   ScaraModel model_;
+  TranscriptionLimits limits_;
+  bool rate_on_{false};
   int n_;
   double tm_, h_, width_;
   std::vector<double> w_;
