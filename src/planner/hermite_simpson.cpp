@@ -307,8 +307,10 @@ void HermiteSimpson::hessian_values(const double* z, double sigma, const double*
       for (int b = 0; b <= a; ++b) {
         const int hi = Jet5::hidx(b, a);
         double v = mu[0] * d.ha[0][hi] + mu[1] * d.ha[1][hi];
-        if (a == b && a >= 3)  // objective eq. (29) and the RMS rows, τ diagonal
-          v += 2.0 * weight(p) * (sigma * loss_coeff_(a - 3) + rms_mult[a - 3]);
+        if (a == b && a >= 3) {  // objective eq. (29) and the RMS rows, τ diagonal
+          v += sigma * 2.0 * weight(p) * loss_coeff_(a - 3);
+          if (limits_.rms_rows) v += 2.0 * weight(p) * rms_mult[a - 3];
+        }
         values[n++] = v;
       }
   }

@@ -84,8 +84,8 @@ class PtpNlp final : public Ipopt::TNLP {
   bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
     std::copy(x_l.begin(), x_l.begin() + n, xl);
     std::copy(x_u.begin(), x_u.begin() + n, xu);
-    std::fill(gl, gl + m, 0.0);
-    std::fill(gu, gu + m, 0.0);
+    (void)m;
+    tr->constraint_bounds(gl, gu);  // defects = 0; limit rows (current rate, RMS) as inequalities
     return true;
   }
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U, Index m,
@@ -332,6 +332,10 @@ void PlanOptions::validate() const {
   if (!(std::isfinite(infeasible_precheck_factor) && infeasible_precheck_factor >= 0.0 &&
         infeasible_precheck_factor <= 1.0))
     fail("infeasible_precheck_factor", infeasible_precheck_factor, "in [0, 1] (0 disables the pre-check)");
+  if (std::isnan(max_current_rate) || max_current_rate < 0.0)
+    fail("max_current_rate", max_current_rate, ">= 0 A/s (0 or inf: off)");
+  if (!(std::isfinite(duty_cycle_rest) && duty_cycle_rest >= 0.0 && duty_cycle_rest <= 3600.0))
+    fail("duty_cycle_rest", duty_cycle_rest, "in [0, 3600] s");
   for (const auto& [k, v] : ipopt_string_options) {
     if (lower(k) == "linear_solver" && lower(v) != "mumps")
       throw ConfigError("planner: ipopt_string_options[linear_solver] = \"" + v +
@@ -481,8 +485,12 @@ struct Planner::Impl {
         hi[i] = std::max({u, q0(i), q1(i)});
         lo[2 + i] = -inf;
         hi[2 + i] = inf;
-        lo[4 + i] = -model.torque_limit()(i);  // eq. (32)
-        hi[4 + i] = model.torque_limit()(i);
+        double tmax = model.torque_limit()(i);  // eq. (32)
+        if (opt.peak_current_limit)  // and |i| <= peak_current
+          tmax = std::min(tmax, model.torque_constant()(i) *
+                                    model.params().joints[static_cast<std::size_t>(i)].peak_current);
+        lo[4 + i] = -tmax;
+        hi[4 + i] = tmax;
       }
     }
     // eq. (30): rest to rest.
@@ -492,6 +500,10 @@ struct Planner::Impl {
       const auto e = static_cast<std::size_t>(kV * (np - 1));
       nlp->x_l[e + static_cast<std::size_t>(i)] = nlp->x_u[e + static_cast<std::size_t>(i)] = q1(i);
       nlp->x_l[e + 2 + static_cast<std::size_t>(i)] = nlp->x_u[e + 2 + static_cast<std::size_t>(i)] = 0.0;
+      if (opt.zero_boundary_current) {  // smooth boundaries (issue 13): τ(0) = τ(tm) = 0
+        nlp->x_l[4 + static_cast<std::size_t>(i)] = nlp->x_u[4 + static_cast<std::size_t>(i)] = 0.0;
+        nlp->x_l[e + 4 + static_cast<std::size_t>(i)] = nlp->x_u[e + 4 + static_cast<std::size_t>(i)] = 0.0;
+      }
     }
   }
 
@@ -600,6 +612,16 @@ struct Planner::Impl {
     return r;
   }
 
+  // Largest violation of the limit rows (after the defects) at constraint values g.
+  static double limit_violation(const HermiteSimpson& tr, const std::vector<double>& g) {
+    std::vector<double> gl(g.size()), gu(g.size());
+    tr.constraint_bounds(gl.data(), gu.data());
+    double v = 0.0;
+    for (std::size_t i = static_cast<std::size_t>(tr.num_defects()); i < g.size(); ++i)
+      v = std::max({v, gl[i] - g[i], g[i] - gu[i]});
+    return v;
+  }
+
   // The certificate of PlanResult (kkt_residual, inertia_certified), the same for every path.
   void certify(PlanResult& r, bool inertia) {
     HermiteSimpson& tr = *nlp->tr;
@@ -625,7 +647,10 @@ struct Planner::Impl {
       residual = std::max(residual, std::abs(g[j] - zl + zu));
       if (!(zl > 1e-6 || zu > 1e-6)) pos_var[j] = dim++;  // active bounds are removed
     }
-    for (int i = 0; i < m; ++i) pos_con[static_cast<std::size_t>(i)] = dim++;
+    // Defect rows always; a limit row only when active (multiplier > 1e-6), like the bounds.
+    for (int i = 0; i < m; ++i)
+      if (i < tr.num_defects() || std::abs(r.lambda[static_cast<std::size_t>(i)]) > 1e-6)
+        pos_con[static_cast<std::size_t>(i)] = dim++;
     r.kkt_residual = residual;
     if (inertia) r.inertia_certified = inertia_is_minimum(r.z, r.lambda, pos_var, pos_con, dim);
   }
@@ -639,7 +664,8 @@ struct Planner::Impl {
     std::vector<double> defects(static_cast<std::size_t>(tr.num_constraints()));
     tr.constraints(z.data(), defects.data());
     r.max_defect = 0.0;
-    for (double v : defects) r.max_defect = std::max(r.max_defect, std::abs(v));
+    for (int i = 0; i < tr.num_defects(); ++i) r.max_defect = std::max(r.max_defect, std::abs(defects[static_cast<std::size_t>(i)]));
+    r.max_limit_violation = limit_violation(tr, defects);
     r.max_bound_violation = 0.0;
     for (std::size_t i = 0; i < z.size(); ++i)
       r.max_bound_violation = std::max({r.max_bound_violation, nlp->x_l[i] - z[i], z[i] - nlp->x_u[i]});
@@ -699,6 +725,9 @@ struct Planner::Impl {
     for (std::size_t j = 0; j < un && iterates_inside; ++j)
       if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
     const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
+    // Limit rows (current rate, RMS) are not in the Newton system: their multipliers stay 0, and the
+    // result is accepted only if each lies strictly inside its bounds (inactive), checked below.
+    for (std::size_t i = static_cast<std::size_t>(tr.num_defects()); i < lam.size(); ++i) lam[i] = 0.0;
     load_sparsity(tr);
     grad.resize(un);
     g_val.resize(static_cast<std::size_t>(m));
@@ -707,7 +736,8 @@ struct Planner::Impl {
     int kl = 0;
     for (int k = 0; k < nnzj; ++k) {
       const int c = pos_var[static_cast<std::size_t>(jc[static_cast<std::size_t>(k)])];
-      if (c >= 0) kl = std::max(kl, std::abs(pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])] - c));
+      const int row = pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])];
+      if (c >= 0 && row >= 0) kl = std::max(kl, std::abs(row - c));
     }
     for (int k = 0; k < nnzh; ++k) {
       const int a = pos_var[static_cast<std::size_t>(hr[static_cast<std::size_t>(k)])];
@@ -738,14 +768,14 @@ struct Planner::Impl {
       double dual = 0.0, primal = 0.0, lam_sum = 0.0;
       for (std::size_t j = 0; j < un; ++j)
         if (pos_var[j] >= 0) dual = std::max(dual, std::abs(res[static_cast<std::size_t>(pos_var[j])]));
-      for (int i = 0; i < m; ++i) {
+      for (int i = 0; i < tr.num_defects(); ++i) {
         const auto si = static_cast<std::size_t>(i);
         res[static_cast<std::size_t>(pos_con[si])] = g_val[si];
         primal = std::max(primal, std::abs(g_val[si]));
         lam_sum += std::abs(lam[si]);
       }
       // Ipopt's dual-infeasibility scaling s_d = max(100, mean |λ|) / 100; same tolerances.
-      const double s_d = std::max(100.0, lam_sum / std::max(1, m)) / 100.0;
+      const double s_d = std::max(100.0, lam_sum / std::max(1, tr.num_defects())) / 100.0;
       if (primal <= opt.constr_viol_tol && dual / s_d <= opt.tol) {
         converged = true;
         break;
@@ -768,8 +798,8 @@ struct Planner::Impl {
       for (int k = 0; k < nnzj; ++k) {
         const auto sk = static_cast<std::size_t>(k);
         const int c = pos_var[static_cast<std::size_t>(jc[sk])];
-        if (c < 0) continue;
         const int row = pos_con[static_cast<std::size_t>(jr[sk])];
+        if (c < 0 || row < 0) continue;
         add(row, c, jv[sk]);
         add(c, row, jv[sk]);
       }
@@ -785,13 +815,20 @@ struct Planner::Impl {
         z[j] += d;
         if (iterates_inside && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;  // a bound would become active
       }
-      for (int i = 0; i < m; ++i) lam[static_cast<std::size_t>(i)] += res[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
+      for (int i = 0; i < tr.num_defects(); ++i) lam[static_cast<std::size_t>(i)] += res[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
     }
     if (!converged) return false;
     // The KKT point of the equality-constrained problem is one of the bounded NLP only if no bound is
     // active or violated there (inactive bounds then carry zero multipliers).
     for (std::size_t j = 0; j < un; ++j)
       if (pos_var[j] >= 0 && !(z[j] > nlp->x_l[j] && z[j] < nlp->x_u[j])) return false;
+    if (tr.num_constraints() > tr.num_defects()) {  // limit rows: strictly inactive, or Ipopt's job
+      tr.constraints(z.data(), g_val.data());
+      std::vector<double> gl(g_val.size()), gu(g_val.size());
+      tr.constraint_bounds(gl.data(), gu.data());
+      for (std::size_t i = static_cast<std::size_t>(tr.num_defects()); i < g_val.size(); ++i)
+        if (!(g_val[i] > gl[i] && g_val[i] < gu[i])) return false;
+    }
     if (certify && !inertia_is_minimum(z, lam, pos_var, pos_con, dim)) return false;
     r.status = PlanStatus::Solved;
     r.iterations = it;
@@ -832,10 +869,13 @@ struct Planner::Impl {
       const int i = pos_var[static_cast<std::size_t>(hr[sk])], j = pos_var[static_cast<std::size_t>(hc[sk])];
       if (i >= 0 && j >= 0) push(i, j, hv[sk]);
     }
+    int rows_in = 0;  // constraint rows in the system (inactive limit rows are left out: pos_con < 0)
+    for (int i = 0; i < m; ++i) rows_in += pos_con[static_cast<std::size_t>(i)] >= 0 ? 1 : 0;
     for (int k = 0; k < nnzj; ++k) {
       const auto sk = static_cast<std::size_t>(k);
       const int c = pos_var[static_cast<std::size_t>(jc[sk])];
-      if (c >= 0) push(pos_con[static_cast<std::size_t>(jr[sk])], c, jv[sk]);
+      const int row = pos_con[static_cast<std::size_t>(jr[sk])];
+      if (c >= 0 && row >= 0) push(row, c, jv[sk]);
     }
     for (int i = 0; i < dim; ++i) push(i, i, 0.0);
     const std::lock_guard<std::mutex> lock(mumps_mutex());
@@ -857,7 +897,7 @@ struct Planner::Impl {
     id.a = a.data();
     id.job = 4;  // analysis + factorization
     dmumps_c(&id);
-    const bool ok = id.infog[0] >= 0 && id.infog[11] == m;
+    const bool ok = id.infog[0] >= 0 && id.infog[11] == rows_in;
     id.job = -2;
     dmumps_c(&id);
     return ok;
@@ -945,9 +985,19 @@ struct Planner::Impl {
     return first;
   }
 
+  // PlanOptions' limit rows for the transcription (issues 13 / 14).
+  TranscriptionLimits limits() const {
+    TranscriptionLimits l;
+    l.max_current_rate = opt.max_current_rate;
+    l.rms_rows = opt.rms_current_limit;
+    for (int i = 0; i < 2; ++i) l.rms_current(i) = model.params().joints[static_cast<std::size_t>(i)].continuous_current;
+    l.rms_rest = opt.duty_cycle_rest;
+    return l;
+  }
+
   void prepare(const JointVec<>& q0, const JointVec<>& q1, double tm) {
     check_endpoints(q0, q1, tm);
-    if (!nlp->tr || nlp->tr->tm() != tm) nlp->tr.emplace(model, opt.segments, tm, opt.coulomb_width);
+    if (!nlp->tr || nlp->tr->tm() != tm) nlp->tr.emplace(model, opt.segments, tm, opt.coulomb_width, limits());
     set_bounds(q0, q1);
   }
 };
@@ -1026,6 +1076,8 @@ PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_en
       if (impl_->nlp->x_l[j] != impl_->nlp->x_u[j] &&
           (std::abs(previous.z_lower[j]) > 1e-6 || std::abs(previous.z_upper[j]) > 1e-6))
         inactive = false;
+    for (std::size_t i = static_cast<std::size_t>(tr.num_defects()); i < previous.lambda.size() && inactive; ++i)
+      if (std::abs(previous.lambda[i]) > 1e-6) inactive = false;  // an active limit row (rate, RMS)
     if (inactive && impl_->newton(z, previous.lambda, impl_->opt.warm_newton_max_iter, impl_->opt.warm_newton_certify, true,
                                   "warm", r, t0))
       return r;
@@ -1098,7 +1150,9 @@ SequencePlan plan_sequence(const ScaraModel& model, const std::vector<JointVec<>
   if (waypoints.size() < 2) fail("waypoints.size()", static_cast<double>(waypoints.size()), ">= 2");
   if (!(std::isfinite(rest) && rest >= 0.0)) fail("rest", rest, ">= 0 s");
   SequencePlan out;
-  Planner planner(model, options);
+  PlanOptions o = options;
+  o.duty_cycle_rest = rest;  // RMS limit: each move's duty cycle is the move and the rest after it
+  Planner planner(model, o);
   CopperLossOptions co;
   co.coulomb_width = options.coulomb_width;
   co.rtol = 1e-9;

@@ -1,3 +1,4 @@
 ddscara_add_gtest(planner_jet_test jet_test.cpp)
 ddscara_add_gtest(planner_hermite_simpson_test hermite_simpson_test.cpp LIBS ddscara_planner)
 ddscara_add_gtest(planner_planner_test planner_test.cpp collocation_trajectory_test.cpp LIBS ddscara_planner)
+ddscara_add_gtest(planner_limits_test planner_limits_test.cpp LIBS ddscara_planner)

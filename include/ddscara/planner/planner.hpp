@@ -83,6 +83,20 @@ struct PlanOptions {
   //! slightly worse local optimum than the reference on some moves, measured 7e-5 and 3e-4 relative;
   //! from the S-curve it reaches the reference's). Costs a second Ipopt solve (about 60 % of the first).
   bool best_of_two_starts{true};
+  // ---- limits beyond the seed's eqs. (30)-(32) (issues 13 and 14); all off by default ----
+  //! Smooth boundaries (issue 13): the motor currents (torques) are zero at the start and the end of
+  //! the move, τ(0) = τ(tm) = 0, as fixed variables like the boundary states of eq. (30).
+  bool zero_boundary_current{false};
+  //! |di_i/dt| limit [A/s] on the planned current i = τ / Kt (eq. 25) of both axes; 0 or +inf: off.
+  //! Holds on the whole quadratic torque interpolant, not only at the points (hermite_simpson.hpp).
+  double max_current_rate{0.0};
+  //! Thermal limit (issue 14): ∫_move i_i² dt <= Ic_i² (tm + duty_cycle_rest) per axis, Ic_i = the
+  //! robot's joints[i].continuous_current: the RMS current over the move and the rest that follows it
+  //! (zero current) is at most the continuous current. plan_sequence uses its own rest for every move.
+  bool rms_current_limit{false};
+  double duty_cycle_rest{0.0};  ///< Rest [s] after each move in the RMS duty cycle (0 .. 3600).
+  //! Peak-current limit: |τ_i| <= min(torque_limit_i (eq. 32), Kt_i · joints[i].peak_current).
+  bool peak_current_limit{false};
   std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
@@ -116,6 +130,9 @@ struct PlanResult {
   CollocationPoints points;     ///< Knot and midpoint states and controls.
   double max_defect{0.0};       ///< Largest |constraint| of the transcription [rad, rad/s].
   double max_bound_violation{0.0};  ///< Largest violation of a variable bound [rad, rad/s, N·m].
+  //! Largest violation of a limit row (PlanOptions::max_current_rate [A/s], rms_current_limit [A²·s]);
+  //! 0 when none is set.
+  double max_limit_violation{0.0};
   double estimated_min_tm{std::numeric_limits<double>::quiet_NaN()};  ///< Estimate of the shortest
                                                     ///< feasible tm [s] (set when status is Infeasible).
   int derivative_check_errors{-1};  ///< Errors found by Ipopt's derivative checker (-1: not run).
