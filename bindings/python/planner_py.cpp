@@ -1,8 +1,10 @@
 // Bindings of ddscara::planner: plan_ptp, plan_sequence, PlanOptions, PlanResult, PlanStatus.
 #include "pickle_py.hpp"
+#include "py_cancel.hpp"
 #include "py_common.hpp"
 
 #include <ddscara/core/trajectory.hpp>
+#include <ddscara/planner/loss_time_front.hpp>
 #include <ddscara/planner/planner.hpp>
 
 #include <pybind11/eigen.h>
@@ -75,7 +77,8 @@ constexpr auto kPlanOptionFields = std::make_tuple(
     &PlanOptions::derivative_test, &PlanOptions::infeasible_precheck_factor, &PlanOptions::warm_newton,
     &PlanOptions::warm_newton_max_iter, &PlanOptions::warm_newton_certify, &PlanOptions::cold_newton,
     &PlanOptions::cold_newton_max_iter, &PlanOptions::second_start, &PlanOptions::best_of_two_starts,
-    &PlanOptions::ipopt_string_options, &PlanOptions::ipopt_int_options,
+    &PlanOptions::zero_boundary_current, &PlanOptions::max_current_rate, &PlanOptions::rms_current_limit,
+    &PlanOptions::duty_cycle_rest, &PlanOptions::peak_current_limit, &PlanOptions::ipopt_string_options, &PlanOptions::ipopt_int_options,
     &PlanOptions::ipopt_num_options);
 
 // Every PlanResult field but `points` (its four matrices follow it in the state tuple).
@@ -86,7 +89,7 @@ constexpr auto kPlanResultFields = std::make_tuple(
     &PlanResult::max_bound_violation, &PlanResult::estimated_min_tm, &PlanResult::derivative_check_errors,
     &PlanResult::newton_kkt, &PlanResult::path, &PlanResult::kkt_residual,
     &PlanResult::inertia_certified, &PlanResult::z, &PlanResult::z_lower, &PlanResult::z_upper, &PlanResult::lambda,
-    &PlanResult::coulomb_width);
+    &PlanResult::coulomb_width, &PlanResult::max_limit_violation);
 
 py::tuple trajectory_state(const CollocationTrajectory& t) {
   return py::make_tuple(kPickleVersion, t.duration(), t.x_knot(), t.a_knot(), t.u_knot(), t.u_mid());
@@ -167,6 +170,17 @@ void define_planner(py::module_& m) {
                      "S-curve, then by continuation in tm, before a failure is reported")
       .def_readwrite("infeasible_precheck_factor", &PlanOptions::infeasible_precheck_factor,
                      "Infeasible without Ipopt when tm < factor * estimated minimum tm (0 disables)")
+      .def_readwrite("zero_boundary_current", &PlanOptions::zero_boundary_current,
+                     "Smooth boundaries: the motor currents are zero at the start and the end of the move")
+      .def_readwrite("max_current_rate", &PlanOptions::max_current_rate,
+                     "|di/dt| limit on both axes [A/s] on the whole torque interpolant; 0 or inf: off")
+      .def_readwrite("rms_current_limit", &PlanOptions::rms_current_limit,
+                     "Thermal limit: integral of i^2 over the move <= Ic^2 (tm + duty_cycle_rest) per axis, Ic = "
+                     "the robot's continuous_current")
+      .def_readwrite("duty_cycle_rest", &PlanOptions::duty_cycle_rest,
+                     "Rest after each move in the RMS duty cycle [s] (plan_sequence uses its own rest)")
+      .def_readwrite("peak_current_limit", &PlanOptions::peak_current_limit,
+                     "|tau_i| <= min(torque_limit_i, Kt_i * peak_current_i)")
       .def_readwrite("ipopt_string_options", &PlanOptions::ipopt_string_options)
       .def_readwrite("ipopt_int_options", &PlanOptions::ipopt_int_options)
       .def_readwrite("ipopt_num_options", &PlanOptions::ipopt_num_options)
@@ -213,6 +227,8 @@ void define_planner(py::module_& m) {
       .def_property_readonly("segments", [](const PyPlan& p) { return p.result.segments; })
       .def_property_readonly("max_defect", [](const PyPlan& p) { return p.result.max_defect; })
       .def_property_readonly("max_bound_violation", [](const PyPlan& p) { return p.result.max_bound_violation; })
+      .def_property_readonly("max_limit_violation", [](const PyPlan& p) { return p.result.max_limit_violation; },
+                             "Largest violation of a current-rate [A/s] or RMS [A^2 s] limit row (0: none set)")
       .def_property_readonly("estimated_min_tm", [](const PyPlan& p) { return p.result.estimated_min_tm; },
                              "Estimated shortest feasible tm [s] (NaN unless infeasible)")
       .def_property_readonly("newton_kkt", [](const PyPlan& p) { return p.result.newton_kkt; },
@@ -247,9 +263,23 @@ void define_planner(py::module_& m) {
 
   m.def(
       "plan_ptp",
-      [](const Robot& r, Pair q_start, Pair q_end, double tm, std::optional<int> segments,
-         std::optional<PlanOptions> options, const PyPlan* warm_start, std::optional<Eigen::MatrixXd> guess) {
+      [](const Robot& r, Pair q_start, Pair q_end, std::optional<double> tm_opt, std::optional<int> segments,
+         std::optional<PlanOptions> options, const PyPlan* warm_start, std::optional<Eigen::MatrixXd> guess,
+         std::optional<double> loss_budget, double budget_rel_tol) {
         const PlanOptions o = resolve_options(options, segments);
+        if (tm_opt.has_value() == loss_budget.has_value())
+          throw ConfigError(std::string("plan_ptp: tm = ") + (tm_opt ? std::to_string(*tm_opt) : "None") +
+                            " with loss_budget = " + (loss_budget ? std::to_string(*loss_budget) : "None") +
+                            " is invalid: give exactly one of them (tm = None with a loss budget: free final time)");
+        if (loss_budget) {
+          if (warm_start || guess)
+            throw ConfigError("plan_ptp: warm_start/guess is invalid with loss_budget: the search warm-starts itself");
+          PlanResult res = run_cancellable([&](const CancelHook& hook) {
+            return plan_within_loss_budget(r.model(), jv(q_start), jv(q_end), *loss_budget, o, budget_rel_tol, hook);
+          });
+          return make_plan(r, std::move(res));
+        }
+        const double tm = *tm_opt;
         PlanResult res;
         {
           py::gil_scoped_release release;
@@ -279,12 +309,16 @@ void define_planner(py::module_& m) {
         }
         return make_plan(r, std::move(res));
       },
-      py::arg("robot"), py::arg("q_start"), py::arg("q_end"), py::arg("tm"), py::arg("segments") = py::none(),
+      py::arg("robot"), py::arg("q_start"), py::arg("q_end"), py::arg("tm") = py::none(), py::arg("segments") = py::none(),
       py::arg("options") = py::none(), py::arg("warm_start") = py::none(), py::arg("guess") = py::none(),
+      py::arg("loss_budget") = py::none(), py::arg("budget_rel_tol") = 1e-3,
       R"doc(Minimum-copper-loss rest-to-rest move q_start -> q_end [rad] in tm [s] (Section IV, eqs. 26-33).
 
 segments overrides options.segments (default 50). warm_start: a previous Plan with the same segment
 count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
+Free final time: tm=None with loss_budget [J] returns the plan with the shortest tm whose minimum loss is
+within the budget (bracketing + bisection on tm to budget_rel_tol, warm-started along tm; a tm shorter
+by the factor 1 + budget_rel_tol exceeds the budget); status Infeasible when no tm meets it.
 Raises ConfigError on bad input; an impossible move returns status Infeasible.)doc");
 
   py::class_<PyPlanner>(m, "Planner",
@@ -383,6 +417,74 @@ Raises ConfigError on bad input; an impossible move returns status Infeasible.)d
       py::arg("options") = py::none(), py::arg("alpha") = 0.2, py::arg("beta") = 0.2,
       "Plans moves between successive joint waypoints [rad], each in tm [s] followed by a rest [s], and the "
       "S-curve comparison (alpha, beta of Table 5).");
+
+  py::class_<LossTimeFront>(m, "LossTimeFront",
+                            "The tm-loss curve of one move (loss_time_front): arrays over the points, increasing tm.")
+      .def_property_readonly("tm", [](const LossTimeFront& f) {
+        Eigen::VectorXd v(static_cast<Eigen::Index>(f.points.size()));
+        for (std::size_t k = 0; k < f.points.size(); ++k) v(static_cast<Eigen::Index>(k)) = f.points[k].tm;
+        return v;
+      }, "Motion times [s]")
+      .def_property_readonly("loss", [](const LossTimeFront& f) {
+        Eigen::VectorXd v(static_cast<Eigen::Index>(f.points.size()));
+        for (std::size_t k = 0; k < f.points.size(); ++k) v(static_cast<Eigen::Index>(k)) = f.points[k].loss;
+        return v;
+      }, "Minimum loss J*(tm) of the planned move [J] (NaN where the plan failed)")
+      .def_property_readonly("loss_per_axis", [](const LossTimeFront& f) {
+        Eigen::MatrixXd v(static_cast<Eigen::Index>(f.points.size()), 2);
+        for (std::size_t k = 0; k < f.points.size(); ++k) v.row(static_cast<Eigen::Index>(k)) = f.points[k].loss_per_axis.transpose();
+        return v;
+      }, "(points, 2) [J]")
+      .def_property_readonly("scurve_loss", [](const LossTimeFront& f) {
+        Eigen::VectorXd v(static_cast<Eigen::Index>(f.points.size()));
+        for (std::size_t k = 0; k < f.points.size(); ++k) v(static_cast<Eigen::Index>(k)) = f.points[k].scurve_loss;
+        return v;
+      }, "Loss of the S-curve (alpha, beta) at the same tm [J] (copper_loss)")
+      .def_property_readonly("scurve_loss_per_axis", [](const LossTimeFront& f) {
+        Eigen::MatrixXd v(static_cast<Eigen::Index>(f.points.size()), 2);
+        for (std::size_t k = 0; k < f.points.size(); ++k)
+          v.row(static_cast<Eigen::Index>(k)) = f.points[k].scurve_loss_per_axis.transpose();
+        return v;
+      }, "(points, 2) [J]")
+      .def_property_readonly("ok", [](const LossTimeFront& f) {
+        std::vector<bool> v;
+        for (const auto& p : f.points) v.push_back(p.ok());
+        return v;
+      }, "Per point: the plan succeeded")
+      .def_property_readonly("statuses", [](const LossTimeFront& f) {
+        std::vector<PlanStatus> v;
+        for (const auto& p : f.points) v.push_back(p.status);
+        return v;
+      })
+      .def_property_readonly("paths", [](const LossTimeFront& f) {
+        std::vector<std::string> v;
+        for (const auto& p : f.points) v.push_back(p.path);
+        return v;
+      }, "PlanResult.path per point (newton_warm when the warm start along tm was taken)")
+      .def_property_readonly("solve_times", [](const LossTimeFront& f) {
+        Eigen::VectorXd v(static_cast<Eigen::Index>(f.points.size()));
+        for (std::size_t k = 0; k < f.points.size(); ++k) v(static_cast<Eigen::Index>(k)) = f.points[k].solve_time;
+        return v;
+      }, "[s] per point")
+      .def_property_readonly("solve_time", [](const LossTimeFront& f) { return f.solve_time; }, "[s] whole front");
+
+  m.attr("MAX_FRONT_POINTS") = kMaxFrontPoints;
+  m.def(
+      "loss_time_front",
+      [](const Robot& r, Pair q_start, Pair q_end, Pair tm_range, int points, std::optional<int> segments,
+         std::optional<PlanOptions> options, double alpha, double beta) {
+        const PlanOptions o = resolve_options(options, segments);
+        return run_cancellable([&](const CancelHook& hook) {
+          return loss_time_front(r.model(), jv(q_start), jv(q_end), tm_range[0], tm_range[1], points, o, alpha, beta,
+                                 hook);
+        });
+      },
+      py::arg("robot"), py::arg("q_start"), py::arg("q_end"), py::arg("tm_range"), py::arg("points") = 12,
+      py::arg("segments") = py::none(), py::arg("options") = py::none(), py::arg("alpha") = 0.2,
+      py::arg("beta") = 0.2,
+      "The tm-loss (Pareto) curve of the move q_start -> q_end [rad]: minimum loss at `points` motion times "
+      "evenly spaced in tm_range = (tm_min, tm_max) [s] (points <= MAX_FRONT_POINTS), warm-started along tm, "
+      "with the S-curve's (alpha, beta; Table 5) loss at the same tm beside it. Ctrl-C stops it.");
 
   m.def(
       "min_motion_time",

@@ -4,7 +4,7 @@
 find_path(DDSCARA_MUMPS_INCLUDE_DIR dmumps_c.h PATH_SUFFIXES mumps_seq REQUIRED)
 find_path(DDSCARA_MUMPS_SEQ_MPI_DIR mpi.h PATHS /usr/include/mumps_seq NO_DEFAULT_PATH)
 find_library(DDSCARA_DMUMPS_SEQ_LIB dmumps_seq REQUIRED)
-add_library(ddscara_planner STATIC hermite_simpson.cpp planner.cpp)
+add_library(ddscara_planner STATIC hermite_simpson.cpp loss_time_front.cpp planner.cpp)
 add_library(ddscara::planner ALIAS ddscara_planner)
 target_include_directories(ddscara_planner PRIVATE ${DDSCARA_MUMPS_INCLUDE_DIR})
 if(DDSCARA_MUMPS_SEQ_MPI_DIR)

@@ -22,6 +22,10 @@ if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
            COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/random_moves_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_random_moves.json)
   set_tests_properties(planner_random_moves_bench PROPERTIES LABELS bench TIMEOUT 600 SKIP_RETURN_CODE 77
     ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python:${PROJECT_SOURCE_DIR}/tests/python")
+  add_test(NAME planner_limits_bench
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/limits_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_limits.json)
+  set_tests_properties(planner_limits_bench PROPERTIES LABELS bench TIMEOUT 600
+    ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
   add_test(NAME planner_warm_python_bench
            COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/warm_python_bench.py --out ${CMAKE_BINARY_DIR}/bench/planner_warm_python.json)
   set_tests_properties(planner_warm_python_bench PROPERTIES LABELS bench TIMEOUT 300
