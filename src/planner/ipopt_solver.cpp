@@ -37,8 +37,8 @@ class PtpNlp final : public Ipopt::TNLP {
   bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
     std::copy(bounds->x_l.begin(), bounds->x_l.begin() + n, xl);
     std::copy(bounds->x_u.begin(), bounds->x_u.begin() + n, xu);
-    std::fill(gl, gl + m, 0.0);
-    std::fill(gu, gu + m, 0.0);
+    (void)m;
+    tr->constraint_bounds(gl, gu);  // defects = 0; limit rows (current rate, RMS) as inequalities
     return true;
   }
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U, Index m,

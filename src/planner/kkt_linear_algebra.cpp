@@ -84,10 +84,13 @@ bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<d
     const int i = pos_var[static_cast<std::size_t>(buf.hr[sk])], j = pos_var[static_cast<std::size_t>(buf.hc[sk])];
     if (i >= 0 && j >= 0) push(i, j, buf.hv[sk]);
   }
+  int rows_in = 0;  // constraint rows in the system (limit rows left out have pos_con < 0)
+  for (int i = 0; i < m; ++i) rows_in += pos_con[static_cast<std::size_t>(i)] >= 0 ? 1 : 0;
   for (int k = 0; k < nnzj; ++k) {
     const auto sk = static_cast<std::size_t>(k);
     const int c = pos_var[static_cast<std::size_t>(buf.jc[sk])];
-    if (c >= 0) push(pos_con[static_cast<std::size_t>(buf.jr[sk])], c, buf.jv[sk]);
+    const int row = pos_con[static_cast<std::size_t>(buf.jr[sk])];
+    if (c >= 0 && row >= 0) push(row, c, buf.jv[sk]);
   }
   for (int i = 0; i < dim; ++i) push(i, i, 0.0);
   const std::lock_guard<std::mutex> lock(mumps_mutex());
@@ -109,7 +112,7 @@ bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<d
   id.a = a.data();
   id.job = 4;  // analysis + factorization
   dmumps_c(&id);
-  const bool ok = id.infog[0] >= 0 && id.infog[11] == m;
+  const bool ok = id.infog[0] >= 0 && id.infog[11] == rows_in;
   id.job = -2;
   dmumps_c(&id);
   return ok;

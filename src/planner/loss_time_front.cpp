@@ -1,8 +1,9 @@
 // Free final time and the loss–time front (see loss_time_front.hpp).
 #include <ddscara/planner/loss_time_front.hpp>
 
+#include "planner_detail.hpp"
+
 #include <ddscara/core/copper_loss.hpp>
-#include <ddscara/core/dynamics.hpp>
 #include <ddscara/core/scurve.hpp>
 
 #include <algorithm>
@@ -15,19 +16,8 @@
 namespace ddscara::planner {
 namespace {
 
-[[noreturn]] void fail(const std::string& field, double value, const std::string& limit) {
-  std::ostringstream m;
-  m.precision(12);
-  m << "planner: " << field << " = " << value << " is invalid: must be " << limit;
-  throw ConfigError(m.str());
-}
-
-std::string fmt(double v) {
-  std::ostringstream o;
-  o.precision(6);
-  o << v;
-  return o.str();
-}
+using detail::fail;
+using detail::fmt;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -55,21 +45,7 @@ PlanOptions certified(PlanOptions o) {
 
 CollocationPoints stretch_in_time(const ScaraModel& model, const PlanResult& plan, double tm_new) {
   if (!(std::isfinite(tm_new) && tm_new > 0.0)) fail("tm_new", tm_new, "> 0 s and finite");
-  const double s = plan.tm / tm_new;
-  CollocationPoints P = plan.points;
-  auto stretch = [&](auto& x, auto& u, int row) {
-    const JointVec<> q = x.row(row).template head<2>().transpose(), v = x.row(row).template tail<2>().transpose();
-    const JointVec<> tau = u.row(row).transpose();
-    const JointVec<> a = forward_dynamics<double>(model, q, v, tau, plan.coulomb_width);
-    const JointVec<> v2 = s * v;
-    // Same path at the same fraction of the move: rates x s, accelerations x s² (eqs. 21-22 inverted).
-    const JointVec<> tau2 = motor_torque<double>(model, q, v2, JointVec<>(s * s * a), plan.coulomb_width);
-    x.row(row).template tail<2>() = v2.transpose();
-    u.row(row) = tau2.transpose();
-  };
-  for (int k = 0; k < P.x_knot.rows(); ++k) stretch(P.x_knot, P.u_knot, k);
-  for (int k = 0; k < P.x_mid.rows(); ++k) stretch(P.x_mid, P.u_mid, k);
-  return P;
+  return detail::points_from_z(detail::stretched(model, plan, tm_new, plan.coulomb_width), plan.points.segments());
 }
 
 LossTimeFront loss_time_front(const ScaraModel& model, const JointVec<>& q_start, const JointVec<>& q_end,

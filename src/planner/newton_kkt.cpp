@@ -20,6 +20,7 @@ const char* to_string(NewtonStop s) noexcept {
     case NewtonStop::LeftBounds: return "an iterate reached a bound";
     case NewtonStop::NotConverged: return "not converged";
     case NewtonStop::ResultOnBound: return "a bound is active at the result";
+    case NewtonStop::LimitRowActive: return "a limit row (current rate, RMS) is active at the result";
     case NewtonStop::NotMinimum: return "KKT inertia not that of a strict minimum";
   }
   return "unknown";
@@ -62,6 +63,10 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   for (std::size_t j = 0; j < un && iterates_inside; ++j)
     if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::StartOnBound, 0);
   const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
+  // Limit rows (current rate, RMS; after the 8N defects) are not in the Newton system: their
+  // multipliers stay 0, and the result is accepted only if each lies strictly inside its bounds.
+  const int md = tr.num_defects();
+  for (std::size_t i = static_cast<std::size_t>(md); i < lam.size(); ++i) lam[i] = 0.0;
   buf.load(tr);
   const std::vector<int>&jr = buf.jr, &jc = buf.jc, &hr = buf.hr, &hc = buf.hc;
   std::vector<double>&jv = buf.jv, &hv = buf.hv;
@@ -72,7 +77,8 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   int kl = 0;
   for (int k = 0; k < nnzj; ++k) {
     const int c = pos_var[static_cast<std::size_t>(jc[static_cast<std::size_t>(k)])];
-    if (c >= 0) kl = std::max(kl, std::abs(pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])] - c));
+    const int row = pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])];
+    if (c >= 0 && row >= 0) kl = std::max(kl, std::abs(row - c));
   }
   for (int k = 0; k < nnzh; ++k) {
     const int a = pos_var[static_cast<std::size_t>(hr[static_cast<std::size_t>(k)])];
@@ -103,14 +109,14 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
     double dual = 0.0, primal = 0.0, lam_sum = 0.0;
     for (std::size_t j = 0; j < un; ++j)
       if (pos_var[j] >= 0) dual = std::max(dual, std::abs(res_[static_cast<std::size_t>(pos_var[j])]));
-    for (int i = 0; i < m; ++i) {
+    for (int i = 0; i < md; ++i) {
       const auto si = static_cast<std::size_t>(i);
       res_[static_cast<std::size_t>(pos_con[si])] = g_val_[si];
       primal = std::max(primal, std::abs(g_val_[si]));
       lam_sum += std::abs(lam[si]);
     }
     // Ipopt's dual-infeasibility scaling s_d = max(100, mean |λ|) / 100; same tolerances.
-    const double s_d = std::max(100.0, lam_sum / std::max(1, m)) / 100.0;
+    const double s_d = std::max(100.0, lam_sum / std::max(1, md)) / 100.0;
     if (primal <= constr_viol_tol && dual / s_d <= tol) {
       converged = true;
       break;
@@ -133,8 +139,8 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
       for (int k = 0; k < nnzj; ++k) {
         const auto sk = static_cast<std::size_t>(k);
         const int c = pos_var[static_cast<std::size_t>(jc[sk])];
-        if (c < 0) continue;
         const int row = pos_con[static_cast<std::size_t>(jr[sk])];
+        if (c < 0 || row < 0) continue;
         add(row, c, jv[sk]);
         add(c, row, jv[sk]);
       }
@@ -152,7 +158,7 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
       // A bound would become active.
       if (iterates_inside && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::LeftBounds, it);
     }
-    for (int i = 0; i < m; ++i)
+    for (int i = 0; i < md; ++i)
       lam[static_cast<std::size_t>(i)] += res_[static_cast<std::size_t>(pos_con[static_cast<std::size_t>(i)])];
   }
   if (!converged) return stop(NewtonStop::NotConverged, it);
@@ -160,6 +166,13 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   // active or violated there (inactive bounds then carry zero multipliers).
   for (std::size_t j = 0; j < un; ++j)
     if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::ResultOnBound, it);
+  if (tr.num_constraints() > md) {  // limit rows: strictly inactive, or Ipopt's job
+    tr.constraints(z.data(), g_val_.data());
+    std::vector<double> gl(g_val_.size()), gu(g_val_.size());
+    tr.constraint_bounds(gl.data(), gu.data());
+    for (std::size_t i = static_cast<std::size_t>(md); i < g_val_.size(); ++i)
+      if (!(g_val_[i] > gl[i] && g_val_[i] < gu[i])) return stop(NewtonStop::LimitRowActive, it);
+  }
   if (certify && !inertia_is_minimum(tr, buf, z, lam, pos_var, pos_con, dim)) return stop(NewtonStop::NotMinimum, it);
   out.z = std::move(z);
   out.lambda = std::move(lam);

@@ -19,6 +19,7 @@ enum class NewtonStop {
   LeftBounds,      ///< iterates_inside and an iterate reached a bound.
   NotConverged,    ///< max_iter steps without reaching the tolerances.
   ResultOnBound,   ///< Converged, but a bound is active or violated there.
+  LimitRowActive,  ///< Converged, but a limit row (current rate, RMS) is not strictly inside its bounds.
   NotMinimum,      ///< Converged inside, but the KKT inertia is not that of a strict minimum.
 };
 const char* to_string(NewtonStop s) noexcept;

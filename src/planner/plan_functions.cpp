@@ -139,7 +139,9 @@ SequencePlan plan_sequence(const ScaraModel& model, const std::vector<JointVec<>
   if (waypoints.size() < 2) fail("waypoints.size()", static_cast<double>(waypoints.size()), ">= 2");
   if (!(std::isfinite(rest) && rest >= 0.0)) fail("rest", rest, ">= 0 s");
   SequencePlan out;
-  Planner planner(model, options);
+  PlanOptions o = options;
+  if (o.rms_current_limit) o.duty_cycle_rest = rest;  // RMS limit: each move's duty cycle is the move and its rest
+  Planner planner(model, o);
   CopperLossOptions co;
   co.coulomb_width = options.coulomb_width;
   co.rtol = 1e-9;

@@ -41,6 +41,10 @@ void PlanOptions::validate() const {
   if (!(std::isfinite(infeasible_precheck_factor) && infeasible_precheck_factor >= 0.0 &&
         infeasible_precheck_factor <= 1.0))
     fail("infeasible_precheck_factor", infeasible_precheck_factor, "in [0, 1] (0 disables the pre-check)");
+  if (std::isnan(max_current_rate) || max_current_rate < 0.0)
+    fail("max_current_rate", max_current_rate, ">= 0 A/s (0 or inf: off)");
+  if (!(std::isfinite(duty_cycle_rest) && duty_cycle_rest >= 0.0 && duty_cycle_rest <= 3600.0))
+    fail("duty_cycle_rest", duty_cycle_rest, "in [0, 3600] s");
   for (const auto& [k, v] : ipopt_string_options) {
     if (lower(k) == "linear_solver" && lower(v) != "mumps")
       throw ConfigError("planner: ipopt_string_options[linear_solver] = \"" + v +

@@ -78,7 +78,10 @@ void certify(PlanResult& r, HermiteSimpson& tr, const Bounds& bounds, KktBuffers
     residual = std::max(residual, std::abs(g[j] - zl + zu));
     if (!(zl > 1e-6 || zu > 1e-6)) pos_var[j] = dim++;  // active bounds are removed
   }
-  for (int i = 0; i < m; ++i) pos_con[static_cast<std::size_t>(i)] = dim++;
+  // Defect rows always; a limit row (current rate, RMS) only when active (multiplier > 1e-6), like the bounds.
+  for (int i = 0; i < m; ++i)
+    if (i < tr.num_defects() || std::abs(r.lambda[static_cast<std::size_t>(i)]) > 1e-6)
+      pos_con[static_cast<std::size_t>(i)] = dim++;
   r.kkt_residual = residual;
   if (inertia) r.inertia_certified = inertia_is_minimum(tr, buf, r.z, r.lambda, pos_var, pos_con, dim);
 }
@@ -91,7 +94,14 @@ void assemble(PlanResult& r, HermiteSimpson& tr, const Bounds& bounds, KktBuffer
   std::vector<double> defects(static_cast<std::size_t>(tr.num_constraints()));
   tr.constraints(z.data(), defects.data());
   r.max_defect = 0.0;
-  for (double v : defects) r.max_defect = std::max(r.max_defect, std::abs(v));
+  for (int i = 0; i < tr.num_defects(); ++i)
+    r.max_defect = std::max(r.max_defect, std::abs(defects[static_cast<std::size_t>(i)]));
+  // The limit rows after the defects (PlanOptions::max_current_rate, rms_current_limit).
+  std::vector<double> gl(defects.size()), gu(defects.size());
+  tr.constraint_bounds(gl.data(), gu.data());
+  r.max_limit_violation = 0.0;
+  for (std::size_t i = static_cast<std::size_t>(tr.num_defects()); i < defects.size(); ++i)
+    r.max_limit_violation = std::max({r.max_limit_violation, gl[i] - defects[i], defects[i] - gu[i]});
   r.max_bound_violation = 0.0;
   for (std::size_t i = 0; i < z.size(); ++i)
     r.max_bound_violation = std::max({r.max_bound_violation, bounds.x_l[i] - z[i], z[i] - bounds.x_u[i]});

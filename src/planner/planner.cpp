@@ -78,8 +78,12 @@ struct Planner::Impl {
         hi[i] = std::max({u, q0(i), q1(i)});
         lo[2 + i] = -inf;
         hi[2 + i] = inf;
-        lo[4 + i] = -model.torque_limit()(i);  // eq. (32)
-        hi[4 + i] = model.torque_limit()(i);
+        double tmax = model.torque_limit()(i);  // eq. (32)
+        if (opt.peak_current_limit)  // and |i| <= peak_current
+          tmax = std::min(tmax, model.torque_constant()(i) *
+                                    model.params().joints[static_cast<std::size_t>(i)].peak_current);
+        lo[4 + i] = -tmax;
+        hi[4 + i] = tmax;
       }
     }
     // eq. (30): rest to rest.
@@ -90,6 +94,10 @@ struct Planner::Impl {
       const auto e = static_cast<std::size_t>(kV * (np - 1));
       bounds.x_l[e + si] = bounds.x_u[e + si] = q1(i);
       bounds.x_l[e + 2 + si] = bounds.x_u[e + 2 + si] = 0.0;
+      if (opt.zero_boundary_current) {  // smooth boundaries (issue 13): τ(0) = τ(tm) = 0
+        bounds.x_l[4 + si] = bounds.x_u[4 + si] = 0.0;
+        bounds.x_l[e + 4 + si] = bounds.x_u[e + 4 + si] = 0.0;
+      }
     }
   }
 
@@ -265,9 +273,19 @@ struct Planner::Impl {
     return first;
   }
 
+  // PlanOptions' limit rows for the transcription (issues 13 / 14).
+  TranscriptionLimits limits() const {
+    TranscriptionLimits l;
+    l.max_current_rate = opt.max_current_rate;
+    l.rms_rows = opt.rms_current_limit;
+    for (int i = 0; i < 2; ++i) l.rms_current(i) = model.params().joints[static_cast<std::size_t>(i)].continuous_current;
+    l.rms_rest = opt.duty_cycle_rest;
+    return l;
+  }
+
   void prepare(const JointVec<>& q0, const JointVec<>& q1, double tm) {
     check_endpoints(q0, q1, tm);
-    if (!tr || tr->tm() != tm) tr.emplace(model, opt.segments, tm, opt.coulomb_width);
+    if (!tr || tr->tm() != tm) tr.emplace(model, opt.segments, tm, opt.coulomb_width, limits());
     set_bounds(q0, q1);
   }
 };
@@ -346,6 +364,8 @@ PlanResult Planner::solve_warm(const JointVec<>& q_start, const JointVec<>& q_en
       if (!impl_->bounds.fixed(j) &&
           (std::abs(previous.z_lower[j]) > 1e-6 || std::abs(previous.z_upper[j]) > 1e-6))
         inactive = false;
+    for (std::size_t i = static_cast<std::size_t>(tr.num_defects()); i < previous.lambda.size() && inactive; ++i)
+      if (std::abs(previous.lambda[i]) > 1e-6) inactive = false;  // an active limit row (rate, RMS)
     if (inactive && impl_->newton(z, previous.lambda, impl_->opt.warm_newton_max_iter, impl_->opt.warm_newton_certify, true,
                                   "warm", r, t0))
       return r;
