@@ -404,11 +404,14 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
       .def_property_readonly("plant", [](const FrequencyResponse& r) { return cvec(r.plant); }, "velocity / current ref")
       .def_property_readonly("filters", [](const FrequencyResponse& r) { return cvec(r.filters); }, "F(z) of the axis")
       .def_property_readonly("open_loop_db", [](const FrequencyResponse& r) { return db(r.open_loop); })
-      .def_property_readonly("open_loop_phase_deg", [](const FrequencyResponse& r) { return phase_deg(r.open_loop); })
+      .def_property_readonly("open_loop_phase_deg", [](const FrequencyResponse& r) { return vec(r.open_loop_phase_deg); },
+                             "angle L unwrapped from f_min on the branch (-270, 90] deg there: the margins' phase [deg]")
       .def_property_readonly("closed_loop_db", [](const FrequencyResponse& r) { return db(r.closed_loop); })
       .def_property_readonly("closed_loop_phase_deg", [](const FrequencyResponse& r) { return phase_deg(r.closed_loop); })
       .def_readonly("crossover_hz", &FrequencyResponse::crossover_frequency,
                     "the 0 dB crossing where the phase margin is smallest [Hz] (NaN if none)")
+      .def_readonly("crossover_phase_deg", &FrequencyResponse::crossover_phase_deg,
+                    "open_loop_phase_deg at crossover_hz [deg] (NaN if none)")
       .def_property_readonly("crossings_hz", [](const FrequencyResponse& r) { return vec(r.crossings); },
                              "every 0 dB crossing of |L| [Hz]")
       .def_property_readonly("crossing_phase_margins_deg",

@@ -2636,6 +2636,11 @@ class FrequencyResponse:
         the 0 dB crossing where the phase margin is smallest [Hz] (NaN if none)
         """
     @property
+    def crossover_phase_deg(self) -> float:
+        """
+        open_loop_phase_deg at crossover_hz [deg] (NaN if none)
+        """
+    @property
     def f(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         [Hz]
@@ -2670,7 +2675,9 @@ class FrequencyResponse:
         ...
     @property
     def open_loop_phase_deg(self) -> numpy.typing.NDArray[numpy.float64]:
-        ...
+        """
+        angle L unwrapped from f_min on the branch (-270, 90] deg there: the margins' phase [deg]
+        """
     @property
     def peak_sensitivity_db(self) -> float:
         """

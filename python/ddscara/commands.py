@@ -377,8 +377,6 @@ def bode(args: argparse.Namespace) -> int:
     on = st.frequency_response(dd, robot, servo_on, plant, th2, args.axis, f)
     off = st.frequency_response(dd, robot, servo_off, plant, th2, args.axis, f)
     peaks = st.peaks_of(off)
-    if peaks is None:
-        peaks = st.resonance_peaks(off.f, off.mag_db)
     out = Path(args.out)
     write_csv(out / "bode.csv", ["f_Hz", "mag_no_filters_dB", "phase_no_filters_deg", "mag_filters_dB",
                                  "phase_filters_deg"],

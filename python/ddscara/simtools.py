@@ -202,12 +202,13 @@ def paper_plant(dd: Any, robot: Any) -> Any:
 # ----------------------------------------------------------------------------- frequency response
 @dataclass
 class Margins:
-    """Margins of a loop response L(f), the definitions of the simulator's ``FrequencyResponse``."""
+    """Margins of a loop response L(f): the simulator's ``FrequencyResponse`` figures (computed in C++,
+    src/sim/frequency_response.cpp; docs/sim.md)."""
 
     crossover_hz: float  #: the 0 dB crossing where the phase margin is smallest (NaN if none)
     crossover_phase_deg: float  #: unwrapped ∠L at that crossing (NaN if none)
     phase_margin_deg: float  #: smallest phase margin over the 0 dB crossings; negative = unstable
-    gain_margin_db: float  #: see :func:`margins`; negative for an unstable loop
+    gain_margin_db: float  #: negative for an unstable loop (FrequencyResponse.gain_margin_db)
     peak_sensitivity_db: float  #: max |1/(1+L)|; NaN for an unstable loop (phase margin < 0)
     crossings_hz: list[float] = dc_field(default_factory=list)  #: every 0 dB crossing, by frequency
     crossing_phase_margins_deg: list[float] = dc_field(default_factory=list)  #: the margin at each
@@ -219,102 +220,26 @@ class Bode:
 
     f: np.ndarray  #: [Hz]
     mag_db: np.ndarray
-    phase_deg: np.ndarray  #: unwrapped, starting near the low-frequency phase
+    phase_deg: np.ndarray  #: unwrapped from the first point, the phase the margins are read on
     crossover_hz: float  #: the 0 dB crossing where the phase margin is smallest
     phase_margin_deg: float
     gain_margin_db: float
-    raw: Any
+    raw: Any  #: the extension's FrequencyResponse
     margins: Optional[Margins] = None  #: all of them, incl. every 0 dB crossing
-
-
-def unwrapped_phase(L: np.ndarray) -> np.ndarray:
-    """Phase of L [rad] unwrapped along the grid, on the branch (-3π/2, π/2] at the first point (a
-    velocity loop lags by up to 180° there, or leads by up to 90° between an anti-resonance and its
-    resonance) — the convention of the simulator's own margins."""
-    ph = np.unwrap(np.angle(L))
-    if ph[0] > 0.5 * math.pi:
-        ph = ph - 2.0 * math.pi
-    return ph
-
-
-def crossing_margin_deg(phase_deg: float) -> float:
-    """Phase margin [deg] of a 0 dB crossing at unwrapped phase ``phase_deg``: 180° + ∠L where the
-    loop lags (∠L ≤ 0), 180° - ∠L where it leads."""
-    return 180.0 + phase_deg if phase_deg <= 0.0 else 180.0 - phase_deg
-
-
-def margins(f: np.ndarray, L: np.ndarray) -> Margins:
-    """Margins of a loop response L(f), as the simulator computes them (``FrequencyResponse``).
-
-    Phase margin: the smallest margin over all 0 dB crossings (``crossing_margin_deg``), with ∠L
-    unwrapped along the grid from the first point (``unwrapped_phase``), so a loop that has lagged
-    past -180° with |L| > 1 (to -257°, say) reads negative (-77°), i.e. unstable, where the
-    principal value would read +77°; the crossover is the crossing where that smallest margin
-    occurs. Crossings are located by linear interpolation in log f. Gain margin, where the phase
-    crosses -180° (mod 360°) (|L| interpolated in dB): for a stable loop the smallest -20 log10 |L|
-    over the crossings with |L| < 1 (inf if none); for an unstable one (phase margin < 0) the
-    negative margin -min 20 log10 |L| over the crossings with |L| > 1 (-inf if none). Peak
-    sensitivity max |1/(1+L)| [dB], NaN for an unstable loop.
-    """
-    mag = 20 * np.log10(np.abs(L))
-    ph = unwrapped_phase(L)
-    above = mag > 0
-    fcs: list[float] = []
-    pms: list[float] = []
-    phs: list[float] = []
-    for k in np.nonzero(above[:-1] != above[1:])[0]:
-        w = mag[k] / (mag[k] - mag[k + 1])
-        lf = math.log10(f[k]) + w * (math.log10(f[k + 1]) - math.log10(f[k]))
-        fcs.append(float(10**lf))
-        phs.append(math.degrees(ph[k] + w * (ph[k + 1] - ph[k])))
-        pms.append(crossing_margin_deg(phs[-1]))
-    if pms:
-        i = int(np.argmin(pms))
-        fc, phc, pm = fcs[i], phs[i], pms[i]
-    else:
-        fc = phc = pm = float("nan")
-    below, lift = float("inf"), float("inf")
-    branch = np.floor((ph + math.pi) / (2 * math.pi))  # changes where the phase crosses -180° (mod 360°)
-    for j in np.nonzero(branch[:-1] != branch[1:])[0]:
-        target = max(branch[j], branch[j + 1]) * 2 * math.pi - math.pi
-        w = (target - ph[j]) / (ph[j + 1] - ph[j])
-        m = mag[j] + w * (mag[j + 1] - mag[j])
-        if m < 0.0:
-            below = min(below, -m)
-        else:
-            lift = min(lift, m)
-    unstable = pm < 0.0
-    sens = float(20 * np.log10(np.max(1.0 / np.abs(1.0 + L))))
-    return Margins(float(fc), float(phc), float(pm), float(-lift if unstable else below),
-                   float("nan") if unstable else sens, fcs, pms)
 
 
 def frequency_response(dd: Any, robot: Any, servo: Any, plant: Any, theta2: float, axis: int,
                        f: np.ndarray) -> Bode:
-    """Open-loop response of ``axis`` at posture ``theta2`` [rad] at the frequencies ``f`` [Hz]."""
+    """Open-loop response of ``axis`` at posture ``theta2`` [rad] at the frequencies ``f`` [Hz], with the
+    margins the extension computes (no second implementation here)."""
     require(dd, "frequency_response")
-    fr = dd.frequency_response
-    try:
-        res = fr(robot, servo, plant, theta2=theta2, axis=axis, frequencies=np.asarray(f, float))
-    except TypeError:
-        res = fr(robot, servo, plant, theta2=theta2, axis=axis)
-    fo = np.asarray(field(res, "f", "frequency", "frequencies", "f_hz"), dtype=float)
-    L = None
-    for n in ("open_loop", "loop", "L", "response"):
-        if hasattr(res, n):
-            L = np.asarray(getattr(res, n))
-            break
-    if L is None:
-        mag = np.asarray(field(res, "magnitude_db", "mag_db", "open_loop_db"), dtype=float)
-        ph = np.asarray(field(res, "phase_deg", "open_loop_phase_deg"), dtype=float)
-        L = 10 ** (mag / 20) * np.exp(1j * np.radians(ph))
-    if not np.iscomplexobj(L):
-        raise MissingApiError("frequency_response: open-loop response is not complex")
-    m = margins(fo, L)
-    # The margins are computed here from the complex response (one definition for every build);
-    # the simulator's own figures stay available in Bode.raw.
-    ph = np.degrees(unwrapped_phase(L))
-    return Bode(fo, 20 * np.log10(np.abs(L)), ph, m.crossover_hz, m.phase_margin_deg, m.gain_margin_db, res, m)
+    res = dd.frequency_response(robot, servo, plant, theta2=theta2, axis=axis, frequencies=np.asarray(f, float))
+    m = Margins(float(res.crossover_hz), float(res.crossover_phase_deg), float(res.phase_margin_deg),
+                float(res.gain_margin_db), float(res.peak_sensitivity_db),
+                [float(x) for x in res.crossings_hz], [float(x) for x in res.crossing_phase_margins_deg])
+    return Bode(np.asarray(res.frequencies, dtype=float), np.asarray(res.open_loop_db, dtype=float),
+                np.asarray(res.open_loop_phase_deg, dtype=float), m.crossover_hz, m.phase_margin_deg,
+                m.gain_margin_db, res, m)
 
 
 def margins_entry(b: Bode) -> dict[str, Any]:
@@ -332,23 +257,6 @@ def margins_entry(b: Bode) -> dict[str, Any]:
 def margin_mark(b: Bode) -> tuple[float, float, float]:
     """(crossover [Hz], phase margin [deg], ∠L there [deg]) for :func:`ddscara.plotting.bode`."""
     return (b.crossover_hz, b.phase_margin_deg, b.margins.crossover_phase_deg if b.margins else float("nan"))
-
-
-def resonance_peaks(f: np.ndarray, mag_db: np.ndarray, min_prominence_db: float = 3.0,
-                    half_width_decades: float = 0.08) -> list[tuple[float, float]]:
-    """Local maxima of a magnitude curve that stand ``min_prominence_db`` above the lower of the
-    two minima within ±half_width decades: [(f [Hz], magnitude [dB]), ...] by frequency."""
-    lf = np.log10(f)
-    out = []
-    for k in range(1, len(f) - 1):
-        if mag_db[k] >= mag_db[k - 1] and mag_db[k] > mag_db[k + 1]:
-            lo = np.searchsorted(lf, lf[k] - half_width_decades)
-            hi = np.searchsorted(lf, lf[k] + half_width_decades)
-            left = mag_db[lo:k].min() if k > lo else mag_db[k]
-            right = mag_db[k + 1:hi + 1].min() if hi > k else mag_db[k]
-            if mag_db[k] - max(left, right) >= min_prominence_db:
-                out.append((float(f[k]), float(mag_db[k])))
-    return out
 
 
 # ----------------------------------------------------------------------------- square task
@@ -383,21 +291,9 @@ def square_waypoints(dd: Any, robot: Any) -> tuple[np.ndarray, np.ndarray]:
     return xy, np.vstack([q, q[:1]])
 
 
-def peaks_of(bode: "Bode") -> Optional[list[tuple[float, float]]]:
-    """The simulator's resonance peaks [(f [Hz], |L| [dB])] when it reports them, else None."""
-    pk = getattr(bode.raw, "peaks", None)
-    if pk is None:
-        return None
-    out = []
-    for p in pk:
-        f = getattr(p, "frequency", None)
-        m = getattr(p, "magnitude_db", float("nan"))
-        if f is None and isinstance(p, (tuple, list)):
-            f, m = p[0], p[1]  # (f [Hz], |L| [dB], prominence [dB])
-        if f is None:
-            continue
-        out.append((float(f), float(m)))
-    return out
+def peaks_of(bode: "Bode") -> list[tuple[float, float]]:
+    """The simulator's resonance peaks of the plant response [(f [Hz], |L| there [dB])], by frequency."""
+    return [(float(p[0]), float(p[1])) for p in bode.raw.peaks]
 
 
 def square_trajectories(dd: Any, robot: Any, tm: float, segments: int, rest: float = 0.1,

@@ -6,6 +6,8 @@
 #include <ddscara/sim/closed_loop.hpp>
 #include <ddscara/sim/frequency_response.hpp>
 
+#include "../../src/sim/analysis_detail.hpp"  // balanced_eigenvalues (internal to the analysis)
+
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
@@ -257,6 +259,70 @@ TEST(ClosedLoopStability, SlowestModeIsTheRingingOfTheSimulatedArm) {
               st.least_damped_mode_damping_ratio);
   EXPECT_NEAR(f_id / st.slowest_mode_frequency, 1.0, 0.005);
   EXPECT_NEAR(zeta_id, zeta, 0.05 * zeta + 0.002);
+}
+
+TEST(ClosedLoopStability, BalancedEigenvaluesKeepSlowModesOfABadlyScaledMatrix) {
+  // The modes' accuracy does not depend on the units of the states: a one-tick matrix with known modes
+  // (a 13 Hz pair at ζ = 0.078, a 270 Hz pair at ζ = 0.03, real and dead-beat eigenvalues), mixed by an
+  // orthogonal matrix and then scaled by states spanning 1e-5 ... 1e5 (radians beside volts), gives its
+  // slow mode's ζ back to 1e-6 from balanced_eigenvalues, where the unbalanced solver is far off.
+  const double T = 5e-5;
+  const auto pair = [T](double f, double zeta) {
+    const double w = 2.0 * kPi * f;
+    const std::complex<double> z = std::exp(std::complex<double>(-zeta * w, w * std::sqrt(1.0 - zeta * zeta)) * T);
+    Eigen::Matrix2d b;
+    b << z.real(), -z.imag(), z.imag(), z.real();
+    return b;
+  };
+  const int n = 8;
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(n, n);
+  Q.block<2, 2>(0, 0) = pair(13.0, 0.078);
+  Q.block<2, 2>(2, 2) = pair(270.0, 0.03);
+  Q(4, 4) = 0.9995;
+  Q(5, 5) = 0.3;
+  Q(6, 6) = 0.0;
+  Q(7, 7) = -0.5;
+  Eigen::MatrixXd R(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) R(i, j) = std::sin(1.0 + 3.0 * i + 7.0 * j * j);  // deterministic
+  const Eigen::MatrixXd M = Eigen::HouseholderQR<Eigen::MatrixXd>(R).householderQ();
+  Eigen::VectorXd scale(n);
+  for (int i = 0; i < n; ++i) scale(i) = std::pow(10.0, -5.0 + 10.0 * i / (n - 1));
+  const Eigen::MatrixXd P = scale.asDiagonal() * (M * Q * M.transpose()) * scale.cwiseInverse().asDiagonal();
+  const auto slow_zeta = [T](const Eigen::VectorXcd& ev) {
+    double best = 1e9, zeta = 0.0;
+    for (Eigen::Index k = 0; k < ev.size(); ++k) {
+      const std::complex<double> sp = std::log(ev(k)) / T;
+      if (ev(k).imag() > 0.0 && std::abs(std::abs(sp) / (2.0 * kPi) - 13.0) < best) {
+        best = std::abs(std::abs(sp) / (2.0 * kPi) - 13.0);
+        zeta = -sp.real() / std::abs(sp);
+      }
+    }
+    return zeta;
+  };
+  const double balanced = slow_zeta(ddscara::sim::detail::balanced_eigenvalues(P));
+  const double plain = slow_zeta(P.eigenvalues());
+  std::printf("[ balance ] 13 Hz mode, zeta 0.078: balanced %.9f, unbalanced %.9f\n", balanced, plain);
+  EXPECT_NEAR(balanced, 0.078, 1e-6);
+  EXPECT_GT(std::abs(plain - 0.078), 1e-3) << "the case no longer needs the balancing";
+}
+
+TEST(ClosedLoopStability, ModesAreSymmetricInTheta2LikeThePlant) {
+  // The paper plant is symmetric in θ2 (the mass matrix depends on cos θ2), so the sampled-data loop's
+  // eigenvalues are the same at ±θ2. Without the balancing the computed spectral radius differed by up
+  // to 6e-5 between ±θ2 and a rounding-split real pair read as the slowest mode at -75° only.
+  const ScaraModel m = paper();
+  const ServoConfig servo = ServoConfig::paper_default(m);
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  for (double deg : {25.0, 75.0, 100.0, 150.0}) {
+    SCOPED_TRACE(deg);
+    const auto p = ddscara::sim::closed_loop_stability(m, servo, plant, deg * kPi / 180.0);
+    const auto n = ddscara::sim::closed_loop_stability(m, servo, plant, -deg * kPi / 180.0);
+    EXPECT_NEAR(p.spectral_radius, n.spectral_radius, 1e-9);
+    EXPECT_NEAR(p.slowest_mode_frequency, n.slowest_mode_frequency, 1e-6 * p.slowest_mode_frequency);
+    EXPECT_NEAR(p.slowest_mode_damping_ratio, n.slowest_mode_damping_ratio, 1e-6);
+    EXPECT_LT(p.slowest_mode_damping_ratio, 0.5);  // the cascade's lightly damped mode, not a split real pair
+  }
 }
 
 //! The paper servo with the filter banks of both axes reduced to slot 0 (the low-pass).

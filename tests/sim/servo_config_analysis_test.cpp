@@ -8,11 +8,13 @@
 #include <ddscara/core/servo.hpp>
 #include <ddscara/sim/closed_loop.hpp>
 #include <ddscara/sim/frequency_response.hpp>
+#include <ddscara/sim/servo_linear_model.hpp>
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <complex>
 #include <cstdio>
 #include <functional>
@@ -323,6 +325,152 @@ TEST(ServoConfigFields, GainScheduledClosedLoopMatchesTheRealServoInTheTimeDomai
     worst_off = std::max(worst_off, std::abs(sim - off) / std::abs(sim));
   }
   EXPECT_GT(worst_off, 0.1) << "the test does not tell the scheduled loop from the unscheduled one";
+}
+
+//! The configurations the linear model must reproduce: the base and every field the analysis models
+//! (each changed as in the tables, on each axis), plus outer_loop_divider = 2 (modelled by the z-domain
+//! view; the state-space view steps it tick by tick here). Feedforwards off: outside the feedback loop.
+std::vector<std::pair<std::string, ServoConfig>> modelled_variants(const ScaraModel& m) {
+  ServoConfig base = base_servo(m);
+  base.dff_enabled = false;
+  base.velocity_ff_enabled = false;
+  for (auto& a : base.axes) a.encoder_counts_per_rev = std::int64_t{1} << 44;  // quantization far below the signal
+  std::vector<std::pair<std::string, ServoConfig>> out{{"base", base}};
+  for (const Field& f : servo_fields()) {
+    if (f.role == Role::Irrelevant || f.role == Role::PerAxis) continue;
+    ServoConfig s = base;
+    f.change(s);
+    out.emplace_back(f.name, s);
+  }
+  for (int axis = 0; axis < 2; ++axis)
+    for (const AxisField& f : axis_fields()) {
+      if (f.role == Role::Irrelevant) continue;
+      ServoConfig s = base;
+      f.change(s.axes[static_cast<std::size_t>(axis)]);
+      out.emplace_back("axes[" + std::to_string(axis) + "]." + f.name, s);
+    }
+  ServoConfig lp = base;  // the velocity low-pass (off in the preset)
+  for (auto& a : lp.axes) a.velocity_filter_cutoff = 800.0;
+  lp.outer_loop_divider = 2;
+  out.emplace_back("velocity_filter_cutoff with outer_loop_divider 2", lp);
+  return out;
+}
+
+//! Drives the real Servo at rest at (0, kTheta2) with encoder and current deviations dq(n), di(n) after a
+//! warm-up (filter banks loaded at the posture); returns the voltage deviations u(n) - u_rest.
+std::vector<JointVec<>> servo_voltages(const ScaraModel& m, const ServoConfig& cfg,
+                                       const std::function<JointVec<>(long)>& dq,
+                                       const std::function<JointVec<>(long)>& di, long ticks) {
+  ddscara::Servo servo(m, cfg);
+  const JointVec<> q0(0.0, kTheta2);
+  ddscara::ServoInput in;
+  in.setpoint.q = q0;
+  in.bus_voltage = cfg.bus_voltage_nominal;
+  const long warmup = 400L * cfg.outer_loop_divider;
+  JointVec<> u_rest = JointVec<>::Zero();
+  std::vector<JointVec<>> u;
+  for (long n = -warmup; n < ticks; ++n) {
+    const JointVec<> d = n < 0 ? JointVec<>::Zero() : dq(n);
+    for (int a = 0; a < 2; ++a) in.encoder_counts[static_cast<std::size_t>(a)] = servo.link_to_counts(a, q0(a) + d(a));
+    in.current_q = n < 0 ? JointVec<>::Zero() : di(n);
+    const ddscara::ServoOutput o = servo.step(in);
+    EXPECT_EQ(o.faults, 0u);
+    if (n == -1) u_rest = o.voltage_q;
+    if (n >= 0) u.push_back(o.voltage_q - u_rest);
+  }
+  return u;
+}
+
+TEST(ServoLinearModel, StateSpaceIsTheRealServoTickByTick) {
+  // The model's difference equations (what closed_loop_stability steps) against Servo::step, for every
+  // modelled option: deterministic pseudo-random encoder and current deviations on both axes, the
+  // voltages compared tick by tick. The model is fed the angles the servo measures (the encoder counts
+  // converted back), so only the second-order terms (gain scale and filter schedule following the
+  // measured θ2) separate the two.
+  const ScaraModel m(ddscara::paper_ddscara());
+  for (const auto& [name, cfg] : modelled_variants(m)) {
+    SCOPED_TRACE(name);
+    const ddscara::Servo probe(m, cfg);
+    const JointVec<> q0(0.0, kTheta2);
+    std::uint64_t seed = 12345;
+    const auto rnd = [&seed]() {  // uniform in [-1, 1)
+      seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+      return static_cast<double>(seed >> 11) / static_cast<double>(1ULL << 52) - 1.0;
+    };
+    const long ticks = 3000;
+    std::vector<JointVec<>> dq(ticks), di(ticks);
+    for (long n = 0; n < ticks; ++n) {
+      for (int a = 0; a < 2; ++a) {
+        const double q = q0(a) + 1e-7 * rnd();  // [rad]
+        dq[static_cast<std::size_t>(n)](a) =
+            probe.counts_to_link(a, probe.link_to_counts(a, q)) - probe.counts_to_link(a, probe.link_to_counts(a, q0(a)));
+        di[static_cast<std::size_t>(n)](a) = 1e-3 * rnd();  // [A]
+      }
+    }
+    const auto u_servo = servo_voltages(
+        m, cfg, [&](long n) { return dq[static_cast<std::size_t>(n)]; }, [&](long n) { return di[static_cast<std::size_t>(n)]; },
+        ticks);
+    const ddscara::sim::ServoLinearModel model(m, cfg, kTheta2);
+    std::vector<double> x(static_cast<std::size_t>(model.states()), 0.0);
+    double worst = 0.0, scale = 0.0;
+    for (long n = 0; n < ticks; ++n) {
+      const JointVec<> u = model.step(x.data(), dq[static_cast<std::size_t>(n)], di[static_cast<std::size_t>(n)], n);
+      worst = std::max(worst, (u - u_servo[static_cast<std::size_t>(n)]).cwiseAbs().maxCoeff());
+      scale = std::max(scale, u_servo[static_cast<std::size_t>(n)].cwiseAbs().maxCoeff());
+    }
+    EXPECT_GT(scale, 1e-3);
+    EXPECT_LT(worst, 1e-5 * scale) << "largest |u_model - u_servo| " << worst << " V of " << scale << " V";
+  }
+}
+
+TEST(ServoLinearModel, ZDomainResponseIsTheRealServosLoopGain) {
+  // The model's z-domain controller (what frequency_response and tune_filters compose with the plant)
+  // against Servo::step driven by sines, for every modelled option: u / θ_a (the velocity and position
+  // loops through the filters into the current PI, plus the back-EMF term) and u / i_a (the current PI),
+  // fitted over whole periods after the transient. With outer_loop_divider 2 the fit takes the
+  // fundamental, which the hold Ho(z) describes (on i_ref and on the back-EMF velocity alike).
+  const ScaraModel m(ddscara::paper_ddscara());
+  const std::vector<double> freqs{10.0, 100.0, 1000.0};  // whole numbers of 20 kHz ticks per period
+  for (const auto& [name, cfg] : modelled_variants(m)) {
+    SCOPED_TRACE(name);
+    const ddscara::sim::ServoLinearModel model(m, cfg, kTheta2);
+    const double T = 1.0 / cfg.current_loop_rate;
+    for (int a = 0; a < 2; ++a)
+      for (double f : freqs) {
+        const double w = 2.0 * kPi * f;
+        const long ticks = static_cast<long>(std::lround((0.1 + std::ceil(0.2 * f) / f) / T));
+        const double amp_q = 1e-7, amp_i = 1e-3;
+        const auto unit = [a](double v) {
+          JointVec<> r = JointVec<>::Zero();
+          r(a) = v;
+          return r;
+        };
+        const auto zero = [](long) { return JointVec<>::Zero(); };
+        const auto u_q = servo_voltages(m, cfg, [&](long n) { return unit(amp_q * std::sin(w * n * T)); }, zero, ticks);
+        const auto u_i = servo_voltages(m, cfg, zero, [&](long n) { return unit(amp_i * std::sin(w * n * T)); }, ticks);
+        // Least squares u ≈ Re(U e^{jωt}) + c0 + c1 t over t >= 0.1 s (integrators leave an offset and a ramp).
+        const auto fit = [&](const std::vector<JointVec<>>& u) {
+          Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
+          Eigen::Vector4d b = Eigen::Vector4d::Zero();
+          for (long n = static_cast<long>(std::lround(0.1 / T)); n < ticks; ++n) {
+            const double t = n * T;
+            const Eigen::Vector4d r(std::cos(w * t), -std::sin(w * t), 1.0, t);
+            N += r * r.transpose();
+            b += r * u[static_cast<std::size_t>(n)](a);
+          }
+          const Eigen::Vector4d x = N.ldlt().solve(b);
+          return cd(x(0), x(1));
+        };
+        // The input sin(ωt) = Re(-j e^{jωt}).
+        const cd g_q = fit(u_q) / (cd(0.0, -1.0) * amp_q), g_i = fit(u_i) / (cd(0.0, -1.0) * amp_i);
+        const auto [m_q, m_i] = model.voltage_response(a, w);
+        // Whole periods of the sine and of its images about the outer rate: the fundamental fit is exact
+        // for k = 2 too.
+        const double tol = 1e-4;
+        EXPECT_LT(std::abs(g_q - m_q) / std::abs(m_q), tol) << "u/theta axis " << a << " at " << f << " Hz: servo " << g_q << ", model " << m_q;
+        EXPECT_LT(std::abs(g_i - m_i) / std::abs(m_i), tol) << "u/i axis " << a << " at " << f << " Hz: servo " << g_i << ", model " << m_i;
+      }
+  }
 }
 
 }  // namespace

@@ -5,14 +5,16 @@
 //!
 //! Linear model at a posture (θ1 irrelevant, θ2 given, at rest): the plant of plant.hpp linearized
 //! (Plant::linearize, Coulomb friction left out: a moving axis sees a constant sign), voltage in,
-//! currents and encoder angles out: H(s) = C (sI - A)^-1 B. The servo is evaluated as the discrete
-//! controller it is, at z = exp(jωT) (T = 1 / f_cur, outer loops at T_o = k T):
+//! currents and encoder angles out: H(s) = C (sI - A)^-1 B. The servo is its one linear model,
+//! ServoLinearModel (servo_linear_model.hpp), whose blocks this analysis evaluates at z = exp(jωT)
+//! and closed_loop_stability steps as difference equations (T = 1 / f_cur, outer loops at T_o = k T):
 //!   current PI  Ci(z) = Kcp + Kci T / (1 - z^-1)             (+ back-EMF decoupling Ke N D(z))
 //!   velocity    D(z)  = (1 - z^-k) / T_o, optional 1st-order low-pass
 //!   velocity PI Cv(z) = g(θ2) (Kvp + Kvi T_o / (1 - z^-k)),  g = velocity_gain_scale() of servo.hpp
 //!                       (the scale Servo::step applies with velocity_gain_scheduling; 1 when off)
 //!   filters     F(z)  = FilterBankConfig::response(ω, θ2, f_outer)  (the servo's own discretization)
 //!   position P  Kpp
+//!   hold        Ho(z) = (1 - z^-k) / (k (1 - z^-1)) on i_ref and on the velocity of the back-EMF term
 //! and the plant input is the voltage through the inverter's command delay and a zero-order hold,
 //! e^-jωdT (1 - e^-jωT) / (jωT), d = PlantConfig::voltage_delay_ticks (sampling aliases are
 //! neglected, valid well below f_cur / 2).
@@ -22,7 +24,8 @@
 //! with all loops closed (feedback only). Plant: u -> D θa (current loops closed), whose peaks are
 //! the resonances.
 //! ServoConfig fields that do not enter this linear model, and why (the test
-//! ServoConfigFields.EveryFieldIsModelledRejectedOrIrrelevant walks every field): limits, clamps and
+//! ServoConfigFields.EveryFieldIsModelledRejectedOrIrrelevant walks every field; ServoLinearModel.* hold
+//! the model to Servo::step tick by tick and frequency by frequency): limits, clamps and
 //! protections (inactive in the small-signal loop: current/voltage/velocity-command limits, bus
 //! voltages, trips, i²t, encoder jump/modulus), encoder resolution (quantization is neglected), the
 //! feedforwards (DFF, velocity FF, dff_coulomb_width: outside the feedback loop, which is all that L
@@ -55,9 +58,13 @@ struct FrequencyResponse {
   std::vector<std::complex<double>> closed_loop;    ///< q_a / q_ref,a, [-]
   std::vector<std::complex<double>> plant;          ///< D θa / u (current loops closed) [(rad/s)/A]
   std::vector<std::complex<double>> filters;        ///< F(z) of axis a at this posture, [-]
+  //! ∠L unwrapped along the grid from f_min, on the branch (-270°, 90°] there: the phase the margins
+  //! below are read on [deg].
+  std::vector<double> open_loop_phase_deg;
   //! The 0 dB crossing of |L| where the phase margin is smallest, i.e. where phase_margin_deg is
   //! read [Hz] (NaN if |L| never crosses 0 dB); every crossing is in `crossings`.
   double crossover_frequency{0.0};
+  double crossover_phase_deg{0.0};  ///< open_loop_phase_deg at crossover_frequency (NaN if none) [deg]
   std::vector<double> crossings;                   ///< Every 0 dB crossing of |L|, by frequency [Hz].
   std::vector<double> crossing_phase_margins_deg;  ///< The phase margin at each of `crossings` [deg].
   //! min over all 0 dB crossings of 180° + ∠L (180° - ∠L where the loop leads, ∠L > 0), the phase
@@ -122,7 +129,9 @@ struct StabilityResult {
   double dominant_frequency{0.0};  ///< Frequency of the eigenvalue with the largest modulus [Hz].
   //! The oscillatory modes, one per complex-conjugate pair (Im z > 0) plus the negative real eigenvalues
   //! (which alternate sign every tick: damped frequency 1 / 2T), sorted by damped frequency. Real positive
-  //! eigenvalues (non-oscillatory) and z = 0 (the inverter's delay line, dead-beat) are left out.
+  //! eigenvalues (non-oscillatory), pairs with |Im s| <= 0.01 |s| (ζ > 0.99995: they do not ring) and
+  //! z = 0 (the inverter's delay line, dead-beat) are left out. The eigenvalues are computed after a
+  //! diagonal balancing of the transition matrix (its states mix radians, amperes and volts).
   std::vector<ClosedLoopMode> modes;
   //! The oscillatory mode of the lowest damped frequency (NaN fields if there is none): on the compliant
   //! arm the base / joint mode under the position-velocity cascade, the one issue 13 wants at ζ >= 0.2.
