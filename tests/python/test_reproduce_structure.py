@@ -89,15 +89,14 @@ def test_no_attribute_guessing_in_the_adapters() -> None:
     """simtools, cli and reproduce use the stub's names: no helper that tries several spellings
     (the former _arr / attr / field), no hasattr / getattr-with-default probe of a bound object.
     Allowed: simtools.missing (the one probe of the optional components), argparse's namespace,
-    the sweep file's [planner] keys checked against PlanOptions (user input), and the functions
-    left to the C++ linear model (frequency_response, field, peaks_of in simtools)."""
-    allowed_funcs = {"missing", "frequency_response", "field", "peaks_of"}
+    the sweep file's [planner] keys checked against PlanOptions (user input)."""
+    allowed_funcs = {"missing"}
     allowed_objects = {"args", "self.options"}
     paths = [PKG / "simtools.py", *sorted((PKG / "cli").glob("*.py")), *sorted((PKG / "reproduce").glob("*.py"))]
     found = []
     for path in paths:
         tree = ast.parse(path.read_text(encoding="utf-8"))
-        assert not any(isinstance(n, ast.FunctionDef) and n.name in ("_arr", "attr") for n in ast.walk(tree)), path
+        assert not any(isinstance(n, ast.FunctionDef) and n.name in ("_arr", "attr", "field") for n in ast.walk(tree)), path
         skip: set[int] = set()
         for fn in ast.walk(tree):
             if isinstance(fn, ast.FunctionDef) and fn.name in allowed_funcs and path.name == "simtools.py":
