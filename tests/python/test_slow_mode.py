@@ -54,14 +54,11 @@ def _simulated_modes(robot, servo, plant, theta2, t_step=0.05, skip=0.02, durati
 
 
 # At 150° the slow mode's eigenvalue is ill-conditioned (|z| - 1 = -1e-4 against a matrix norm of 4e6):
-# closed_loop_stability as of the stability-modes-done tag takes Eigen's unbalanced eigenvalues and gives ζ 0.039
-# where the simulation rings at 0.034. Strict: this fails (XPASS) once the analysis balances the matrix before
-# its eigenvalues (linear-model's fix, not in that tag) — then drop the mark.
-_UNBALANCED = pytest.mark.xfail(strict=True, reason="unbalanced eigenvalues of the 20 kHz transition matrix "
-                                "(docs/vibration.md, 'Conditioning of the eigenvalue ζ')")
+# closed_loop_stability balances the matrix before its eigenvalues (unbalanced, it gave ζ 0.039 where the
+# simulation rings at 0.034; docs/vibration.md, 'Conditioning of the eigenvalue ζ').
 
 
-@pytest.mark.parametrize("theta2_deg", [0.0, pytest.param(150.0, marks=_UNBALANCED)])
+@pytest.mark.parametrize("theta2_deg", [0.0, 150.0])
 def test_eigenvalue_damping_agrees_with_simulated_decay(robot, theta2_deg):
     """The slowest mode's frequency and ζ from closed_loop_stability's eigenvalues against the matrix-pencil
     fit of the simulated (nonlinear, integrated) response at two postures: frequency within 1 %, ζ within
@@ -96,7 +93,6 @@ def test_slowest_mode_over_the_grid(robot):
     assert np.all(np.asarray(zetas) >= 0.03)
 
 
-@_UNBALANCED
 def test_slowest_mode_is_even_in_theta2(robot):
     """The plant and the filter schedules are even in θ2, so is the slowest mode: ζ(−θ2) = ζ(θ2) within 1e-3
     (balanced eigenvalues agree to 1e-4; the unbalanced ones give 0.064 at −75° against 0.077 at +75°)."""
