@@ -26,6 +26,7 @@ endfunction()
 
 if(DDSCARA_BUILD_TESTS)
   add_subdirectory(core)
+  add_subdirectory(io)
   add_subdirectory(consumer)
   # Component test folders; the compiled ones only when their library is built (DDSCARA_WITH_*).
   add_subdirectory(servo)
