@@ -4,6 +4,7 @@
 #include "py_common.hpp"
 
 #include <ddscara/ddscara.hpp>
+#include <ddscara/io/config_file_error.hpp>
 #include <ddscara/io/robot_file.hpp>
 
 #include <pybind11/eigen.h>
@@ -97,6 +98,7 @@ double checked_coulomb_width(double w) {
 void define_core(py::module_& m) {
   static py::exception<ConfigError> config_error(m, "ConfigError", PyExc_ValueError);
   static py::exception<RobotFileError> file_error(m, "RobotFileError", config_error.ptr());
+  static py::exception<ConfigFileError> config_file_error(m, "ConfigFileError", config_error.ptr());
   //! Long work stopped by its cancel hook (from Python, Ctrl-C raises KeyboardInterrupt instead).
   static py::exception<Cancelled> cancelled(m, "Cancelled", PyExc_RuntimeError);
   py::register_exception_translator([](std::exception_ptr p) {
@@ -104,6 +106,8 @@ void define_core(py::module_& m) {
       if (p) std::rethrow_exception(p);
     } catch (const RobotFileError& e) {
       py::set_error(file_error, e.what());
+    } catch (const ConfigFileError& e) {
+      py::set_error(config_file_error, e.what());
     } catch (const ConfigError& e) {
       py::set_error(config_error, e.what());
     } catch (const Cancelled& e) {

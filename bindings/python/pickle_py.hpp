@@ -4,7 +4,9 @@
 // of one list of member pointers, so __getstate__ and __setstate__ cannot disagree; nested structs
 // go into the tuple as Python objects and are pickled by their own py::pickle. The first tuple
 // entry is a format version: a state from another layout is refused with a message, never
-// misread.
+// misread. Configuration structs take their list from ddscara/io/config_fields.hpp (described_pickle).
+#include <ddscara/io/config_fields.hpp>
+
 #include <pybind11/pybind11.h>
 
 #include <cstddef>
@@ -52,6 +54,14 @@ template <typename T, typename Fields>
 auto struct_pickle(Fields fields, const char* what) {
   return py::pickle([fields](const T& obj) { return state_of(obj, fields); },
                     [fields, what](const py::tuple& t) { return from_state<T>(t, fields, what); });
+}
+
+//! py::pickle for a struct with a field list (ddscara/io/config_fields.hpp: ServoConfig, PlantConfig
+//! and the structs inside them): the state is the list's members in its order, so the TOML files
+//! and pickling cannot disagree on which fields a configuration has.
+template <DescribedStruct T>
+auto described_pickle() {
+  return struct_pickle<T>(member_pointers<T>(), ConfigFields<T>::name.data());
 }
 
 }  // namespace ddscara::python

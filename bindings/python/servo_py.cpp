@@ -7,6 +7,8 @@
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/posture_schedule.hpp>
 #include <ddscara/core/servo.hpp>
+#include <ddscara/io/servo_fields.hpp>
+#include <ddscara/io/servo_file.hpp>
 
 #include <pybind11/complex.h>
 #include <pybind11/eigen.h>
@@ -159,25 +161,6 @@ PostureSchedule schedule_from_state(const py::tuple& t) {
   return schedule_from_knots(t[2].cast<Array>());
 }
 
-constexpr auto kAxisServoFields = std::make_tuple(
-    &AxisServoConfig::position_gain, &AxisServoConfig::velocity_command_limit, &AxisServoConfig::velocity_gain,
-    &AxisServoConfig::velocity_integral_gain, &AxisServoConfig::velocity_filter_cutoff, &AxisServoConfig::filters,
-    &AxisServoConfig::current_limit, &AxisServoConfig::current_gain, &AxisServoConfig::current_integral_gain,
-    &AxisServoConfig::back_emf_constant, &AxisServoConfig::inductance, &AxisServoConfig::pole_pairs,
-    &AxisServoConfig::electrical_offset, &AxisServoConfig::encoder_counts_per_rev, &AxisServoConfig::encoder_max_jump,
-    &AxisServoConfig::encoder_count_modulus, &AxisServoConfig::following_error_limit, &AxisServoConfig::velocity_limit,
-    &AxisServoConfig::overcurrent_limit, &AxisServoConfig::continuous_current, &AxisServoConfig::i2t_time,
-    &AxisServoConfig::i2t_reset_level);
-
-constexpr auto kServoFields = std::make_tuple(
-    &ServoConfig::current_loop_rate, &ServoConfig::outer_loop_divider, &ServoConfig::axes,
-    &ServoConfig::bus_voltage_nominal, &ServoConfig::bus_voltage_min, &ServoConfig::bus_voltage_max,
-    &ServoConfig::voltage_limit_factor, &ServoConfig::dff_enabled, &ServoConfig::velocity_ff_enabled,
-    &ServoConfig::back_emf_decoupling, &ServoConfig::dq_decoupling, &ServoConfig::filters_enabled,
-    &ServoConfig::filter_update, &ServoConfig::filter_update_threshold,
-    &ServoConfig::dff_coulomb_width, &ServoConfig::current_input, &ServoConfig::velocity_gain_scheduling,
-    &ServoConfig::velocity_gain_reference_theta2);
-
 }  // namespace
 
 void define_servo(py::module_& m) {
@@ -216,8 +199,7 @@ void define_servo(py::module_& m) {
       .def_readwrite("xz", &BiquadParams::xz, "ξz [-]")
       .def_readwrite("wp", &BiquadParams::wp, "ωp [rad/s]")
       .def_readwrite("xp", &BiquadParams::xp, "ξp [-]")
-      .def(struct_pickle<BiquadParams>(
-          std::make_tuple(&BiquadParams::wz, &BiquadParams::xz, &BiquadParams::wp, &BiquadParams::xp), "BiquadParams"))
+      .def(described_pickle<BiquadParams>())
       .def("__repr__", &params_repr);
 
   m.def(
@@ -363,9 +345,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("enabled", &FilterSlotConfig::enabled)
       .def_readwrite("type", &FilterSlotConfig::type)
       .def_readwrite("schedule", &FilterSlotConfig::schedule, "PostureSchedule (assign a new one to change it)")
-      .def(struct_pickle<FilterSlotConfig>(
-          std::make_tuple(&FilterSlotConfig::enabled, &FilterSlotConfig::type, &FilterSlotConfig::schedule),
-          "FilterSlotConfig"))
+      .def(described_pickle<FilterSlotConfig>())
       .def("__repr__", [](const FilterSlotConfig& s) {
         return std::string("FilterSlotConfig(enabled=") + (s.enabled ? "True" : "False") + ", type=" +
                to_string(s.type) + ", knots=" + std::to_string(s.schedule.knot_count()) + ")";
@@ -384,7 +364,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
           },
           py::return_value_policy::reference_internal)
       .def("__len__", [](const FilterBankConfig&) { return kMaxFilters; })
-      .def(struct_pickle<FilterBankConfig>(std::make_tuple(&FilterBankConfig::slots), "FilterBankConfig"))
+      .def(described_pickle<FilterBankConfig>())
       .def("active_count", &FilterBankConfig::active_count)
       .def(
           "response",
@@ -428,7 +408,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]")
       .def_readwrite("i2t_reset_level", &AxisServoConfig::i2t_reset_level,
                      "reset() clears a latched I2t fault only below this fraction of the trip level [-]")
-      .def(struct_pickle<AxisServoConfig>(kAxisServoFields, "AxisServoConfig"))
+      .def(described_pickle<AxisServoConfig>())
       .def("__repr__", [](const AxisServoConfig& a) {
         std::ostringstream o;
         o.precision(6);
@@ -480,7 +460,29 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
                      "scale Kvp, Kvi by J(θ2)/J(reference θ2)")
       .def_readwrite("velocity_gain_reference_theta2", &ServoConfig::velocity_gain_reference_theta2, "[rad]")
       .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
-      .def(struct_pickle<ServoConfig>(kServoFields, "ServoConfig"))
+      .def(described_pickle<ServoConfig>())
+      .def_static(
+          "load", [](const std::string& path, const ServoConfig& base) { return load_servo_config(path, base); },
+          py::arg("path"), py::arg("base") = ServoConfig{},
+          "Reads a servo file (TOML, docs/config.md) onto `base` (usually ServoConfig.paper_default(robot)): keys "
+          "not in the file keep base's value. Raises ConfigFileError naming the file, the key, the value and the "
+          "limit (unknown keys, wrong types, ServoConfig.validate).")
+      .def_static(
+          "from_toml",
+          [](const std::string& text, const ServoConfig& base, const std::string& source) {
+            return parse_servo_toml(text, source, base);
+          },
+          py::arg("text"), py::arg("base") = ServoConfig{}, py::arg("source") = "<string>",
+          "Like load() for TOML text; `source` names it in messages.")
+      .def("to_toml", [](const ServoConfig& c, const std::string& header) { return servo_to_toml(c, header); },
+           py::arg("header") = "",
+           "Every field as TOML text (keys sorted, units in comments), `header` lines first as comments; "
+           "ServoConfig.from_toml of it gives this configuration back exactly.")
+      .def("save",
+           [](const ServoConfig& c, const std::string& path, const std::string& header) {
+             save_servo_config(c, path, header);
+           },
+           py::arg("path"), py::arg("header") = "", "Writes to_toml(header) to `path` atomically (temporary + rename).")
       .def("copy", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__copy__", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__deepcopy__", [](const ServoConfig& c, py::dict) { return ServoConfig(c); }, py::arg("memo"))

@@ -9,6 +9,8 @@
 #include <ddscara/core/scurve.hpp>
 #include <ddscara/core/servo.hpp>
 #include <ddscara/core/trajectory.hpp>
+#include <ddscara/io/plant_fields.hpp>
+#include <ddscara/io/plant_file.hpp>
 #include <ddscara/sim/closed_loop.hpp>
 #include <ddscara/sim/frequency_response.hpp>
 #include <ddscara/sim/plant.hpp>
@@ -106,13 +108,6 @@ std::string repr_log(const SimLog& l) {
   return o.str();
 }
 
-constexpr auto kPlantFields = std::make_tuple(
-    &PlantConfig::joints, &PlantConfig::base, &PlantConfig::coulomb_width, &PlantConfig::friction_scale,
-    &PlantConfig::payload_mass_scale, &PlantConfig::encoder_counts_per_rev, &PlantConfig::current_noise_std,
-    &PlantConfig::current_offset, &PlantConfig::noise_seed, &PlantConfig::rtol, &PlantConfig::atol_position,
-    &PlantConfig::atol_velocity, &PlantConfig::atol_current, &PlantConfig::max_steps_per_tick,
-    &PlantConfig::integrator, &PlantConfig::fixed_substeps, &PlantConfig::reinit_every_tick, &PlantConfig::analytic_jacobian,
-    &PlantConfig::voltage_delay_ticks);
 
 constexpr auto kFaultInjectionFields = std::make_tuple(
     &FaultInjection::encoder_dropout_time, &FaultInjection::encoder_dropout_axis,
@@ -207,19 +202,14 @@ void define_sim(py::module_& m) {
       .def_readwrite("damping", &JointCompliance::damping, "K_CV [N·m·s/rad]")
       .def_readwrite("transferred_inertia", &JointCompliance::transferred_inertia,
                      "ΔJ: part of M_kk on the motor side of the compliance [kg·m²]")
-      .def(struct_pickle<JointCompliance>(std::make_tuple(&JointCompliance::compliant, &JointCompliance::stiffness,
-                                                          &JointCompliance::damping,
-                                                          &JointCompliance::transferred_inertia),
-                                          "JointCompliance"));
+      .def(described_pickle<JointCompliance>());
   py::class_<BaseFlexibility>(m, "BaseFlexibility", "Flexible mounting under the shoulder motor.")
       .def(py::init<>())
       .def_readwrite("enabled", &BaseFlexibility::enabled)
       .def_readwrite("inertia", &BaseFlexibility::inertia, "J_B [kg·m²]")
       .def_readwrite("stiffness", &BaseFlexibility::stiffness, "K_B [N·m/rad]")
       .def_readwrite("damping", &BaseFlexibility::damping, "D_B [N·m·s/rad]")
-      .def(struct_pickle<BaseFlexibility>(std::make_tuple(&BaseFlexibility::enabled, &BaseFlexibility::inertia,
-                                                          &BaseFlexibility::stiffness, &BaseFlexibility::damping),
-                                          "BaseFlexibility"));
+      .def(described_pickle<BaseFlexibility>());
 
   py::class_<PlantConfig>(m, "PlantConfig", R"doc(Configuration of the simulated plant (docs/sim.md).
 
@@ -260,7 +250,29 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
                      "ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]")
       .def_readwrite("analytic_jacobian", &PlantConfig::analytic_jacobian)
       .def("validate", [](const PlantConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
-      .def(struct_pickle<PlantConfig>(kPlantFields, "PlantConfig"))
+      .def(described_pickle<PlantConfig>())
+      .def_static(
+          "load", [](const std::string& path, const PlantConfig& base) { return load_plant_config(path, base); },
+          py::arg("path"), py::arg("base") = PlantConfig{},
+          "Reads a plant file (TOML, docs/config.md) onto `base` (usually PlantConfig.paper_default(robot)): keys "
+          "not in the file keep base's value. Raises ConfigFileError naming the file and the key (unknown keys, "
+          "wrong types); value ranges are checked by validate() / when the plant is built.")
+      .def_static(
+          "from_toml",
+          [](const std::string& text, const PlantConfig& base, const std::string& source) {
+            return parse_plant_toml(text, source, base);
+          },
+          py::arg("text"), py::arg("base") = PlantConfig{}, py::arg("source") = "<string>",
+          "Like load() for TOML text; `source` names it in messages.")
+      .def("to_toml", [](const PlantConfig& c, const std::string& header) { return plant_to_toml(c, header); },
+           py::arg("header") = "",
+           "Every field as TOML text (keys sorted, units in comments), `header` lines first as comments; "
+           "PlantConfig.from_toml of it gives this configuration back exactly.")
+      .def("save",
+           [](const PlantConfig& c, const std::string& path, const std::string& header) {
+             save_plant_config(c, path, header);
+           },
+           py::arg("path"), py::arg("header") = "", "Writes to_toml(header) to `path` atomically (temporary + rename).")
       .def("__repr__", [](const PlantConfig& c) {
         std::ostringstream o;
         o << "PlantConfig(K_S=(" << c.joints[0].stiffness << ", " << c.joints[1].stiffness << ") N·m/rad, base="

@@ -7,10 +7,12 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'ConfigFileError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
+    pass
+class ConfigFileError(ConfigError):
     pass
 class Cancelled(RuntimeError):
     pass
@@ -1201,6 +1203,16 @@ class ServoConfig:
     filters_enabled: bool
     velocity_ff_enabled: bool
     @staticmethod
+    def from_toml(text: str, base: ServoConfig = ..., source: str = '<string>') -> ServoConfig:
+        """
+        Like load() for TOML text; `source` names it in messages.
+        """
+    @staticmethod
+    def load(path: str, base: ServoConfig = ...) -> ServoConfig:
+        """
+        Reads a servo file (TOML, docs/config.md) onto `base` (usually ServoConfig.paper_default(robot)): keys not in the file keep base's value. Raises ConfigFileError naming the file, the key, the value and the limit (unknown keys, wrong types, ServoConfig.validate).
+        """
+    @staticmethod
     def paper_default(robot: Robot) -> ServoConfig:
         ...
     def __copy__(self) -> ServoConfig:
@@ -1219,6 +1231,14 @@ class ServoConfig:
         ...
     def copy(self) -> ServoConfig:
         ...
+    def save(self, path: str, header: str = '') -> None:
+        """
+        Writes to_toml(header) to `path` atomically (temporary + rename).
+        """
+    def to_toml(self, header: str = '') -> str:
+        """
+        Every field as TOML text (keys sorted, units in comments), `header` lines first as comments; ServoConfig.from_toml of it gives this configuration back exactly.
+        """
     def validate(self) -> None:
         """
         Raises ConfigError naming the bad field.
@@ -2220,6 +2240,16 @@ class PlantConfig:
     base: BaseFlexibility
     reinit_every_tick: bool
     @staticmethod
+    def from_toml(text: str, base: PlantConfig = ..., source: str = '<string>') -> PlantConfig:
+        """
+        Like load() for TOML text; `source` names it in messages.
+        """
+    @staticmethod
+    def load(path: str, base: PlantConfig = ...) -> PlantConfig:
+        """
+        Reads a plant file (TOML, docs/config.md) onto `base` (usually PlantConfig.paper_default(robot)): keys not in the file keep base's value. Raises ConfigFileError naming the file and the key (unknown keys, wrong types); value ranges are checked by validate() / when the plant is built.
+        """
+    @staticmethod
     def paper_default(robot: Robot) -> PlantConfig:
         ...
     @staticmethod
@@ -2233,6 +2263,14 @@ class PlantConfig:
         ...
     def __setstate__(self, arg0: tuple) -> None:
         ...
+    def save(self, path: str, header: str = '') -> None:
+        """
+        Writes to_toml(header) to `path` atomically (temporary + rename).
+        """
+    def to_toml(self, header: str = '') -> str:
+        """
+        Every field as TOML text (keys sorted, units in comments), `header` lines first as comments; PlantConfig.from_toml of it gives this configuration back exactly.
+        """
     def validate(self) -> None:
         """
         Raises ConfigError naming the bad field.

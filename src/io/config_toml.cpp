@@ -48,10 +48,14 @@ std::string describe(const toml::node& node) {
   if (auto b = node.value_exact<bool>()) return *b ? "true" : "false";
   if (auto i = node.value_exact<std::int64_t>()) return std::to_string(*i);
   if (auto d = node.value_exact<double>()) return format_double(*d);
+  if (const toml::array* a = node.as_array()) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < a->size(); ++i) s.append(i ? ", " : "").append(describe((*a)[i]));
+    return s + "]";
+  }
+  if (node.is_table()) return "(a table)";
   std::ostringstream o;
-  if (const toml::array* a = node.as_array()) o << *a;
-  else if (node.is_table()) o << "(a table)";
-  else o << node.type();
+  o << node.type();
   return o.str();
 }
 

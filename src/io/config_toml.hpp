@@ -150,6 +150,19 @@ void read_value(const toml::node& node, M& out, const std::string& source, const
   } else if constexpr (IsStdArray<M>::value || IsColumnVector<M>::value) {
     constexpr std::size_t n = static_size<M>();
     const toml::array* a = node.as_array();
+    if constexpr (IsColumnVector<M>::value) {  // n numbers, e.g. one per axis
+      const std::string expected = "expected " + std::to_string(n) + " numbers";
+      const auto invalid = [&](const std::string& why) { fail(source, path + " = " + describe(node) + " is invalid: " + why); };
+      if (a == nullptr) invalid(expected);
+      for (const toml::node& x : *a)
+        if (!x.is_integer() && !x.is_floating_point()) invalid(expected);
+      if (a->size() != n) fail(source, path + ": " + expected + ", got " + std::to_string(a->size()));
+      for (std::size_t i = 0; i < n; ++i) {
+        out(static_cast<Eigen::Index>(i)) = *(*a)[i].value<double>();
+        if (!std::isfinite(out(static_cast<Eigen::Index>(i)))) invalid("values must be finite");
+      }
+      return;
+    }
     if (a == nullptr) fail(source, path + ": expected an array");
     if constexpr (is_table<M>()) {
       if (a->size() > n)
@@ -162,10 +175,7 @@ void read_value(const toml::node& node, M& out, const std::string& source, const
       }
     } else {
       if (a->size() != n) fail(source, path + ": expected exactly " + std::to_string(n) + " values");
-      for (std::size_t i = 0; i < n; ++i) {
-        if constexpr (IsStdArray<M>::value) read_scalar((*a)[i], out[i], source, path + "[" + std::to_string(i) + "]");
-        else read_scalar((*a)[i], out(static_cast<Eigen::Index>(i)), source, path + "[" + std::to_string(i) + "]");
-      }
+      for (std::size_t i = 0; i < n; ++i) read_scalar((*a)[i], out[i], source, path + "[" + std::to_string(i) + "]");
     }
   } else {
     read_scalar(node, out, source, path);

@@ -393,7 +393,10 @@ TEST(PlantFile, BadFilesNameTheFileAndTheKey) {
   const auto parse = [](const std::string& text) { return [text] { ddscara::parse_plant_toml(text, "plant.toml"); }; };
   expect_file_error(parse("stifness = 1.0\n"), {"plant.toml: stifness: unknown key"});
   expect_file_error(parse("[[joints]]\nstiffness = 5000.0\n[[joints]]\n[[joints]]\n"), {"plant.toml: joints: at most 2 entries, got 3"});
-  expect_file_error(parse("current_offset = [0.0]\n"), {"current_offset: expected exactly 2 values"});
+  expect_file_error(parse("current_offset = [0.0]\n"), {"current_offset: expected 2 numbers, got 1"});
+  expect_file_error(parse("current_offset = [\"a\", 0.0]\n"), {"current_offset = [\"a\", 0.0] is invalid: expected 2 numbers"});
+  expect_file_error(parse("current_offset = [nan, 0.0]\n"), {"current_offset = [nan, 0.0] is invalid: values must be finite"});
+  expect_file_error(parse("encoder_counts_per_rev = [1, 2, 3]\n"), {"encoder_counts_per_rev: expected exactly 2 values"});
   expect_file_error(parse("encoder_counts_per_rev = [1, 2.5]\n"), {"encoder_counts_per_rev[1] = 2.5 is invalid: expected an integer"});
   expect_file_error(parse("noise_seed = -1\n"), {"noise_seed = -1 is invalid: must be in [0, 18446744073709551615]"});
   expect_file_error(parse("integrator = \"Euler\"\n"), {"integrator = \"Euler\" is invalid: expected one of ArkodeDirk, "});

@@ -16,7 +16,13 @@ import pytest
 
 import ddscara as dd
 from ddscara import batch
-from ddscara.config import public_fields
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from config_py_reference import legacy_config  # noqa: E402
+
+#: Python-visible data attributes of a bound struct, found by reflection (the former config.py's),
+#: independent of the C++ field lists that pickling uses, so a field pickling forgets shows up.
+public_fields = legacy_config().public_fields
 
 DEG = math.pi / 180.0
 OPTS_SEGMENTS = 20

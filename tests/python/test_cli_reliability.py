@@ -177,7 +177,7 @@ def test_bad_numbers_name_the_option(argv: list[str], option: str, tmp_path: Pat
 
 @pytest.mark.skipif(not HAVE_SIM, reason="extension built without the servo/simulator")
 @pytest.mark.parametrize("text,needles", [
-    ('current_offset = ["a", 0.0]', ["current_offset", "'a'", "expected 2 numbers"]),
+    ('current_offset = ["a", 0.0]', ["current_offset", '"a"', "expected 2 numbers"]),
     ("current_offset = [nan, 0.0]", ["current_offset", "finite"]),
     ('current_offset = "x"', ["current_offset", "expected 2 numbers"]),
 ])

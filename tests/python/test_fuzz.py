@@ -28,6 +28,12 @@ import ddscara as dd  # noqa: E402
 from ddscara import cli  # noqa: E402
 from ddscara import config as cfgmod  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from config_py_reference import legacy_config  # noqa: E402
+
+#: A TOML writer for arbitrary documents (the files' own writer is C++ and writes configurations only).
+dumps_toml = legacy_config().dumps_toml
+
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO / "data"
 FILES = {"robot": DATA / "paper_ddscara.toml", "servo": DATA / "servo_paper.toml", "plant": DATA / "plant_paper.toml"}
@@ -92,7 +98,7 @@ def mutated_documents(draw: st.DrawFn, kind: str) -> str:
         except (KeyError, IndexError, TypeError):
             continue
     try:
-        return cfgmod.dumps_toml(doc)
+        return dumps_toml(doc)
     except (TypeError, ValueError):
         return text
 
