@@ -1,5 +1,6 @@
 // Python bindings of the servo core: Bi-Quad filters (eq. 24), posture schedules, filter banks,
 // ServoConfig (readable/writable gains, switches, schedules) and the two-axis Servo for scripting.
+#include "fields_py.hpp"
 #include "pickle_py.hpp"
 #include "py_common.hpp"
 
@@ -494,6 +495,13 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
           << ", filters_enabled=" << (c.filters_enabled ? "True" : "False") << ")";
         return o.str();
       });
+
+  // Fields of the lists (servo_fields.hpp) not bound above: a new field needs no binding line.
+  bind_missing_fields<BiquadParams>(m);
+  bind_missing_fields<FilterSlotConfig>(m);
+  bind_missing_fields<FilterBankConfig>(m);
+  bind_missing_fields<AxisServoConfig>(m);
+  bind_missing_fields<ServoConfig>(m);
 
   py::class_<ServoOutput>(m, "ServoOutput", "Outputs of one servo tick.")
       .def_readonly("voltage_q", &ServoOutput::voltage_q, "[V]")

@@ -1,5 +1,6 @@
 // Bindings of the simulator (ddscara::sim): plant configuration, closed-loop runner, square task,
 // frequency response, sampled-data stability and filter placement.
+#include "fields_py.hpp"
 #include "pickle_py.hpp"
 #include "py_cancel.hpp"
 #include "py_common.hpp"
@@ -279,6 +280,11 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
           << (c.base.enabled ? "on" : "off") << ", payload_mass_scale=" << c.payload_mass_scale << ")";
         return o.str();
       });
+
+  // Fields of the lists (plant_fields.hpp) not bound above: a new field needs no binding line.
+  bind_missing_fields<JointCompliance>(m);
+  bind_missing_fields<BaseFlexibility>(m);
+  bind_missing_fields<PlantConfig>(m);
 
   m.def(
       "plant_integrator",

@@ -112,9 +112,9 @@ void read_scalar(const toml::node& node, M& out, const std::string& source, cons
     const std::int64_t v = *node.value<std::int64_t>();
     constexpr auto lo = std::numeric_limits<M>::min();
     constexpr auto hi = std::numeric_limits<M>::max();
-    const bool fits = std::is_signed_v<M> ? (v >= static_cast<std::int64_t>(lo) &&
-                                             static_cast<std::uint64_t>(v) <= static_cast<std::uint64_t>(hi))
-                                          : v >= 0;
+    bool fits = false;
+    if constexpr (std::is_signed_v<M>) fits = v >= static_cast<std::int64_t>(lo) && v <= static_cast<std::int64_t>(hi);
+    else fits = v >= 0 && static_cast<std::uint64_t>(v) <= static_cast<std::uint64_t>(hi);
     if (!fits) invalid("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     out = static_cast<M>(v);
   } else if constexpr (std::is_floating_point_v<M>) {

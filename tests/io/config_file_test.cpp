@@ -398,6 +398,11 @@ TEST(PlantFile, BadFilesNameTheFileAndTheKey) {
   expect_file_error(parse("current_offset = [nan, 0.0]\n"), {"current_offset = [nan, 0.0] is invalid: values must be finite"});
   expect_file_error(parse("encoder_counts_per_rev = [1, 2, 3]\n"), {"encoder_counts_per_rev: expected exactly 2 values"});
   expect_file_error(parse("encoder_counts_per_rev = [1, 2.5]\n"), {"encoder_counts_per_rev[1] = 2.5 is invalid: expected an integer"});
+  // Integers: the member type's range (found by the random comparison with the old loader: a
+  // negative long was refused).
+  EXPECT_EQ(ddscara::parse_plant_toml("max_steps_per_tick = -1099511627776\n").max_steps_per_tick, -1099511627776L);
+  EXPECT_EQ(ddscara::parse_plant_toml("noise_seed = 9223372036854775807\n").noise_seed, 9223372036854775807ULL);
+  expect_file_error(parse("fixed_substeps = -3000000000\n"), {"fixed_substeps = -3000000000 is invalid: must be in ["});
   expect_file_error(parse("noise_seed = -1\n"), {"noise_seed = -1 is invalid: must be in [0, 18446744073709551615]"});
   expect_file_error(parse("integrator = \"Euler\"\n"), {"integrator = \"Euler\" is invalid: expected one of ArkodeDirk, "});
   expect_file_error(parse("base = 1\n"), {"base: expected a table [base]"});

@@ -184,3 +184,96 @@ def test_save_writes_atomically(robot: "dd.Robot", tmp_path: Path) -> None:
     assert target.read_text().startswith("# a header\n")
     assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
     assert config.to_dict(dd.ServoConfig.load(str(target))) == config.to_dict(s)
+
+
+# ----------------------------------------------------------------------------- random files, old vs new
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, event, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+ENUM_NAMES = ["QAxis", "PhaseCurrents", "Incremental", "EveryTick", "LowPass", "Notch", "Biquad", "Constant", "Pchip",
+              "Auto", "FixedRk4", "CvodeBdf", "Spline", ""]
+
+
+def _leaves(d: Any, prefix: tuple = ()) -> list[tuple]:
+    out: list[tuple] = []
+    items = d.items() if isinstance(d, dict) else enumerate(d) if isinstance(d, list) else []
+    for k, v in items:
+        out.append(prefix + (k,))
+        if isinstance(v, (dict, list)) and not (isinstance(v, list) and v and not isinstance(v[0], (dict, list))):
+            out += _leaves(v, prefix + (k,))
+    return out
+
+
+@st.composite
+def changed_files(draw: st.DrawFn, kind: str) -> str:
+    """The data file of `kind` with a few values replaced by others of the same or another type,
+    keys removed, or array-of-table entries dropped, written back as TOML."""
+    doc = tomllib.loads((REPO / "data" / f"{kind}_paper.toml").read_text())
+    paths = _leaves(doc)
+    for _ in range(draw(st.integers(1, 4))):
+        path = draw(st.sampled_from(paths))
+        parent: Any = doc
+        try:
+            for p in path[:-1]:
+                parent = parent[p]
+            cur = parent[path[-1]]
+        except (KeyError, IndexError, TypeError):
+            continue
+        what = draw(st.integers(0, 5))
+        if what == 0 and isinstance(parent, dict):
+            del parent[path[-1]]
+        elif what == 1 and isinstance(parent, list) and len(parent) > 1:
+            del parent[-1]
+        elif isinstance(cur, bool):
+            parent[path[-1]] = draw(st.sampled_from([not cur, 1, "true"]))
+        elif isinstance(cur, int):
+            parent[path[-1]] = draw(st.one_of(st.integers(-3, 2**20), st.sampled_from([2**40, -(2**40), 1.5])))
+        elif isinstance(cur, float):
+            parent[path[-1]] = draw(st.one_of(st.floats(-10.0, 1e5), st.sampled_from([0, 3, math_inf, "1.0"])))
+        elif isinstance(cur, str):
+            parent[path[-1]] = draw(st.sampled_from(ENUM_NAMES))
+        elif isinstance(cur, list) and cur and isinstance(cur[0], list):  # knots
+            rows = [list(r) for r in cur]
+            k = draw(st.integers(0, len(rows) - 1))
+            rows[k][draw(st.integers(0, 4))] = draw(st.floats(-4.0, 3e4))
+            parent[path[-1]] = rows[: draw(st.integers(1, len(rows)))]
+        elif isinstance(cur, list):
+            parent[path[-1]] = draw(st.sampled_from([cur[:1], cur + cur[:1], [draw(st.floats(-1.0, 1.0)), 0.0]]))
+    return legacy_config().dumps_toml(doc)
+
+
+math_inf = float("inf")
+
+
+@settings(deadline=None, max_examples=150, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+@pytest.mark.parametrize("kind", ["servo", "plant"])
+def test_random_files_load_as_the_old_loader_loaded_them(kind: str, data: st.DataObject, tmp_path: Path) -> None:
+    """Where the old loader accepted a file, the new one gives the same configuration (every field);
+    where it refused, the new one refuses; the new servo reader refuses more only when the old
+    result fails ServoConfig.validate (the range check it now runs at load)."""
+    robot = dd.Robot.paper_ddscara()
+    text = data.draw(changed_files(kind))
+    old_mod = legacy_config()
+    try:
+        old = _old_load(old_mod, kind, robot, text, tmp_path)
+    except ValueError:
+        old = None
+    f = tmp_path / "new.toml"
+    f.write_text(text)
+    load = config.load_servo if kind == "servo" else config.load_plant
+    try:
+        new = load(robot, f)
+    except config.ConfigFileError as e:
+        assert str(e).startswith(f"{f}: ")
+        if old is not None:
+            assert kind == "servo", (text, str(e))
+            with pytest.raises(dd.ConfigError):
+                old.validate()
+        event(f"{kind}: refused" + (" (range, now at load)" if old is not None else " by both"))
+        return
+    assert old is not None, text
+    assert config.to_dict(new) == old_mod.to_dict(old), text
+    event(f"{kind}: loaded by both")
