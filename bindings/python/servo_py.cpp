@@ -384,31 +384,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
 
   py::class_<AxisServoConfig>(m, "AxisServoConfig", "Gains, limits, filters and encoder of one axis (SI units).")
       .def(py::init<>())
-      .def_readwrite("position_gain", &AxisServoConfig::position_gain, "Kpp [1/s]")
-      .def_readwrite("velocity_command_limit", &AxisServoConfig::velocity_command_limit, "[rad/s]")
-      .def_readwrite("velocity_gain", &AxisServoConfig::velocity_gain, "Kvp [A/(rad/s)]")
-      .def_readwrite("velocity_integral_gain", &AxisServoConfig::velocity_integral_gain, "Kvi [A/rad]")
-      .def_readwrite("velocity_filter_cutoff", &AxisServoConfig::velocity_filter_cutoff, "[Hz], 0 = off")
       .def_readwrite("filters", &AxisServoConfig::filters, "FilterBankConfig (live reference)")
-      .def_readwrite("current_limit", &AxisServoConfig::current_limit, "[A]")
-      .def_readwrite("current_gain", &AxisServoConfig::current_gain, "Kcp [V/A]")
-      .def_readwrite("current_integral_gain", &AxisServoConfig::current_integral_gain, "Kci [V/(A·s)]")
-      .def_readwrite("back_emf_constant", &AxisServoConfig::back_emf_constant, "Ke, motor side [V·s/rad]")
-      .def_readwrite("inductance", &AxisServoConfig::inductance,
-                     "L of the dq decoupling ωe L i [H] (> 0 when used: PhaseCurrents and dq_decoupling)")
-      .def_readwrite("pole_pairs", &AxisServoConfig::pole_pairs, "p, for the Park transform")
-      .def_readwrite("electrical_offset", &AxisServoConfig::electrical_offset, "θe at motor angle 0 [rad]")
-      .def_readwrite("encoder_counts_per_rev", &AxisServoConfig::encoder_counts_per_rev, "motor side")
-      .def_readwrite("encoder_max_jump", &AxisServoConfig::encoder_max_jump, "[counts/tick], 0 = derived")
-      .def_readwrite("encoder_count_modulus", &AxisServoConfig::encoder_count_modulus,
-                     "the counter wraps modulo this [counts]; 0 = absolute counts (no wrap)")
-      .def_readwrite("following_error_limit", &AxisServoConfig::following_error_limit, "[rad]")
-      .def_readwrite("velocity_limit", &AxisServoConfig::velocity_limit, "link side [rad/s]")
-      .def_readwrite("overcurrent_limit", &AxisServoConfig::overcurrent_limit, "[A]")
-      .def_readwrite("continuous_current", &AxisServoConfig::continuous_current, "i²t rating [A]")
-      .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]")
-      .def_readwrite("i2t_reset_level", &AxisServoConfig::i2t_reset_level,
-                     "reset() clears a latched I2t fault only below this fraction of the trip level [-]")
       .def(described_pickle<AxisServoConfig>())
       .def("__repr__", [](const AxisServoConfig& a) {
         std::ostringstream o;
@@ -429,8 +405,6 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def(py::init<>())
       .def_static("paper_default", [](const Robot& r) { return ServoConfig::paper_default(r.model()); },
                   py::arg("robot"))
-      .def_readwrite("current_loop_rate", &ServoConfig::current_loop_rate, "f_cur [Hz]")
-      .def_readwrite("outer_loop_divider", &ServoConfig::outer_loop_divider, "k: outer loops at f_cur / k")
       .def_property_readonly(
           "axes", [](py::object self) { return refs_tuple(self.cast<ServoConfig&>().axes, self); },
           "(axis 0, axis 1) AxisServoConfig, live references")
@@ -441,25 +415,7 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
             return c.axes[static_cast<std::size_t>(i)];
           },
           py::arg("i"), py::return_value_policy::reference_internal)
-      .def_readwrite("bus_voltage_nominal", &ServoConfig::bus_voltage_nominal, "[V]")
-      .def_readwrite("bus_voltage_min", &ServoConfig::bus_voltage_min, "[V]")
-      .def_readwrite("bus_voltage_max", &ServoConfig::bus_voltage_max, "[V]")
-      .def_readwrite("voltage_limit_factor", &ServoConfig::voltage_limit_factor, "|u| <= factor · Vdc")
-      .def_readwrite("dff_enabled", &ServoConfig::dff_enabled, "dynamics feedforward, eq. (25)")
-      .def_readwrite("velocity_ff_enabled", &ServoConfig::velocity_ff_enabled)
-      .def_readwrite("back_emf_decoupling", &ServoConfig::back_emf_decoupling)
-      .def_readwrite("dq_decoupling", &ServoConfig::dq_decoupling,
-                     "u_d -= ωe L i_q, u_q += ωe L i_d (measured currents) [bool]; PhaseCurrents only")
-      .def_readwrite("filters_enabled", &ServoConfig::filters_enabled)
-      .def_readwrite("filter_update", &ServoConfig::filter_update,
-                     "FilterUpdate.Incremental (default: at most one scheduled slot of the two banks per tick, the stalest) or EveryTick")
-      .def_readwrite("filter_update_threshold", &ServoConfig::filter_update_threshold,
-                     "Incremental: theta2 change that triggers a slot reload [rad], [0, 0.01]")
-      .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
       .def_readwrite("current_input", &ServoConfig::current_input, "CurrentInput.QAxis or PhaseCurrents")
-      .def_readwrite("velocity_gain_scheduling", &ServoConfig::velocity_gain_scheduling,
-                     "scale Kvp, Kvi by J(θ2)/J(reference θ2)")
-      .def_readwrite("velocity_gain_reference_theta2", &ServoConfig::velocity_gain_reference_theta2, "[rad]")
       .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
       .def(described_pickle<ServoConfig>())
       .def_static(

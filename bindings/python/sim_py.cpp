@@ -199,17 +199,9 @@ void define_sim(py::module_& m) {
   py::class_<JointCompliance>(m, "JointCompliance", "Compliance of one joint (Fig. 6), link side.")
       .def(py::init<>())
       .def_readwrite("compliant", &JointCompliance::compliant, "False: rigid joint")
-      .def_readwrite("stiffness", &JointCompliance::stiffness, "K_S [N·m/rad]")
-      .def_readwrite("damping", &JointCompliance::damping, "K_CV [N·m·s/rad]")
-      .def_readwrite("transferred_inertia", &JointCompliance::transferred_inertia,
-                     "ΔJ: part of M_kk on the motor side of the compliance [kg·m²]")
       .def(described_pickle<JointCompliance>());
   py::class_<BaseFlexibility>(m, "BaseFlexibility", "Flexible mounting under the shoulder motor.")
       .def(py::init<>())
-      .def_readwrite("enabled", &BaseFlexibility::enabled)
-      .def_readwrite("inertia", &BaseFlexibility::inertia, "J_B [kg·m²]")
-      .def_readwrite("stiffness", &BaseFlexibility::stiffness, "K_B [N·m/rad]")
-      .def_readwrite("damping", &BaseFlexibility::damping, "D_B [N·m·s/rad]")
       .def(described_pickle<BaseFlexibility>());
 
   py::class_<PlantConfig>(m, "PlantConfig", R"doc(Configuration of the simulated plant (docs/sim.md).
@@ -230,26 +222,7 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
           },
           "[JointCompliance, JointCompliance] (live references)")
       .def_readwrite("base", &PlantConfig::base)
-      .def_readwrite("coulomb_width", &PlantConfig::coulomb_width, "[rad/s], motor side")
-      .def_readwrite("friction_scale", &PlantConfig::friction_scale)
-      .def_readwrite("payload_mass_scale", &PlantConfig::payload_mass_scale, "plant payload / model payload")
-      .def_readwrite("encoder_counts_per_rev", &PlantConfig::encoder_counts_per_rev)
-      .def_readwrite("current_noise_std", &PlantConfig::current_noise_std, "[A]")
       .def_readwrite("current_offset", &PlantConfig::current_offset, "[A], (2,)")
-      .def_readwrite("noise_seed", &PlantConfig::noise_seed)
-      .def_readwrite("rtol", &PlantConfig::rtol)
-      .def_readwrite("atol_position", &PlantConfig::atol_position, "[rad]")
-      .def_readwrite("atol_velocity", &PlantConfig::atol_velocity, "[rad/s]")
-      .def_readwrite("atol_current", &PlantConfig::atol_current, "[A]")
-      .def_readwrite("max_steps_per_tick", &PlantConfig::max_steps_per_tick)
-      .def_readwrite("integrator", &PlantConfig::integrator,
-                     "Integrator; Auto (default): FixedRk4 if dt / fixed_substeps * spectral radius <= 1, else ArkodeDirk")
-      .def_readwrite("fixed_substeps", &PlantConfig::fixed_substeps,
-                     "RK4 steps per servo tick of FixedRk4 / ArkodeRk4Fixed [1, 1000]")
-      .def_readwrite("reinit_every_tick", &PlantConfig::reinit_every_tick)
-      .def_readwrite("voltage_delay_ticks", &PlantConfig::voltage_delay_ticks,
-                     "ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]")
-      .def_readwrite("analytic_jacobian", &PlantConfig::analytic_jacobian)
       .def("validate", [](const PlantConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
       .def(described_pickle<PlantConfig>())
       .def_static(
