@@ -1,5 +1,6 @@
 // Python bindings of the servo core: Bi-Quad filters (eq. 24), posture schedules, filter banks,
 // ServoConfig (readable/writable gains, switches, schedules) and the two-axis Servo for scripting.
+#include "fields_py.hpp"
 #include "pickle_py.hpp"
 #include "py_common.hpp"
 
@@ -7,6 +8,8 @@
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/posture_schedule.hpp>
 #include <ddscara/core/servo.hpp>
+#include <ddscara/io/servo_fields.hpp>
+#include <ddscara/io/servo_file.hpp>
 
 #include <pybind11/complex.h>
 #include <pybind11/eigen.h>
@@ -159,32 +162,6 @@ PostureSchedule schedule_from_state(const py::tuple& t) {
   return schedule_from_knots(t[2].cast<Array>());
 }
 
-constexpr auto kAxisServoFields = std::make_tuple(
-    &AxisServoConfig::position_gain, &AxisServoConfig::velocity_command_limit, &AxisServoConfig::velocity_gain,
-    &AxisServoConfig::velocity_integral_gain, &AxisServoConfig::velocity_filter_cutoff, &AxisServoConfig::filters,
-    &AxisServoConfig::current_limit, &AxisServoConfig::current_gain, &AxisServoConfig::current_integral_gain,
-    &AxisServoConfig::back_emf_constant, &AxisServoConfig::inductance, &AxisServoConfig::pole_pairs,
-    &AxisServoConfig::electrical_offset, &AxisServoConfig::encoder_counts_per_rev, &AxisServoConfig::encoder_max_jump,
-    &AxisServoConfig::encoder_count_modulus, &AxisServoConfig::following_error_limit, &AxisServoConfig::velocity_limit,
-    &AxisServoConfig::overcurrent_limit, &AxisServoConfig::continuous_current, &AxisServoConfig::i2t_time,
-    &AxisServoConfig::i2t_reset_level);
-
-constexpr auto kServoFields = std::make_tuple(
-    &ServoConfig::current_loop_rate, &ServoConfig::outer_loop_divider, &ServoConfig::axes,
-    &ServoConfig::bus_voltage_nominal, &ServoConfig::bus_voltage_min, &ServoConfig::bus_voltage_max,
-    &ServoConfig::voltage_limit_factor, &ServoConfig::dff_enabled, &ServoConfig::velocity_ff_enabled,
-    &ServoConfig::back_emf_decoupling, &ServoConfig::dq_decoupling, &ServoConfig::filters_enabled,
-    &ServoConfig::filter_update, &ServoConfig::filter_update_threshold,
-    &ServoConfig::dff_coulomb_width, &ServoConfig::current_input, &ServoConfig::velocity_gain_scheduling,
-    &ServoConfig::velocity_gain_reference_theta2, &ServoConfig::dff_model, &ServoConfig::dff_elastic);
-
-constexpr auto kElasticJointFields = std::make_tuple(&ElasticJointModel::stiffness, &ElasticJointModel::damping,
-                                                     &ElasticJointModel::transferred_inertia);
-constexpr auto kElasticBaseFields = std::make_tuple(&ElasticBaseModel::enabled, &ElasticBaseModel::inertia,
-                                                    &ElasticBaseModel::stiffness, &ElasticBaseModel::damping);
-constexpr auto kElasticFields = std::make_tuple(&ElasticFeedforwardConfig::joints, &ElasticFeedforwardConfig::base,
-                                                &ElasticFeedforwardConfig::reference_filter_cutoff);
-
 }  // namespace
 
 void define_servo(py::module_& m) {
@@ -214,14 +191,14 @@ void define_servo(py::module_& m) {
       .def_readwrite("damping", &ElasticJointModel::damping, "K_CV [N·m·s/rad], >= 0")
       .def_readwrite("transferred_inertia", &ElasticJointModel::transferred_inertia,
                      "ΔJ, motor side of the compliance [kg·m²], >= 0")
-      .def(struct_pickle<ElasticJointModel>(kElasticJointFields, "ElasticJointModel"));
+      .def(described_pickle<ElasticJointModel>());
   py::class_<ElasticBaseModel>(m, "ElasticBaseModel", "The flexible mounting as the elastic feedforward assumes it.")
       .def(py::init<>())
       .def_readwrite("enabled", &ElasticBaseModel::enabled, "False: rigid ground")
       .def_readwrite("inertia", &ElasticBaseModel::inertia, "J_B [kg·m²]")
       .def_readwrite("stiffness", &ElasticBaseModel::stiffness, "K_B [N·m/rad]")
       .def_readwrite("damping", &ElasticBaseModel::damping, "D_B [N·m·s/rad]")
-      .def(struct_pickle<ElasticBaseModel>(kElasticBaseFields, "ElasticBaseModel"));
+      .def(described_pickle<ElasticBaseModel>());
   py::class_<ElasticFeedforwardConfig>(m, "ElasticFeedforwardConfig",
                                        R"doc(Parameters of DffModel.Elastic (ServoConfig.dff_elastic).
 
@@ -237,7 +214,7 @@ paper_default(robot) copies PlantConfig.paper_default's documented values.)doc")
           "(joint 0, joint 1) ElasticJointModel, live references")
       .def_readwrite("base", &ElasticFeedforwardConfig::base, "ElasticBaseModel")
       .def_readwrite("reference_filter_cutoff", &ElasticFeedforwardConfig::reference_filter_cutoff, "[Hz], 0 = off")
-      .def(struct_pickle<ElasticFeedforwardConfig>(kElasticFields, "ElasticFeedforwardConfig"));
+      .def(described_pickle<ElasticFeedforwardConfig>());
 
   py::enum_<ServoFault>(m, "ServoFault", py::arithmetic(), "Fault bits of ServoOutput.faults (latched).")
       .value("None_", ServoFault::None)
@@ -257,8 +234,7 @@ paper_default(robot) copies PlantConfig.paper_default's documented values.)doc")
       .def_readwrite("xz", &BiquadParams::xz, "ξz [-]")
       .def_readwrite("wp", &BiquadParams::wp, "ωp [rad/s]")
       .def_readwrite("xp", &BiquadParams::xp, "ξp [-]")
-      .def(struct_pickle<BiquadParams>(
-          std::make_tuple(&BiquadParams::wz, &BiquadParams::xz, &BiquadParams::wp, &BiquadParams::xp), "BiquadParams"))
+      .def(described_pickle<BiquadParams>())
       .def("__repr__", &params_repr);
 
   m.def(
@@ -404,9 +380,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
       .def_readwrite("enabled", &FilterSlotConfig::enabled)
       .def_readwrite("type", &FilterSlotConfig::type)
       .def_readwrite("schedule", &FilterSlotConfig::schedule, "PostureSchedule (assign a new one to change it)")
-      .def(struct_pickle<FilterSlotConfig>(
-          std::make_tuple(&FilterSlotConfig::enabled, &FilterSlotConfig::type, &FilterSlotConfig::schedule),
-          "FilterSlotConfig"))
+      .def(described_pickle<FilterSlotConfig>())
       .def("__repr__", [](const FilterSlotConfig& s) {
         return std::string("FilterSlotConfig(enabled=") + (s.enabled ? "True" : "False") + ", type=" +
                to_string(s.type) + ", knots=" + std::to_string(s.schedule.knot_count()) + ")";
@@ -425,7 +399,7 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
           },
           py::return_value_policy::reference_internal)
       .def("__len__", [](const FilterBankConfig&) { return kMaxFilters; })
-      .def(struct_pickle<FilterBankConfig>(std::make_tuple(&FilterBankConfig::slots), "FilterBankConfig"))
+      .def(described_pickle<FilterBankConfig>())
       .def("active_count", &FilterBankConfig::active_count)
       .def(
           "response",
@@ -444,32 +418,8 @@ PostureSchedule.polynomial(coeffs (4, d+1) for wz, xz, wp, xp in ascending power
 
   py::class_<AxisServoConfig>(m, "AxisServoConfig", "Gains, limits, filters and encoder of one axis (SI units).")
       .def(py::init<>())
-      .def_readwrite("position_gain", &AxisServoConfig::position_gain, "Kpp [1/s]")
-      .def_readwrite("velocity_command_limit", &AxisServoConfig::velocity_command_limit, "[rad/s]")
-      .def_readwrite("velocity_gain", &AxisServoConfig::velocity_gain, "Kvp [A/(rad/s)]")
-      .def_readwrite("velocity_integral_gain", &AxisServoConfig::velocity_integral_gain, "Kvi [A/rad]")
-      .def_readwrite("velocity_filter_cutoff", &AxisServoConfig::velocity_filter_cutoff, "[Hz], 0 = off")
       .def_readwrite("filters", &AxisServoConfig::filters, "FilterBankConfig (live reference)")
-      .def_readwrite("current_limit", &AxisServoConfig::current_limit, "[A]")
-      .def_readwrite("current_gain", &AxisServoConfig::current_gain, "Kcp [V/A]")
-      .def_readwrite("current_integral_gain", &AxisServoConfig::current_integral_gain, "Kci [V/(A·s)]")
-      .def_readwrite("back_emf_constant", &AxisServoConfig::back_emf_constant, "Ke, motor side [V·s/rad]")
-      .def_readwrite("inductance", &AxisServoConfig::inductance,
-                     "L of the dq decoupling ωe L i [H] (> 0 when used: PhaseCurrents and dq_decoupling)")
-      .def_readwrite("pole_pairs", &AxisServoConfig::pole_pairs, "p, for the Park transform")
-      .def_readwrite("electrical_offset", &AxisServoConfig::electrical_offset, "θe at motor angle 0 [rad]")
-      .def_readwrite("encoder_counts_per_rev", &AxisServoConfig::encoder_counts_per_rev, "motor side")
-      .def_readwrite("encoder_max_jump", &AxisServoConfig::encoder_max_jump, "[counts/tick], 0 = derived")
-      .def_readwrite("encoder_count_modulus", &AxisServoConfig::encoder_count_modulus,
-                     "the counter wraps modulo this [counts]; 0 = absolute counts (no wrap)")
-      .def_readwrite("following_error_limit", &AxisServoConfig::following_error_limit, "[rad]")
-      .def_readwrite("velocity_limit", &AxisServoConfig::velocity_limit, "link side [rad/s]")
-      .def_readwrite("overcurrent_limit", &AxisServoConfig::overcurrent_limit, "[A]")
-      .def_readwrite("continuous_current", &AxisServoConfig::continuous_current, "i²t rating [A]")
-      .def_readwrite("i2t_time", &AxisServoConfig::i2t_time, "time allowed at current_limit [s]")
-      .def_readwrite("i2t_reset_level", &AxisServoConfig::i2t_reset_level,
-                     "reset() clears a latched I2t fault only below this fraction of the trip level [-]")
-      .def(struct_pickle<AxisServoConfig>(kAxisServoFields, "AxisServoConfig"))
+      .def(described_pickle<AxisServoConfig>())
       .def("__repr__", [](const AxisServoConfig& a) {
         std::ostringstream o;
         o.precision(6);
@@ -489,8 +439,6 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def(py::init<>())
       .def_static("paper_default", [](const Robot& r) { return ServoConfig::paper_default(r.model()); },
                   py::arg("robot"))
-      .def_readwrite("current_loop_rate", &ServoConfig::current_loop_rate, "f_cur [Hz]")
-      .def_readwrite("outer_loop_divider", &ServoConfig::outer_loop_divider, "k: outer loops at f_cur / k")
       .def_property_readonly(
           "axes", [](py::object self) { return refs_tuple(self.cast<ServoConfig&>().axes, self); },
           "(axis 0, axis 1) AxisServoConfig, live references")
@@ -501,30 +449,31 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
             return c.axes[static_cast<std::size_t>(i)];
           },
           py::arg("i"), py::return_value_policy::reference_internal)
-      .def_readwrite("bus_voltage_nominal", &ServoConfig::bus_voltage_nominal, "[V]")
-      .def_readwrite("bus_voltage_min", &ServoConfig::bus_voltage_min, "[V]")
-      .def_readwrite("bus_voltage_max", &ServoConfig::bus_voltage_max, "[V]")
-      .def_readwrite("voltage_limit_factor", &ServoConfig::voltage_limit_factor, "|u| <= factor · Vdc")
-      .def_readwrite("dff_enabled", &ServoConfig::dff_enabled, "dynamics feedforward, eq. (25)")
-      .def_readwrite("velocity_ff_enabled", &ServoConfig::velocity_ff_enabled)
-      .def_readwrite("back_emf_decoupling", &ServoConfig::back_emf_decoupling)
-      .def_readwrite("dq_decoupling", &ServoConfig::dq_decoupling,
-                     "u_d -= ωe L i_q, u_q += ωe L i_d (measured currents) [bool]; PhaseCurrents only")
-      .def_readwrite("filters_enabled", &ServoConfig::filters_enabled)
-      .def_readwrite("filter_update", &ServoConfig::filter_update,
-                     "FilterUpdate.Incremental (default: at most one scheduled slot of the two banks per tick, the stalest) or EveryTick")
-      .def_readwrite("filter_update_threshold", &ServoConfig::filter_update_threshold,
-                     "Incremental: theta2 change that triggers a slot reload [rad], [0, 0.01]")
-      .def_readwrite("dff_coulomb_width", &ServoConfig::dff_coulomb_width, "[rad/s]")
-      .def_readwrite("dff_model", &ServoConfig::dff_model,
-                     "DffModel.Rigid (eq. 25) or Elastic (motor-side references θL + δ and the compliant-model current)")
-      .def_readwrite("dff_elastic", &ServoConfig::dff_elastic, "ElasticFeedforwardConfig used by DffModel.Elastic")
       .def_readwrite("current_input", &ServoConfig::current_input, "CurrentInput.QAxis or PhaseCurrents")
-      .def_readwrite("velocity_gain_scheduling", &ServoConfig::velocity_gain_scheduling,
-                     "scale Kvp, Kvi by J(θ2)/J(reference θ2)")
-      .def_readwrite("velocity_gain_reference_theta2", &ServoConfig::velocity_gain_reference_theta2, "[rad]")
       .def("validate", [](const ServoConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
-      .def(struct_pickle<ServoConfig>(kServoFields, "ServoConfig"))
+      .def(described_pickle<ServoConfig>())
+      .def_static(
+          "load", [](const std::string& path, const ServoConfig& base) { return load_servo_config(path, base); },
+          py::arg("path"), py::arg("base") = ServoConfig{},
+          "Reads a servo file (TOML, docs/config.md) onto `base` (usually ServoConfig.paper_default(robot)): keys "
+          "not in the file keep base's value. Raises ConfigFileError naming the file, the key, the value and the "
+          "limit (unknown keys, wrong types, ServoConfig.validate).")
+      .def_static(
+          "from_toml",
+          [](const std::string& text, const ServoConfig& base, const std::string& source) {
+            return parse_servo_toml(text, source, base);
+          },
+          py::arg("text"), py::arg("base") = ServoConfig{}, py::arg("source") = "<string>",
+          "Like load() for TOML text; `source` names it in messages.")
+      .def("to_toml", [](const ServoConfig& c, const std::string& header) { return servo_to_toml(c, header); },
+           py::arg("header") = "",
+           "Every field as TOML text (keys sorted, units in comments), `header` lines first as comments; "
+           "ServoConfig.from_toml of it gives this configuration back exactly.")
+      .def("save",
+           [](const ServoConfig& c, const std::string& path, const std::string& header) {
+             save_servo_config(c, path, header);
+           },
+           py::arg("path"), py::arg("header") = "", "Writes to_toml(header) to `path` atomically (temporary + rename).")
       .def("copy", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__copy__", [](const ServoConfig& c) { return ServoConfig(c); })
       .def("__deepcopy__", [](const ServoConfig& c, py::dict) { return ServoConfig(c); }, py::arg("memo"))
@@ -536,6 +485,13 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
           << ", filters_enabled=" << (c.filters_enabled ? "True" : "False") << ")";
         return o.str();
       });
+
+  // Fields of the lists (servo_fields.hpp) not bound above: a new field needs no binding line.
+  bind_missing_fields<BiquadParams>(m);
+  bind_missing_fields<FilterSlotConfig>(m);
+  bind_missing_fields<FilterBankConfig>(m);
+  bind_missing_fields<AxisServoConfig>(m);
+  bind_missing_fields<ServoConfig>(m);
 
   py::class_<ServoOutput>(m, "ServoOutput", "Outputs of one servo tick.")
       .def_readonly("voltage_q", &ServoOutput::voltage_q, "[V]")

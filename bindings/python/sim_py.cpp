@@ -1,5 +1,6 @@
 // Bindings of the simulator (ddscara::sim): plant configuration, closed-loop runner, square task,
 // frequency response, sampled-data stability and filter placement.
+#include "fields_py.hpp"
 #include "pickle_py.hpp"
 #include "py_cancel.hpp"
 #include "py_common.hpp"
@@ -9,6 +10,8 @@
 #include <ddscara/core/scurve.hpp>
 #include <ddscara/core/servo.hpp>
 #include <ddscara/core/trajectory.hpp>
+#include <ddscara/io/plant_fields.hpp>
+#include <ddscara/io/plant_file.hpp>
 #include <ddscara/sim/closed_loop.hpp>
 #include <ddscara/sim/frequency_response.hpp>
 #include <ddscara/sim/plant.hpp>
@@ -106,13 +109,6 @@ std::string repr_log(const SimLog& l) {
   return o.str();
 }
 
-constexpr auto kPlantFields = std::make_tuple(
-    &PlantConfig::joints, &PlantConfig::base, &PlantConfig::coulomb_width, &PlantConfig::friction_scale,
-    &PlantConfig::payload_mass_scale, &PlantConfig::encoder_counts_per_rev, &PlantConfig::current_noise_std,
-    &PlantConfig::current_offset, &PlantConfig::noise_seed, &PlantConfig::rtol, &PlantConfig::atol_position,
-    &PlantConfig::atol_velocity, &PlantConfig::atol_current, &PlantConfig::max_steps_per_tick,
-    &PlantConfig::integrator, &PlantConfig::fixed_substeps, &PlantConfig::reinit_every_tick, &PlantConfig::analytic_jacobian,
-    &PlantConfig::voltage_delay_ticks);
 
 constexpr auto kFaultInjectionFields = std::make_tuple(
     &FaultInjection::encoder_dropout_time, &FaultInjection::encoder_dropout_axis,
@@ -203,23 +199,10 @@ void define_sim(py::module_& m) {
   py::class_<JointCompliance>(m, "JointCompliance", "Compliance of one joint (Fig. 6), link side.")
       .def(py::init<>())
       .def_readwrite("compliant", &JointCompliance::compliant, "False: rigid joint")
-      .def_readwrite("stiffness", &JointCompliance::stiffness, "K_S [N·m/rad]")
-      .def_readwrite("damping", &JointCompliance::damping, "K_CV [N·m·s/rad]")
-      .def_readwrite("transferred_inertia", &JointCompliance::transferred_inertia,
-                     "ΔJ: part of M_kk on the motor side of the compliance [kg·m²]")
-      .def(struct_pickle<JointCompliance>(std::make_tuple(&JointCompliance::compliant, &JointCompliance::stiffness,
-                                                          &JointCompliance::damping,
-                                                          &JointCompliance::transferred_inertia),
-                                          "JointCompliance"));
+      .def(described_pickle<JointCompliance>());
   py::class_<BaseFlexibility>(m, "BaseFlexibility", "Flexible mounting under the shoulder motor.")
       .def(py::init<>())
-      .def_readwrite("enabled", &BaseFlexibility::enabled)
-      .def_readwrite("inertia", &BaseFlexibility::inertia, "J_B [kg·m²]")
-      .def_readwrite("stiffness", &BaseFlexibility::stiffness, "K_B [N·m/rad]")
-      .def_readwrite("damping", &BaseFlexibility::damping, "D_B [N·m·s/rad]")
-      .def(struct_pickle<BaseFlexibility>(std::make_tuple(&BaseFlexibility::enabled, &BaseFlexibility::inertia,
-                                                          &BaseFlexibility::stiffness, &BaseFlexibility::damping),
-                                          "BaseFlexibility"));
+      .def(described_pickle<BaseFlexibility>());
 
   py::class_<PlantConfig>(m, "PlantConfig", R"doc(Configuration of the simulated plant (docs/sim.md).
 
@@ -239,34 +222,42 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
           },
           "[JointCompliance, JointCompliance] (live references)")
       .def_readwrite("base", &PlantConfig::base)
-      .def_readwrite("coulomb_width", &PlantConfig::coulomb_width, "[rad/s], motor side")
-      .def_readwrite("friction_scale", &PlantConfig::friction_scale)
-      .def_readwrite("payload_mass_scale", &PlantConfig::payload_mass_scale, "plant payload / model payload")
-      .def_readwrite("encoder_counts_per_rev", &PlantConfig::encoder_counts_per_rev)
-      .def_readwrite("current_noise_std", &PlantConfig::current_noise_std, "[A]")
       .def_readwrite("current_offset", &PlantConfig::current_offset, "[A], (2,)")
-      .def_readwrite("noise_seed", &PlantConfig::noise_seed)
-      .def_readwrite("rtol", &PlantConfig::rtol)
-      .def_readwrite("atol_position", &PlantConfig::atol_position, "[rad]")
-      .def_readwrite("atol_velocity", &PlantConfig::atol_velocity, "[rad/s]")
-      .def_readwrite("atol_current", &PlantConfig::atol_current, "[A]")
-      .def_readwrite("max_steps_per_tick", &PlantConfig::max_steps_per_tick)
-      .def_readwrite("integrator", &PlantConfig::integrator,
-                     "Integrator; Auto (default): FixedRk4 if dt / fixed_substeps * spectral radius <= 1, else ArkodeDirk")
-      .def_readwrite("fixed_substeps", &PlantConfig::fixed_substeps,
-                     "RK4 steps per servo tick of FixedRk4 / ArkodeRk4Fixed [1, 1000]")
-      .def_readwrite("reinit_every_tick", &PlantConfig::reinit_every_tick)
-      .def_readwrite("voltage_delay_ticks", &PlantConfig::voltage_delay_ticks,
-                     "ticks between sampling and the inverter applying the voltage (1: double-buffered PWM) [0, 4]")
-      .def_readwrite("analytic_jacobian", &PlantConfig::analytic_jacobian)
       .def("validate", [](const PlantConfig& c) { c.validate<true>(); }, "Raises ConfigError naming the bad field.")
-      .def(struct_pickle<PlantConfig>(kPlantFields, "PlantConfig"))
+      .def(described_pickle<PlantConfig>())
+      .def_static(
+          "load", [](const std::string& path, const PlantConfig& base) { return load_plant_config(path, base); },
+          py::arg("path"), py::arg("base") = PlantConfig{},
+          "Reads a plant file (TOML, docs/config.md) onto `base` (usually PlantConfig.paper_default(robot)): keys "
+          "not in the file keep base's value. Raises ConfigFileError naming the file and the key (unknown keys, "
+          "wrong types); value ranges are checked by validate() / when the plant is built.")
+      .def_static(
+          "from_toml",
+          [](const std::string& text, const PlantConfig& base, const std::string& source) {
+            return parse_plant_toml(text, source, base);
+          },
+          py::arg("text"), py::arg("base") = PlantConfig{}, py::arg("source") = "<string>",
+          "Like load() for TOML text; `source` names it in messages.")
+      .def("to_toml", [](const PlantConfig& c, const std::string& header) { return plant_to_toml(c, header); },
+           py::arg("header") = "",
+           "Every field as TOML text (keys sorted, units in comments), `header` lines first as comments; "
+           "PlantConfig.from_toml of it gives this configuration back exactly.")
+      .def("save",
+           [](const PlantConfig& c, const std::string& path, const std::string& header) {
+             save_plant_config(c, path, header);
+           },
+           py::arg("path"), py::arg("header") = "", "Writes to_toml(header) to `path` atomically (temporary + rename).")
       .def("__repr__", [](const PlantConfig& c) {
         std::ostringstream o;
         o << "PlantConfig(K_S=(" << c.joints[0].stiffness << ", " << c.joints[1].stiffness << ") N·m/rad, base="
           << (c.base.enabled ? "on" : "off") << ", payload_mass_scale=" << c.payload_mass_scale << ")";
         return o.str();
       });
+
+  // Fields of the lists (plant_fields.hpp) not bound above: a new field needs no binding line.
+  bind_missing_fields<JointCompliance>(m);
+  bind_missing_fields<BaseFlexibility>(m);
+  bind_missing_fields<PlantConfig>(m);
 
   m.def(
       "plant_integrator",
