@@ -1,3 +1,5 @@
-# Servo core tests (header-only: filters, posture schedules, filter bank, two-axis servo).
-ddscara_add_gtest(servo_tests biquad_test.cpp posture_schedule_test.cpp filter_bank_test.cpp servo_test.cpp
-                  servo_protection_test.cpp)
+# Servo core tests (header-only), one file per block: filters, posture schedules, filter bank, encoder, velocity
+# loop, current loop, protections, configuration, and the composed two-axis servo.
+ddscara_add_gtest(servo_tests biquad_test.cpp posture_schedule_test.cpp filter_bank_test.cpp encoder_test.cpp
+                  velocity_loop_test.cpp current_loop_test.cpp servo_protection_test.cpp servo_config_test.cpp
+                  servo_test.cpp)

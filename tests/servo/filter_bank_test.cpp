@@ -6,7 +6,7 @@
 
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/presets.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 
 #include <gtest/gtest.h>
 

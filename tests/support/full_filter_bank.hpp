@@ -4,7 +4,7 @@
 // scheduled on knots derived from the tuned Bi-Quad's (frequencies × 1, 0.6, 1.4) — the same bank as
 // tests/bench/servo's full_banks().
 #include <ddscara/core/presets.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 
 #include <array>
 #include <span>
