@@ -477,7 +477,8 @@ TEST(FaultLatch, ClearKeepsOnlyTheI2tOfHotAxes) {
   f.trip(1, ServoFault::I2t);
   f.trip(1, ServoFault::EncoderFault);
   f.trip(-1, ServoFault::BusVoltage);
-  EXPECT_EQ(f.faults(), ServoFault::I2t | ServoFault::EncoderFault | static_cast<std::uint32_t>(ServoFault::BusVoltage));
+  EXPECT_EQ(f.faults(),
+            ServoFault::I2t | ServoFault::EncoderFault | static_cast<std::uint32_t>(ServoFault::BusVoltage));
   EXPECT_EQ(f.axis_faults()[1], ServoFault::I2t | ServoFault::EncoderFault);
   EXPECT_EQ(f.axis_faults()[0], static_cast<std::uint32_t>(ServoFault::I2t));
   f.clear({false, true});  // axis 1 still hot

@@ -1,4 +1,5 @@
 #pragma once
+//! Real-time filters; not real-time: allocates (validate_biquad builds std::string messages; configuration time).
 //! Bi-Quad filter of Liu et al. 2024, eq. (24), its notch and 2nd-order low-pass special cases,
 //! discretized by the bilinear transform with frequency prewarping.
 //!

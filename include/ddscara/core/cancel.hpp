@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (the std::function hook; the Cancelled message); for long configuration-time work.
 //! Cancellation of long configuration-time work (simulate, frequency_response,
 //! closed_loop_stability, tune_filters): the caller passes a hook that the work polls every few
 //! thousand ticks / frequency points; when it returns true the work stops by throwing Cancelled,

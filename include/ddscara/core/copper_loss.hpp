@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (std::vector of the trajectory's breakpoints, ConfigError messages); offline.
 //! Copper loss of a trajectory (Liu et al. 2024, eq. 29): J = ∫ k (i1² R1 + i2² R2) dt with
 //! i = τ / Kt from the motor-side inverse dynamics (eqs. 21-22) and k the documented
 //! RobotParams::copper_loss_phase_factor (1 = eq. 29 as printed).

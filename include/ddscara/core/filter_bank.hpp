@@ -1,4 +1,5 @@
 #pragma once
+//! Real-time step()/update(); not real-time: allocates (FilterBankConfig::validate builds std::string messages).
 //! Per-axis bank of posture-scheduled filters in the velocity loop (Liu et al. 2024, Section III-B:
 //! "a low-pass filter, a Notch filter, and two Bi-Quad filters"), in series, each slot's physical
 //! parameters following a PostureSchedule on θ2. update(θ2) recomputes every coefficient;

@@ -1,4 +1,5 @@
 #pragma once
+//! Real-time kinematics; not real-time: allocates (describe_ik_failure builds a std::string message).
 //! Planar kinematics of the SCARA (Liu et al. 2024, eqs. 5-10): forward, inverse with both elbow
 //! branches, Jacobian and reachability. Tool point = end of link 1; z is constant (eq. 8).
 

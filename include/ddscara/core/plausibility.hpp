@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (std::string messages); configuration-time checks of robot descriptions.
 //! Plausibility bounds of a robot description: ranges far outside any SCARA arm the library models,
 //! meant to catch unit slips in robot files (lengths in mm, angles in degrees, masses in g,
 //! inductances in mH ...) that RobotParams::validate() accepts because they are physically valid

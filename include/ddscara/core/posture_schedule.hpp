@@ -1,4 +1,5 @@
 #pragma once
+//! Real-time evaluate(); not real-time: allocates (fit_polynomial's Eigen::MatrixXd fit, validate()'s messages).
 //! Posture schedule of a filter's physical parameters (ωz, ξz, ωp, ξp) over the elbow angle θ2,
 //! as the seed fits them from measured resonances (Liu et al. 2024, Section V-B).
 //!

@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (validate() builds std::string messages); configuration time.
 //! Parameters of a two-joint SCARA arm: links, lumped bodies and motors (Liu et al. 2024, Tables 3-4).
 //!
 //! Conventions: joint i = 0 is the shoulder (axis 0), i = 1 the elbow (axis 1). Link-side angles θ,

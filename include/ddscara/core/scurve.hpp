@@ -1,4 +1,5 @@
 #pragma once
+//! Real-time sample(); not real-time: allocates (breakpoints()' std::vector, the constructor's ConfigError).
 //! Jerk-limited S-curve point-to-point profile (Liu et al. 2024, Fig. 8 and Table 5), synchronized
 //! in joint space: q(t) = q0 + (q1 - q0) s(t), with one shared normalized profile s: 0 -> 1.
 //!

@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (AnyTrajectory's shared_ptr, the sequence's vectors, breakpoints()); sample() does not.
 //! The Trajectory concept shared by the S-curve generator, planned trajectories and sequences of
 //! moves, plus an owning type-erased wrapper (AnyTrajectory) and a move/rest sequence.
 

@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (TOML parsing, std::string, file I/O); configuration time.
 //! Robot files in TOML: load, save (atomically) and parse. Part of ddscara::io (compiled).
 //!
 //! Layout (SI units). With preset "paper_ddscara" (the default when `preset` is absent) or

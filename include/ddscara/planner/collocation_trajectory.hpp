@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (dynamic Eigen knot matrices, breakpoints()); offline (sample() itself does not allocate).
 //! The interpolant of a Hermite-Simpson solution (Kelly 2017, Sec. 4.4): on each segment the
 //! position is the cubic Hermite through (θ_k, θ̇_k), (θ_{k+1}, θ̇_{k+1}); the rate is the cubic
 //! Hermite through (θ̇_k, θ̈_k), (θ̇_{k+1}, θ̈_{k+1}) and the acceleration its derivative (a quadratic).

@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (the transcription's std::vector variables and sparsity patterns); offline.
 //! Separated Hermite-Simpson transcription of the minimum-copper-loss PTP problem
 //! (Liu et al. 2024, Section IV, eqs. 28-32; Kelly, "An Introduction to Trajectory Optimization",
 //! SIAM Review 2017, Sec. 4 / Appendix B "Hermite-Simpson (separated)").

@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (Ipopt NLP, sparse Jacobian/Hessian buffers, result vectors); offline.
 //! Minimum-copper-loss point-to-point planner (Liu et al. 2024, Section IV): Hermite-Simpson
 //! direct collocation (hermite_simpson.hpp) solved by Ipopt with exact sparse derivatives.
 //!

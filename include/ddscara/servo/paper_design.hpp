@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (PCHIP schedules of the tuned Bi-Quads; may throw ConfigError); configuration time.
 //! The paper's servo design: ServoConfig::paper_default, the gains, limits and filters of the seed's
 //! control system (Liu et al. 2024, Section III-B; the design rule of docs/servo.md) computed for a
 //! ScaraModel, with the posture-scheduled Bi-Quads that ddscara::sim::tune_filters placed on the paper arm

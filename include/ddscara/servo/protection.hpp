@@ -132,7 +132,8 @@ class I2tMonitor {
 //! The input checks of one tick: NonFiniteInput per axis when the set-point (any axis) or the axis's
 //! measured current (the phase currents with CurrentInput::PhaseCurrents, else current_q) is not finite;
 //! servo-wide NonFiniteInput for a non-finite bus voltage, BusVoltage outside [bus_voltage_min, bus_voltage_max].
-inline void check_inputs(const ServoInput& in, const ServoConfig& c, bool setpoint_finite, FaultLatch* faults) noexcept {
+inline void check_inputs(const ServoInput& in, const ServoConfig& c, bool setpoint_finite,
+                         FaultLatch* faults) noexcept {
   for (int i = 0; i < kNumJoints; ++i) {
     const bool cur_ok = c.current_input == CurrentInput::PhaseCurrents
                             ? std::isfinite(in.phase_currents[static_cast<std::size_t>(i)][0]) &&
@@ -141,7 +142,8 @@ inline void check_inputs(const ServoInput& in, const ServoConfig& c, bool setpoi
     if (!cur_ok || !setpoint_finite) faults->trip(i, ServoFault::NonFiniteInput);
   }
   if (!std::isfinite(in.bus_voltage)) faults->trip(-1, ServoFault::NonFiniteInput);
-  else if (in.bus_voltage < c.bus_voltage_min || in.bus_voltage > c.bus_voltage_max) faults->trip(-1, ServoFault::BusVoltage);
+  else if (in.bus_voltage < c.bus_voltage_min || in.bus_voltage > c.bus_voltage_max)
+    faults->trip(-1, ServoFault::BusVoltage);
 }
 
 //! The output part of the safe state: gates off, zero voltages, zero current reference and feedforward,

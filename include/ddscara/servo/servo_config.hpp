@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (validate() builds std::string messages and throws ConfigError); configuration time.
 //! Configuration of the two-axis servo: AxisServoConfig (one axis's gains, limits, filters, encoder),
 //! CurrentInput, FilterUpdate and ServoConfig, with ServoConfig::validate. Configuration time, not the real-time
 //! path: validate() builds its messages in std::string (allocates) and throws ConfigError naming field, value and

@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (the log's std::vectors, the plant's integrator); offline simulation.
 //! Closed-loop runner: the real-time servo (ddscara::Servo, include/ddscara/core/servo.hpp) driving
 //! the simulated plant (ddscara::sim::Plant) along a trajectory, with a log and the metrics of the
 //! seed's experiments (Liu et al. 2024, Section V: MAE per axis, Fig. 14; copper loss, eq. 29;

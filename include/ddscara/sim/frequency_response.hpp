@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (response and peak std::vectors, filter tuning); offline analysis.
 //! Frequency response of one servo axis on the linearized compliant plant (Liu et al. 2024, Fig. 13
 //! and Section V-B), its resonance peaks and margins, and a tool that places notch / Bi-Quad filters
 //! (eq. 24) at those peaks over a grid of postures and builds the θ2 schedules.

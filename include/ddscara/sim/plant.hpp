@@ -1,4 +1,5 @@
 #pragma once
+//! Not real-time: allocates (SUNDIALS integrator state, std::string messages); offline simulation.
 //! Plant model of a SCARA with compliant (or rigid) joints, motor electrical dynamics, friction, an
 //! optional flexible base and encoder / current-sensor models, integrated with SUNDIALS CVODE.
 //!
