@@ -155,6 +155,7 @@ void compare(benchmark::State& state, ServoConfig c) {
     std::sort(x.begin(), x.end());
     const auto at = [&](double q) { return x[std::min(x.size() - 1, static_cast<std::size_t>(q * x.size()))]; };
     state.counters[side + "median_ns"] = at(0.5);
+    state.counters[side + "p90_ns"] = at(0.90);
     state.counters[side + "p99_ns"] = at(0.99);
     return at(0.5);
   };
@@ -174,6 +175,55 @@ void BM_SplitVsOld_NoDffNoFilters(benchmark::State& state) {
   compare(state, c);
 }
 BENCHMARK(BM_SplitVsOld_NoDffNoFilters);
+
+// One servo alone per benchmark (no interleaving): split, then old, same inputs and config.
+template <bool kSplit>
+void alone(benchmark::State& state, ServoConfig c) {
+  const ScaraModel m(paper_ddscara());
+  c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;
+  Servo n(m, c);
+  legacy::Servo o(m, to_legacy(c));
+  const std::vector<ServoInput> rec = record_inputs();
+  std::vector<legacy::ServoInput> rec_old;
+  for (const auto& in : rec) rec_old.push_back(to_legacy(in));
+  std::vector<double> ns;
+  ns.reserve(1 << 22);
+  std::size_t k = 0;
+  using Clock = std::chrono::steady_clock;
+  for (auto _ : state) {
+    if (k == 0) {
+      n.reset(rec[0].setpoint.q);
+      o.reset(rec[0].setpoint.q);
+    }
+    const auto t0 = Clock::now();
+    if constexpr (kSplit) {
+      benchmark::DoNotOptimize(n.step(rec[k]));
+    } else {
+      benchmark::DoNotOptimize(o.step(rec_old[k]));
+    }
+    if (ns.size() < ns.capacity()) ns.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+    k = k + 1 == kTicks ? 0 : k + 1;
+  }
+  std::sort(ns.begin(), ns.end());
+  const auto at = [&](double q) { return ns[std::min(ns.size() - 1, static_cast<std::size_t>(q * ns.size()))]; };
+  state.counters["median_ns"] = at(0.5);
+  state.counters["p90_ns"] = at(0.9);
+  state.counters["p99_ns"] = at(0.99);
+}
+ServoConfig no_dff_no_filters() {
+  ServoConfig c = ServoConfig::paper_default(ScaraModel(paper_ddscara()));
+  c.dff_enabled = false;
+  c.filters_enabled = false;
+  return c;
+}
+void BM_SplitAlone_NoDffNoFilters(benchmark::State& state) { alone<true>(state, no_dff_no_filters()); }
+void BM_OldAlone_NoDffNoFilters(benchmark::State& state) { alone<false>(state, no_dff_no_filters()); }
+void BM_SplitAlone_DffFullBanks(benchmark::State& state) { alone<true>(state, test::full_bank_servo_config(ScaraModel(paper_ddscara()))); }
+void BM_OldAlone_DffFullBanks(benchmark::State& state) { alone<false>(state, test::full_bank_servo_config(ScaraModel(paper_ddscara()))); }
+BENCHMARK(BM_SplitAlone_NoDffNoFilters);
+BENCHMARK(BM_OldAlone_NoDffNoFilters);
+BENCHMARK(BM_SplitAlone_DffFullBanks);
+BENCHMARK(BM_OldAlone_DffFullBanks);
 
 }  // namespace
 
