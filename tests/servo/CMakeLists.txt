@@ -3,5 +3,3 @@
 ddscara_add_gtest(servo_tests biquad_test.cpp posture_schedule_test.cpp filter_bank_test.cpp encoder_test.cpp
                   velocity_loop_test.cpp current_loop_test.cpp servo_protection_test.cpp servo_config_test.cpp
                   servo_test.cpp)
-# TEMPORARY: the split servo against the pre-split header, bit for bit (deleted before the branch is finished).
-ddscara_add_gtest(servo_split_identity_test legacy/servo_split_identity_test.cpp)

@@ -182,8 +182,10 @@ inline void Servo::safe_state(ServoOutput* out) noexcept {
   enter_safe_state(out);
 }
 
-// Position P, velocity PI, filter bank and DFF of both axes: one outer tick.
-inline void Servo::outer_loops(const TrajectorySample& sp, bool sp_finite, const JointVec<>& q,
+// Position P, velocity PI, filter bank and DFF of both axes: one outer tick. Inlined into step() (as in the
+// monolithic step() before the split): out of line, the median tick was a few ns shorter but one tick in ten
+// longer (p90 110 vs 82 ns, p99 up to 2x, without DFF and filters, in the same run as the old header).
+[[gnu::always_inline]] inline void Servo::outer_loops(const TrajectorySample& sp, bool sp_finite, const JointVec<>& q,
                                const JointVec<>& e_q) noexcept {
   const ServoConfig& c = config_;
   JointVec<> i_ff = JointVec<>::Zero();
