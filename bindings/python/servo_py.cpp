@@ -7,7 +7,7 @@
 #include <ddscara/core/biquad.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/posture_schedule.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/io/servo_fields.hpp>
 #include <ddscara/io/servo_file.hpp>
 

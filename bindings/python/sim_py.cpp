@@ -8,7 +8,7 @@
 #include <functional>
 
 #include <ddscara/core/scurve.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/core/trajectory.hpp>
 #include <ddscara/io/plant_fields.hpp>
 #include <ddscara/io/plant_file.hpp>

@@ -5,7 +5,7 @@
 // table below must list them all. Plus a time-domain cross-check of the analysed closed loop against the
 // real Servo::step on the simulated plant with velocity_gain_scheduling on (issue 9, item 1).
 #include <ddscara/core/presets.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/sim/closed_loop.hpp>
 #include <ddscara/sim/frequency_response.hpp>
 #include <ddscara/sim/servo_linear_model.hpp>

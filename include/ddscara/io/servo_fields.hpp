@@ -10,7 +10,7 @@
 #include <ddscara/core/elastic_feedforward.hpp>
 #include <ddscara/core/filter_bank.hpp>
 #include <ddscara/core/posture_schedule.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/io/config_fields.hpp>
 
 #include <array>

@@ -12,7 +12,7 @@
 //! keys not given keep the base's value; the i-th [[axes]] / [[slots]] table changes the i-th
 //! element. Unknown keys, wrong types and out-of-range values (ServoConfig::validate) are errors.
 
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/io/config_file_error.hpp>
 
 #include <string>

@@ -14,7 +14,7 @@
 
 #include <ddscara/core/cancel.hpp>
 #include <ddscara/core/scara_model.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/core/trajectory.hpp>
 #include <ddscara/core/types.hpp>
 #include <ddscara/sim/plant.hpp>

@@ -36,7 +36,7 @@
 
 #include <ddscara/core/cancel.hpp>
 #include <ddscara/core/scara_model.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 #include <ddscara/sim/plant.hpp>
 
 #include <complex>

@@ -24,7 +24,7 @@
 //! this list and checks the model tick by tick and frequency by frequency against the real Servo::step.
 
 #include <ddscara/core/scara_model.hpp>
-#include <ddscara/core/servo.hpp>
+#include <ddscara/servo/servo.hpp>
 
 #include <Eigen/Dense>
 
