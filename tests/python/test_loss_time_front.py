@@ -104,3 +104,31 @@ def test_front_command_caps_points_before_planning(robot, table2):
     assert not called
     with pytest.raises(ValueError, match="--front-range"):
         front.parse_range("0.5", 0.4)
+
+
+def test_plan_front_from_the_command_line(tmp_path):
+    """``ddscara plan --front`` through the real parser: exit 0, the CSV has the requested points, the DCM loss
+    falls with tm and stays below the S-curve's at every point."""
+    from ddscara import cli
+
+    csv_path, png = tmp_path / "front.csv", tmp_path / "front.png"
+    code = cli.main(["plan", "--joint", "--from", "-30,118", "--to", "29,31", "--tm", "0.4", "--segments", "20",
+                     "--front", "--front-points", "4", "--front-range", "0.3,0.6", "--front-csv", str(csv_path),
+                     "--front-plot", str(png)])
+    assert code == 0
+    assert png.stat().st_size > 0
+    rows = np.genfromtxt(csv_path, delimiter=",", names=True)
+    assert len(rows) == 4
+    tm, dcm, sc = np.sort(rows["tm_s"]), rows["dcm_J"][np.argsort(rows["tm_s"])], rows["scurve_J"][np.argsort(rows["tm_s"])]
+    np.testing.assert_allclose(tm[[0, -1]], [0.3, 0.6], rtol=1e-9)
+    assert np.all(rows["ok"] == 1)
+    assert np.all(np.diff(dcm) < 0) and np.all(dcm < sc)
+
+
+def test_plan_front_bad_range_is_a_one_line_usage_error(capsys):
+    from ddscara import cli
+
+    code = cli.main(["plan", "--joint", "--from", "-30,118", "--to", "29,31", "--tm", "0.4", "--front",
+                     "--front-range", "0.6,0.3"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--front-range" in err[0]

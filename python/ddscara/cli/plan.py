@@ -35,7 +35,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
              """,
              ["ddscara plan --from 0.18,0.10 --to 0.275,0.27 --tm 0.4 --out move.csv",
               "ddscara plan --from 180mm,100mm --to 275mm,270mm --tm 0.3 --method scurve --pvt move_pvt.csv",
-              "ddscara plan --joint --from -30,118 --to 29,31 --tm 0.4 --dff move_dff.csv"])
+              "ddscara plan --joint --from -30,118 --to 29,31 --tm 0.4 --dff move_dff.csv",
+              "ddscara plan --joint --from -30,118 --to 29,31 --tm 0.4 --front --front-plot front.png"])
     pp.add_argument("--from", dest="start", required=True, metavar="X,Y", help="start point")
     pp.add_argument("--to", dest="end", required=True, metavar="X,Y", help="end point")
     pp.add_argument("--joint", action="store_true", help="points are joint angles (deg) instead of x, y (m)")
@@ -57,6 +58,15 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     pp.add_argument("--allow-over-limit", action="store_true",
                     help="scurve: write a move that exceeds the torque or peak-current limits (with a warning); "
                          "by default it is an error (exit 1)")
+    pp.add_argument("--front", action="store_true",
+                    help="instead of one move, the loss-time front: the minimum copper loss over a range of motion "
+                         "times (warm-started along tm) beside the S-curve's loss at the same tm (docs/planner-limits.md)")
+    pp.add_argument("--front-range", metavar="MIN,MAX", default=None,
+                    help="--front: motion-time range [s] (default 0.75·tm to 2·tm)")
+    pp.add_argument("--front-points", type=pos_int, default=12, metavar="N",
+                    help="--front: motion times in the range (default 12, at most ddscara.MAX_FRONT_POINTS)")
+    pp.add_argument("--front-plot", metavar="FILE.png", help="--front: write the plot")
+    pp.add_argument("--front-csv", metavar="FILE.csv", help="--front: write the table")
     pp.set_defaults(func=run)
 
 
@@ -177,6 +187,10 @@ def _plan_dcm(robot: Robot, q0: np.ndarray, q1: np.ndarray, args: argparse.Names
 def run(args: argparse.Namespace) -> int:
     """``ddscara plan``."""
     check_plan_sizes(args)
+    if args.front:
+        from ..front import front_command  # noqa: PLC0415 (matplotlib only when plotting)
+
+        return front_command(args)
     dd = extension()
     robot, _, _ = load_robot(args.robot)
     p0 = parse_point(args.start, "--from", args.joint)
