@@ -1,6 +1,8 @@
 // Shared pieces of the servo and plant file readers/writers (see config_toml.hpp).
 #include "config_toml.hpp"
 
+#include "atomic_write.hpp"
+
 #include <ddscara/io/servo_fields.hpp>
 
 #include <charconv>
@@ -85,26 +87,7 @@ std::string read_file(const std::string& path, const char* what) {
 }
 
 void write_atomically(const std::string& path, const std::string& text) {
-  const std::filesystem::path target(path);
-  std::filesystem::path tmp = target;
-  tmp += ".tmp." + std::to_string(static_cast<long>(::getpid()));
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) fail(path, "cannot open temporary file " + tmp.string() + " for writing");
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      fail(path, "write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, target, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    fail(path, "cannot rename temporary file into place: " + ec.message());
-  }
+  io::detail::write_atomically(path, text, [](const std::string& p, const std::string& what) { fail(p, what); });
 }
 
 void header_lines(const std::string& header, std::vector<std::string>& lines) {

@@ -1,6 +1,8 @@
 #include <ddscara/core/presets.hpp>
 #include <ddscara/io/robot_file.hpp>
 
+#include "atomic_write.hpp"
+
 #include <toml++/toml.h>
 
 #include <cmath>
@@ -191,27 +193,7 @@ std::string robot_to_toml(const RobotParams& p) {
 }
 
 void save_robot(const RobotParams& params, const std::string& path) {
-  const std::string text = robot_to_toml(params);
-  const std::filesystem::path target(path);
-  std::filesystem::path tmp = target;
-  tmp += ".tmp." + std::to_string(static_cast<long>(::getpid()));
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) fail(path, "cannot open temporary file " + tmp.string() + " for writing");
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      fail(path, "write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, target, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    fail(path, "cannot rename temporary file into place: " + ec.message());
-  }
+  io::detail::write_atomically(path, robot_to_toml(params), [](const std::string& p, const std::string& what) { fail(p, what); });
 }
 
 }  // namespace ddscara
