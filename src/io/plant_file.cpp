@@ -28,4 +28,13 @@ void save_plant_config(const sim::PlantConfig& config, const std::string& path, 
   io_detail::write_atomically(path, plant_to_toml(config, header));
 }
 
+namespace sim {
+PlantConfig PlantConfig::load(const std::string& path, const PlantConfig& base) { return load_plant_config(path, base); }
+PlantConfig PlantConfig::from_toml(const std::string& text, const PlantConfig& base, const std::string& source) {
+  return parse_plant_toml(text, source, base);
+}
+std::string PlantConfig::to_toml(const std::string& header) const { return plant_to_toml(*this, header); }
+void PlantConfig::save(const std::string& path, const std::string& header) const { save_plant_config(*this, path, header); }
+}  // namespace sim
+
 }  // namespace ddscara

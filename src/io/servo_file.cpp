@@ -36,4 +36,11 @@ void save_servo_config(const ServoConfig& config, const std::string& path, const
   io_detail::write_atomically(path, servo_to_toml(config, header));
 }
 
+ServoConfig ServoConfig::load(const std::string& path, const ServoConfig& base) { return load_servo_config(path, base); }
+ServoConfig ServoConfig::from_toml(const std::string& text, const ServoConfig& base, const std::string& source) {
+  return parse_servo_toml(text, source, base);
+}
+std::string ServoConfig::to_toml(const std::string& header) const { return servo_to_toml(*this, header); }
+void ServoConfig::save(const std::string& path, const std::string& header) const { save_servo_config(*this, path, header); }
+
 }  // namespace ddscara

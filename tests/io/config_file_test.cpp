@@ -420,3 +420,21 @@ TEST(PlantFile, RangesAreCheckedByValidateAsBefore) {
 #endif
 
 }  // namespace
+
+// The member spellings of the issue (ServoConfig::load / from_toml / to_toml / save, the same for
+// PlantConfig) are the free functions: same configuration, same text, and a round trip through a file.
+TEST(ConfigFiles, MemberFunctionsAreTheFileFunctions) {
+  const ServoConfig s = ServoConfig::load(kData + "servo_paper.toml");
+  EXPECT_EQ(s.to_toml(), ddscara::servo_to_toml(ddscara::load_servo_config(kData + "servo_paper.toml")));
+  EXPECT_EQ(ServoConfig::from_toml(s.to_toml()).to_toml(), s.to_toml());
+  const PlantConfig p = PlantConfig::load(kData + "plant_paper.toml");
+  EXPECT_EQ(p.to_toml(), ddscara::plant_to_toml(ddscara::load_plant_config(kData + "plant_paper.toml")));
+  EXPECT_EQ(PlantConfig::from_toml(p.to_toml()).to_toml(), p.to_toml());
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("ddscara_member_" + std::to_string(::getpid()) + ".toml")).string();
+  s.save(path, "written by the member function");
+  EXPECT_EQ(ServoConfig::load(path).to_toml(), s.to_toml());
+  p.save(path);
+  EXPECT_EQ(PlantConfig::load(path).to_toml(), p.to_toml());
+  std::filesystem::remove(path);
+}

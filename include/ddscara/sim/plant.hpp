@@ -143,6 +143,14 @@ struct PlantConfig {
   //! A rigid-joint plant without base flexibility (the core model plus electrics and sensors).
   static PlantConfig rigid();
 
+  //! Plant files (TOML, docs/config.md; include/ddscara/io/plant_file.hpp), defined in ddscara::io (link it
+  //! to use them). A file holds the changes to `base`; errors throw ConfigFileError.
+  static PlantConfig load(const std::string& path, const PlantConfig& base = PlantConfig{});
+  static PlantConfig from_toml(const std::string& text, const PlantConfig& base = PlantConfig{},
+                               const std::string& source = "<string>");
+  std::string to_toml(const std::string& header = "") const;  ///< every field, keys sorted
+  void save(const std::string& path, const std::string& header = "") const;  ///< to_toml, written atomically
+
   //! Checks every field (ConfigError naming field, value and limit when Throw).
   template <bool Throw>
   bool validate(std::string* why = nullptr) const;
