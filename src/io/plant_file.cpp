@@ -33,6 +33,8 @@ PlantConfig PlantConfig::load(const std::string& path, const PlantConfig& base) 
 PlantConfig PlantConfig::from_toml(const std::string& text, const PlantConfig& base, const std::string& source) {
   return parse_plant_toml(text, source, base);
 }
+PlantConfig PlantConfig::load(const std::string& path) { return load_plant_config(path, PlantConfig{}); }
+PlantConfig PlantConfig::from_toml(const std::string& text) { return parse_plant_toml(text, "<string>", PlantConfig{}); }
 std::string PlantConfig::to_toml(const std::string& header) const { return plant_to_toml(*this, header); }
 void PlantConfig::save(const std::string& path, const std::string& header) const { save_plant_config(*this, path, header); }
 }  // namespace sim

@@ -40,6 +40,8 @@ ServoConfig ServoConfig::load(const std::string& path, const ServoConfig& base) 
 ServoConfig ServoConfig::from_toml(const std::string& text, const ServoConfig& base, const std::string& source) {
   return parse_servo_toml(text, source, base);
 }
+ServoConfig ServoConfig::load(const std::string& path) { return load_servo_config(path, ServoConfig{}); }
+ServoConfig ServoConfig::from_toml(const std::string& text) { return parse_servo_toml(text, "<string>", ServoConfig{}); }
 std::string ServoConfig::to_toml(const std::string& header) const { return servo_to_toml(*this, header); }
 void ServoConfig::save(const std::string& path, const std::string& header) const { save_servo_config(*this, path, header); }
 

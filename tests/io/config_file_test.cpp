@@ -159,8 +159,8 @@ namespace {
 TEST(ConfigFields, MemberCountCatchesAFieldMissingFromItsList) {
   static_assert(ddscara::aggregate_member_count<TwoMembers>() == 2);
   static_assert(!ddscara::field_list_is_complete<TwoMembers>());
-  // Counted by hand in core/servo.hpp and sim/plant.hpp.
-  static_assert(ddscara::aggregate_member_count<ServoConfig>() == 18);
+  // Counted by hand in servo/servo_config.hpp and sim/plant.hpp.
+  static_assert(ddscara::aggregate_member_count<ServoConfig>() == 20);  // 18 + dff_model, dff_elastic
   static_assert(ddscara::aggregate_member_count<ddscara::AxisServoConfig>() == 22);
   static_assert(ddscara::aggregate_member_count<PlantConfig>() == 19);
   SUCCEED();

@@ -124,9 +124,10 @@ struct ServoConfig {
   //! Servo files (TOML, docs/config.md; include/ddscara/io/servo_file.hpp). Configuration time, defined in
   //! ddscara::io (link it to use them; the header-only core itself needs no TOML library). A file holds the
   //! changes to `base`; errors throw ConfigFileError naming the file, the key, the value and the limit.
-  static ServoConfig load(const std::string& path, const ServoConfig& base = ServoConfig{});
-  static ServoConfig from_toml(const std::string& text, const ServoConfig& base = ServoConfig{},
-                               const std::string& source = "<string>");
+  static ServoConfig load(const std::string& path, const ServoConfig& base);
+  static ServoConfig load(const std::string& path);  ///< onto ServoConfig{}
+  static ServoConfig from_toml(const std::string& text, const ServoConfig& base, const std::string& source = "<string>");
+  static ServoConfig from_toml(const std::string& text);  ///< onto ServoConfig{}
   std::string to_toml(const std::string& header = "") const;  ///< every field, keys sorted, units in comments
   void save(const std::string& path, const std::string& header = "") const;  ///< to_toml, written atomically
 };

@@ -145,9 +145,10 @@ struct PlantConfig {
 
   //! Plant files (TOML, docs/config.md; include/ddscara/io/plant_file.hpp), defined in ddscara::io (link it
   //! to use them). A file holds the changes to `base`; errors throw ConfigFileError.
-  static PlantConfig load(const std::string& path, const PlantConfig& base = PlantConfig{});
-  static PlantConfig from_toml(const std::string& text, const PlantConfig& base = PlantConfig{},
-                               const std::string& source = "<string>");
+  static PlantConfig load(const std::string& path, const PlantConfig& base);
+  static PlantConfig load(const std::string& path);  ///< onto PlantConfig{}
+  static PlantConfig from_toml(const std::string& text, const PlantConfig& base, const std::string& source = "<string>");
+  static PlantConfig from_toml(const std::string& text);  ///< onto PlantConfig{}
   std::string to_toml(const std::string& header = "") const;  ///< every field, keys sorted
   void save(const std::string& path, const std::string& header = "") const;  ///< to_toml, written atomically
 
