@@ -86,11 +86,16 @@ class SimLog:
     t: np.ndarray  #: [s], (n,)
     q_ref: np.ndarray  #: [rad], (n, 2)
     q: np.ndarray  #: measured motor-side position [rad], (n, 2)
+    #: what the servo's position loop tracked [rad], (n, 2): q_ref, or with ``DffModel.Elastic`` (the
+    #: paper_default) the motor-side reference q_ref + deflection
+    position_reference: np.ndarray
+    q_link: np.ndarray  #: load-side (link) angle θL [rad], (n, 2)
     v: np.ndarray  #: motor-side velocity [rad/s], (n, 2)
     current: np.ndarray  #: q-axis current [A], (n, 2)
     current_ff: Optional[np.ndarray]  #: DFF current [A], (n, 2)
-    mae_deg: np.ndarray  #: (2,)
-    max_error_deg: np.ndarray  #: (2,)
+    mae_deg: np.ndarray  #: encoder side: mean |position_reference - q| over the task [deg], (2,)
+    max_error_deg: np.ndarray  #: encoder side: max |position_reference - q| [deg], (2,)
+    mae_link_deg: np.ndarray  #: link side (the tool): mean |q_ref - q_link| over the task [deg], (2,)
     copper_loss: np.ndarray  #: [J], (2,)
     peak_current: np.ndarray  #: [A], (2,)
     rms_current: np.ndarray  #: [A], (2,)
@@ -99,8 +104,14 @@ class SimLog:
 
     @property
     def error(self) -> np.ndarray:
-        """Following error q_ref - q [rad], (n, 2)."""
-        return self.q_ref - self.q
+        """Following error position_reference - q [rad], (n, 2): the encoder-side error the servo sees,
+        against the reference it is given (``mae_deg`` is its mean)."""
+        return self.position_reference - self.q
+
+    @property
+    def link_error(self) -> np.ndarray:
+        """Link-side error q_ref - q_link [rad], (n, 2): where the tool is (``mae_link_deg`` is its mean)."""
+        return self.q_ref - self.q_link
 
 
 def to_simlog(log: BoundSimLog) -> SimLog:
@@ -109,8 +120,10 @@ def to_simlog(log: BoundSimLog) -> SimLog:
     def arr(x: object) -> np.ndarray:
         return np.asarray(x, dtype=float)
 
-    return SimLog(t=arr(log.t), q_ref=arr(log.q_ref), q=arr(log.q), v=arr(log.velocity), current=arr(log.current),
+    return SimLog(t=arr(log.t), q_ref=arr(log.q_ref), q=arr(log.q), position_reference=arr(log.position_reference),
+                  q_link=arr(log.q_link), v=arr(log.velocity), current=arr(log.current),
                   current_ff=arr(log.current_ff), mae_deg=arr(log.mae_deg), max_error_deg=arr(log.max_error_deg),
+                  mae_link_deg=arr(log.mae_link_deg),
                   copper_loss=arr(log.copper_loss), peak_current=arr(log.peak_current),
                   rms_current=arr(log.rms_current), faults=int(log.faults), raw=log)
 
@@ -140,12 +153,17 @@ def run_simulation(dd: ModuleType, robot: Robot, traj: AnyTrajectory, servo: Ser
     return to_simlog(log)
 
 
-def paper_servo(dd: ModuleType, robot: Robot, *, dff: bool = True, filters: bool = True) -> ServoConfig:
-    """The paper-default servo configuration with the DFF and filter switches set."""
+def paper_servo(dd: ModuleType, robot: Robot, *, dff: bool = True, filters: bool = True,
+                dff_model: Optional[str] = None) -> ServoConfig:
+    """The paper-default servo configuration with the DFF and filter switches set; ``dff_model`` ("Rigid" or
+    "Elastic", a ``dd.DffModel`` name) overrides the preset's feedforward model (None: keep paper_default's,
+    Elastic with the 400 Hz reference filter)."""
     require(dd, "ServoConfig.paper_default")
     s = dd.ServoConfig.paper_default(robot)
     s.dff_enabled = bool(dff)
     s.filters_enabled = bool(filters)
+    if dff_model is not None:
+        s.dff_model = getattr(dd.DffModel, dff_model)
     return s
 
 

@@ -261,11 +261,15 @@ def test_simulate_square_task(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert code == 0, err
     m = json.loads((tmp_path / "s" / "metrics.json").read_text())
     log = np.genfromtxt(tmp_path / "s" / "log.csv", delimiter=",", names=True)
-    # MAE reported = mean |q_ref - q| of the written log over the task (independent recomputation, degrees).
+    # MAE reported = mean |position reference - q| (encoder side; the motor-side reference with the default
+    # Elastic feedforward) and mean |q_ref - q_link| (link side) of the written log over the task (independent
+    # recomputation, degrees).
     during = log["t_s"] <= m["trajectory_duration_s"]
     for k in (0, 1):
-        mae = np.mean(np.abs(log[f"q_ref{k}_rad"] - log[f"q{k}_rad"])[during]) / (np.pi / 180)
+        mae = np.mean(np.abs(log[f"pos_ref{k}_rad"] - log[f"q{k}_rad"])[during]) / (np.pi / 180)
         assert m["mae_deg"][k] == pytest.approx(mae, rel=0.05)
+        mae_link = np.mean(np.abs(log[f"q_ref{k}_rad"] - log[f"q_link{k}_rad"])[during]) / (np.pi / 180)
+        assert m["mae_link_deg"][k] == pytest.approx(mae_link, rel=0.05)
     assert (tmp_path / "s" / "simulate.png").stat().st_size > 10_000
 
 

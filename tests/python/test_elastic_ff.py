@@ -159,3 +159,31 @@ def test_planned_trajectory_states_its_continuity():
     seq.add_move(dd.Trajectory(dd.CollocationTrajectory(0.4, x[::-1].copy(), np.zeros((2, 2)), u, um)))
     assert seq.continuity == dd.Continuity.C2
     assert dd.Trajectory(free).continuity == dd.Continuity.C1
+
+
+def test_paper_default_feedforward_is_elastic_and_meets_the_link_target(robot):
+    """ServoConfig.paper_default's feedforward is DffModel.Elastic with the 400 Hz reference filter, and on the
+    Table-2 S-curve move (the seed's C2 S-curve, tm = 0.4 s, + 0.1 s rest) its link-side MAE is >= 10x below no
+    feedforward on both axes (measured x52 / x42) and >= 3x below Rigid (measured x33 / x17). Fails with the old
+    Rigid default (x1.6 / x2.4 over no feedforward)."""
+    s = dd.ServoConfig.paper_default(robot)
+    assert s.dff_enabled and s.dff_model == dd.DffModel.Elastic
+    assert s.dff_elastic.reference_filter_cutoff == 400.0
+    traj = _table_tool()._trajectory(dd, robot, 0.0)
+    assert traj.continuity == dd.Continuity.C2  # the filter is what lets the default accept the seed's S-curve
+    plant = dd.PlantConfig.paper_default(robot)
+    default = dd.simulate(robot, traj, servo=s, plant=plant)
+    off_cfg = dd.ServoConfig.paper_default(robot)
+    off_cfg.dff_enabled = False
+    off = dd.simulate(robot, traj, servo=off_cfg, plant=plant)
+    rigid_cfg = dd.ServoConfig.paper_default(robot)
+    rigid_cfg.dff_model = dd.DffModel.Rigid
+    rigid = dd.simulate(robot, traj, servo=rigid_cfg, plant=plant)
+    for log in (default, off, rigid):
+        assert log.faults == 0
+    link_off = np.asarray(off.mae_link_deg) / np.asarray(default.mae_link_deg)
+    link_rigid = np.asarray(rigid.mae_link_deg) / np.asarray(default.mae_link_deg)
+    assert np.all(link_off >= 10.0), link_off
+    assert np.all(link_rigid >= 3.0), link_rigid
+    # Encoder side (against each run's own position reference) the default is also the best.
+    assert np.all(np.asarray(default.mae_deg) < np.asarray(rigid.mae_deg))

@@ -48,9 +48,12 @@ def test_simulate_log_and_metrics(robot, move):
     # Metrics recomputed from the arrays (rectangle rule for the MAE, trapezoid for the loss).
     T = move.duration
     k = log.t < T - 1e-12
-    e = np.degrees(np.abs(log.q_ref - log.q))
+    # Encoder side: against the reference the position loop tracked (paper_default's Elastic feedforward: the
+    # motor-side q_ref + deflection); link side: against the link reference.
+    e = np.degrees(np.abs(log.position_reference - log.q))
     np.testing.assert_allclose(log.mae_deg, e[k].mean(axis=0), rtol=1e-9)
     np.testing.assert_allclose(log.max_error_deg, e[k].max(axis=0), rtol=1e-9)
+    np.testing.assert_allclose(log.mae_link_deg, np.degrees(np.abs(log.q_ref - log.q_link))[k].mean(axis=0), rtol=1e-9)
     kk = log.t <= T + 1e-12
     loss = robot.params.copper_loss_phase_factor * np.trapezoid(log.current[kk] ** 2, log.t[kk], axis=0) * robot.resistance
     np.testing.assert_allclose(log.copper_loss, loss, rtol=1e-6)

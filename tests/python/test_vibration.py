@@ -73,6 +73,9 @@ def test_square_task_residual_vibration_rigid_below_compliant(robot):
     compliance) leaves less residual link error than the compliant paper plant on both axes."""
     task = dd.square_task(robot, 0.4)
     servo = dd.ServoConfig.paper_default(robot)
+    # The same rigid-model feedforward (eq. 25) on both plants: exact for the rigid one; the Elastic default
+    # would assume a compliance the rigid plant does not have.
+    servo.dff_model = dd.DffModel.Rigid
     res = {}
     for name, plant in (("paper", dd.PlantConfig.paper_default(robot)), ("rigid", dd.PlantConfig.rigid())):
         lg = dd.simulate(robot, task, servo=servo, plant=plant)

@@ -69,15 +69,19 @@ def test_simulate_of_a_plan_says_what_it_did(tmp_path: Path, capsys: pytest.Capt
     assert f"input {n_in} samples, {T:.3f} s" in out, out
     assert f"{settle:.3f} s settle" in out and f"logged {len(log)} samples" in out, out
     assert settle > 0.1  # the simulator's default settle (0.2 s)
-    # Through the settle the reference holds the end point at rest: the DFF current is that of
-    # (q_end, v = 0, a = 0), from the model here, although the trajectory may end with a != 0.
+    # Through the settle the reference holds the end point at rest (q_ref = q_end, v = a = 0), although the
+    # trajectory may end with a != 0. The default (elastic) DFF current is then the rest current of eq. (25)
+    # (q_end, v = 0, a = 0, from the model here) plus its model's base ringing (20 Hz, ζ = 0.03: measured
+    # ±1.2 A about a mean within 0.1 A of the rest current); it is not held at the last sample's a.
     robot = dd.Robot.paper_ddscara()
     q_end = np.array([[float(rows[-1]["q0_rad"]), float(rows[-1]["q1_rad"])]])
     i_rest = np.asarray(robot.feedforward_current(q_end, np.zeros((1, 2)), np.zeros((1, 2))))[0]
     late = t > T + 0.01
+    qref = np.c_[[float(r["q_ref0_rad"]) for r in log], [float(r["q_ref1_rad"]) for r in log]][late]
+    np.testing.assert_allclose(qref, np.broadcast_to(q_end[0], qref.shape), atol=1e-9)
     iff = np.c_[[float(r["i_ff0_A"]) for r in log], [float(r["i_ff1_A"]) for r in log]][late]
-    np.testing.assert_allclose(iff, np.broadcast_to(i_rest, iff.shape), atol=1e-6)
+    np.testing.assert_allclose(iff.mean(axis=0), i_rest, atol=0.25)
     a_end = np.array([float(rows[-1]["a0_rad_s2"]), float(rows[-1]["a1_rad_s2"])])
     i_last = np.asarray(robot.feedforward_current(q_end, np.zeros((1, 2)), a_end[None, :]))[0]
-    if np.max(np.abs(i_last - i_rest)) > 1e-3:  # the old behaviour would have held this one
-        assert np.max(np.abs(iff - i_last)) > 1e-4
+    if np.max(np.abs(i_last - i_rest)) > 1.0:  # holding the last sample would have given this one
+        assert np.max(np.abs(iff.mean(axis=0) - i_last)) > 0.5

@@ -197,6 +197,7 @@ ServoInput input_at(const ScurveTrajectory& tr, double t) {
 
 TEST(ElasticServo, RigidIsUnchangedByTheElasticParameters) {
   ServoConfig a = ServoConfig::paper_default(model());
+  a.dff_model = DffModel::Rigid;  // paper_default is Elastic; this test is about Rigid
   ServoConfig b = a;
   b.dff_elastic.joints[0].stiffness = 1.0;
   b.dff_elastic.base.enabled = false;
@@ -243,6 +244,7 @@ TEST(ElasticServo, NonFiniteSnapIsAFaultOnlyForElastic) {
   ServoInput in = input_at(tr, 0.05);
   in.setpoint.snap(1) = std::numeric_limits<double>::quiet_NaN();
   ServoConfig c = ServoConfig::paper_default(model());
+  c.dff_model = DffModel::Rigid;  // first Rigid (paper_default is Elastic)
   {
     Servo s(model(), c);
     s.reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));

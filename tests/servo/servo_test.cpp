@@ -121,6 +121,10 @@ TEST(Servo, ConfigurationErrorsNameFieldValueAndLimit) {
   // Filter frequencies are checked against the OUTER loop rate, where the bank runs.
   b = c;
   b.outer_loop_divider = 40;  // 500 Hz: the 272 Hz notch is above 0.45 x 500 Hz
+  // The Elastic default's 400 Hz reference filter is refused first at that rate (< 0.05 x 500 Hz) ...
+  EXPECT_NE(config_error(m, b).find("dff_elastic.reference_filter_cutoff = 400"), std::string::npos)
+      << config_error(m, b);
+  b.dff_model = DffModel::Rigid;  // ... with eq. (25) the filter bank's own limit shows
   EXPECT_NE(config_error(m, b).find("0.45 fs"), std::string::npos) << config_error(m, b);
   // A huge finite velocity_limit: the derived jump limit would not fit an int64 (the old cast was UB).
   b = c;
@@ -188,6 +192,7 @@ TEST(Servo, TracksSCurveOnRigidArmAndDffReducesError) {
   const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.2, 1.6), 0.6);
   for (bool filters : {true, false}) {
     ServoConfig on = ServoConfig::paper_default(m);
+    on.dff_model = DffModel::Rigid;  // a rigid arm: eq. (25), not the Elastic default (compliant plant)
     on.filters_enabled = filters;
     ServoConfig off = on;
     off.dff_enabled = false;
@@ -295,6 +300,7 @@ TEST(Servo, VelocityEstimateFromQuantizedCounts) {
 TEST(Servo, OuterLoopDividerHoldsCurrentReference) {
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // the Elastic default's 400 Hz filter needs an outer rate > 8 kHz
   c.outer_loop_divider = 4;
   // Filters run at 5 kHz now; the 2 kHz low-pass stays below 0.45 x 5 kHz (it does).
   Servo s(m, c);
@@ -319,6 +325,7 @@ TEST(Servo, OuterLoopsAtQuarterRateStillTrack) {
   // k = 4: position/velocity loops, filters and DFF at 5 kHz, current loop at 20 kHz.
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // rigid arm; the Elastic default's 400 Hz filter needs an outer rate > 8 kHz
   c.outer_loop_divider = 4;
   const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.2, 1.6), 0.6);
   const Tracking r = run_move(m, c, tr, 0.8);
@@ -521,6 +528,7 @@ struct SpinStep {
 
 ServoConfig spin_step_config(const ScaraModel& m, bool dq_decoupling) {
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // the DFF acceleration step drives eq. (25)'s current step on this rigid rotor
   c.current_input = CurrentInput::PhaseCurrents;
   c.dq_decoupling = dq_decoupling;
   c.filters_enabled = false;
@@ -884,6 +892,7 @@ TEST(Servo, VelocityIntegratorBacksOffWhenDffAloneSaturatesCurrentReference) {
   // Kvi · Kpp · |e_q| as if unsaturated.
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // the I_FF of eq. (25) this test sizes
   c.velocity_ff_enabled = false;
   for (auto& a : c.axes) a.i2t_time = 100.0;
   Servo s(m, c);

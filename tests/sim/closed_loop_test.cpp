@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -107,8 +108,9 @@ TEST(ClosedLoop, DffReducesTrackingErrorOnPaperPlatform) {
   std::printf("[ DFF ] MAE without %.4f / %.4f deg, with %.4f / %.4f deg: factor %.2f / %.2f (axis 0 / 1)\n",
               b.metrics.mae_deg(0), b.metrics.mae_deg(1), a.metrics.mae_deg(0), a.metrics.mae_deg(1), factor(0),
               factor(1));
-  // Measured 4.2 / 3.4 with the servo's paper_default of commit 0f4be6b (the factor depends on the
-  // servo's tuning; on a rigid arm it is ~20 / ~60, see docs/sim.md). Bound: at least halved.
+  // Measured 23.7 / 33.4 with the Elastic paper_default (encoder side, against its motor-side reference), 2.93 /
+  // 2.90 with dff_model = Rigid (the factor depends on the servo's tuning; on a rigid arm eq. 25 gives ~20 / ~60,
+  // see docs/sim.md). Bound: at least halved.
   EXPECT_GT(factor(0), 2.0);
   EXPECT_GT(factor(1), 2.0);
   EXPECT_GT(b.metrics.max_error_deg(0), a.metrics.max_error_deg(0));
@@ -147,14 +149,30 @@ TEST(ClosedLoop, LogIsConsistent) {
   for (std::size_t k = 0; k < log.t.size(); ++k) {
     EXPECT_NEAR(log.t[k], 4.0 * dt * static_cast<double>(k), 1e-12);
     EXPECT_LT((log.q_ref[k] - tr.sample(log.t[k]).q).norm(), 1e-12);
-    EXPECT_LT((log.following_error[k] - (log.q_ref[k] - log.q[k])).norm(), 1e-15);
-    EXPECT_EQ(log.position_reference[k], log.q_ref[k]);  // Rigid: the position loop tracks the link reference
+    // paper_default's Elastic feedforward: the position loop tracks the motor-side reference θL + δ, which
+    // leads the link reference by the joint deflection δ ≈ τs/K_S the feedforward asks for (measured peak 10 / 7
+    // mrad on this 0.1 s move, which drives both currents to their 30 A limit): bounded, a fraction of a degree.
+    EXPECT_LT((log.following_error[k] - (log.position_reference[k] - log.q[k])).norm(), 1e-15);
+    EXPECT_LT((log.position_reference[k] - log.q_ref[k]).cwiseAbs().maxCoeff(), 0.02);
     EXPECT_LE(log.voltage[k].cwiseAbs().maxCoeff(), 310.0 / std::sqrt(3.0) + 1e-9);  // SVPWM limit
   }
   // Peak current bounds every logged sample; the metrics use every tick.
   for (const auto& i : log.current) EXPECT_LE(i.cwiseAbs().maxCoeff(), log.metrics.peak_current.maxCoeff() + 1e-12);
   EXPECT_GT(log.metrics.real_time_factor, 0.0);
   EXPECT_GT(log.plant_stats.steps, 0);
+  double lead = 0.0;
+  for (std::size_t k = 0; k < log.t.size(); ++k)
+    lead = std::max(lead, (log.position_reference[k] - log.q_ref[k]).cwiseAbs().maxCoeff());
+  EXPECT_GT(lead, 1e-6);  // the deflection is there: the motor leads the link
+  // Rigid (eq. 25): the position loop tracks the link reference itself.
+  ServoConfig rigid = ServoConfig::paper_default(m);
+  rigid.dff_model = ddscara::DffModel::Rigid;
+  const SimLog rl = ddscara::sim::simulate(m, tr, rigid, PlantConfig::paper_default(m), opt);
+  ASSERT_EQ(rl.status, SimStatus::Ok);
+  for (std::size_t k = 0; k < rl.t.size(); ++k) {
+    EXPECT_EQ(rl.position_reference[k], rl.q_ref[k]);
+    EXPECT_LT((rl.following_error[k] - (rl.q_ref[k] - rl.q[k])).norm(), 1e-15);
+  }
 }
 
 TEST(ClosedLoop, PayloadMismatchPlusMinus50PercentStaysStable) {

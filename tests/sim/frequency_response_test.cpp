@@ -113,6 +113,7 @@ TEST(ClosedLoopStability, PredictionMatchesNonlinearSimulation) {
   PlantConfig plant = PlantConfig::rigid();
   plant.friction_scale = 0.0;
   ServoConfig good = ServoConfig::paper_default(m);
+  good.dff_model = ddscara::DffModel::Rigid;  // a rigid plant: eq. (25), not the Elastic default's compliance
   for (int a = 0; a < 2; ++a) {  // 30-bit encoders: quantization far below the test signal
     good.axes[static_cast<std::size_t>(a)].encoder_counts_per_rev = std::int64_t{1} << 30;
     plant.encoder_counts_per_rev[static_cast<std::size_t>(a)] = std::int64_t{1} << 30;

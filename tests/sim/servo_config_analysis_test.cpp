@@ -124,7 +124,9 @@ std::vector<Field> servo_fields() {
       {"dff_model", Role::Irrelevant,
        "feedforward: the elastic model shapes the references and the current from the setpoint alone, outside the "
        "feedback loop (like dff_enabled); at rest its deflection and base model are zero",
-       [](ServoConfig& s) { s.dff_model = ddscara::DffModel::Elastic; }},
+       [](ServoConfig& s) {  // toggled: paper_default is Elastic
+         s.dff_model = s.dff_model == ddscara::DffModel::Rigid ? ddscara::DffModel::Elastic : ddscara::DffModel::Rigid;
+       }},
       {"dff_elastic", Role::Irrelevant, "parameters of that feedforward (the same reason)",
        [](ServoConfig& s) {
          s.dff_model = ddscara::DffModel::Elastic;

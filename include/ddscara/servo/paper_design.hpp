@@ -22,7 +22,13 @@ namespace ddscara {
 
 inline ServoConfig ServoConfig::paper_default(const ScaraModel& model) {
   ServoConfig cfg;
+  // Dynamics feedforward: the inverse compliant model (elastic_feedforward.hpp) with the plant preset's
+  // documented compliance, its jerk/snap from a 400 Hz reference filter so any C0 reference is accepted (as
+  // eq. 25). On the Table-2 move it cuts the link-side MAE ~40x vs no feedforward and ~17-33x vs Rigid
+  // (docs/servo.md, "Default feedforward"; reproduce section dff).
+  cfg.dff_model = DffModel::Elastic;
   cfg.dff_elastic = ElasticFeedforwardConfig::paper_default(model);  // the plant preset's documented values
+  cfg.dff_elastic.reference_filter_cutoff = 400.0;  // [Hz], < 0.05 x the outer-loop rate (1 kHz at 20 kHz)
   constexpr double kTwoPi = detail::kTwoPi;
   const double theta_nom = 47.0 * kTwoPi / 360.0;  // Fig. 13 posture
   const double wc = kTwoPi * 1000.0;               // current-loop bandwidth [rad/s]

@@ -100,12 +100,15 @@ def _plot(log: SimLog, what: str, path: Path) -> None:
             (f"axis {k}: position", "joint angle [deg]",
              [pl.Series(log.t, np.degrees(log.q_ref[:, k]), "reference", "ref", "--"),
               pl.Series(log.t, np.degrees(log.q[:, k]), "measured", "scurve")]),
-            (f"axis {k}: following error", "q_ref − q [deg]", [pl.Series(log.t, np.degrees(log.error[:, k]), "", "dcm")]),
+            (f"axis {k}: position error", "error [deg]",
+             [pl.Series(log.t, np.degrees(log.link_error[:, k]), "link q_ref − θL", "scurve"),
+              pl.Series(log.t, np.degrees(log.error[:, k]), "encoder (vs position reference)", "dcm", width=1.0)]),
             (f"axis {k}: current", "current [A]",
              [pl.Series(log.t, log.current[:, k], "q-axis current", "scurve", width=1.0)]
              + ([pl.Series(log.t, log.current_ff[:, k], "DFF part", "dcm", "--", 1.0)] if log.current_ff is not None else [])),
         ])
-    notes = [["", f"MAE {log.mae_deg[k]:.3g}°, max {log.max_error_deg[k]:.3g}°", ""] for k in (0, 1)]
+    notes = [["", f"MAE link {log.mae_link_deg[k]:.3g}°, encoder {log.mae_deg[k]:.3g}° (max {log.max_error_deg[k]:.3g}°)",
+              ""] for k in (0, 1)]
     pl.panels(path, f"Closed-loop simulation: {what}", grid, width=15.0, notes=notes)
 
 
@@ -151,13 +154,15 @@ def run(args: argparse.Namespace) -> int:
     head = ["t_s", "q_ref0_rad", "q_ref1_rad", "q0_rad", "q1_rad", "v0_rad_s", "v1_rad_s", "i0_A", "i1_A"]
     cols_out = [log.t, log.q_ref[:, 0], log.q_ref[:, 1], log.q[:, 0], log.q[:, 1], log.v[:, 0], log.v[:, 1],
                 log.current[:, 0], log.current[:, 1]]
+    head += ["pos_ref0_rad", "pos_ref1_rad", "q_link0_rad", "q_link1_rad"]
+    cols_out += [log.position_reference[:, 0], log.position_reference[:, 1], log.q_link[:, 0], log.q_link[:, 1]]
     if log.current_ff is not None:
         head += ["i_ff0_A", "i_ff1_A"]
         cols_out += [log.current_ff[:, 0], log.current_ff[:, 1]]
     write_csv(out / "log.csv", head, cols_out)
     faults = st.faults_text(log.faults)
     metrics = {"input": what, "robot": label, "dff": not args.no_dff, "mae_deg": log.mae_deg,
-               "max_error_deg": log.max_error_deg, "copper_loss_J": log.copper_loss,
+               "mae_link_deg": log.mae_link_deg, "max_error_deg": log.max_error_deg, "copper_loss_J": log.copper_loss,
                "copper_loss_total_J": float(np.sum(log.copper_loss)), "peak_current_A": log.peak_current,
                "rms_current_A": log.rms_current, "faults": faults, "duration_s": float(log.t[-1]),
                "trajectory_duration_s": float(traj.duration),
@@ -169,10 +174,11 @@ def run(args: argparse.Namespace) -> int:
         settle = float(log.t[-1]) - float(traj.duration)
         step = float(log.t[1] - log.t[0]) if len(log.t) > 1 else float("nan")
         out_print(f"{what}: input {n_in}{float(traj.duration):.3f} s; simulated {float(traj.duration):.3f} s + "
-                  f"{settle:.3f} s settle (the reference holds the end point at rest, the DFF current falls to "
-                  f"its value there); logged {len(log.t)} samples, every {step * 1e3:.3g} ms, over {log.t[-1]:.3f} s")
-        out_print(f"MAE: axis 0 {log.mae_deg[0]:.4g}°, axis 1 {log.mae_deg[1]:.4g}°; max error "
-                  f"{log.max_error_deg[0]:.4g}°, {log.max_error_deg[1]:.4g}°")
+                  f"{settle:.3f} s settle (the reference holds the end point at rest; the DFF current is its rest "
+                  f"value there, with the elastic feedforward plus its model's base ringing); logged {len(log.t)} samples, every {step * 1e3:.3g} ms, over {log.t[-1]:.3f} s")
+        out_print(f"MAE link side (q_ref − θL): axis 0 {log.mae_link_deg[0]:.4g}°, axis 1 {log.mae_link_deg[1]:.4g}°; "
+                  f"encoder side (vs the position reference): axis 0 {log.mae_deg[0]:.4g}°, axis 1 "
+                  f"{log.mae_deg[1]:.4g}°; max error {log.max_error_deg[0]:.4g}°, {log.max_error_deg[1]:.4g}°")
         out_print(f"copper loss: {log.copper_loss[0]:.5g} J + {log.copper_loss[1]:.5g} J = "
                   f"{np.sum(log.copper_loss):.5g} J; peak current {log.peak_current[0]:.4g} A, {log.peak_current[1]:.4g} A")
         out_print(f"wrote {out / 'log.csv'}, {out / 'metrics.json'}, {out / 'simulate.png'}")
