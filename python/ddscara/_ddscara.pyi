@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'Continuity', 'CurrentInput', 'DffModel', 'ElasticBaseModel', 'ElasticFeedforwardConfig', 'ElasticJointModel', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'ClosedLoopMode', 'CollocationTrajectory', 'ConfigError', 'Continuity', 'CurrentInput', 'DffModel', 'ElasticBaseModel', 'ElasticFeedforwardConfig', 'ElasticJointModel', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LossTimeFront', 'LumpedBody', 'MAX_FILTERS', 'MAX_FRONT_POINTS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'loss_time_front', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -1884,6 +1884,14 @@ class PlanOptions:
     def derivative_test(self, arg0: str) -> None:
         ...
     @property
+    def duty_cycle_rest(self) -> float:
+        """
+        Rest after each move in the RMS duty cycle [s] (plan_sequence uses its own rest)
+        """
+    @duty_cycle_rest.setter
+    def duty_cycle_rest(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def hessian_approximation(self) -> str:
         """
         exact or limited-memory
@@ -1942,6 +1950,14 @@ class PlanOptions:
     def max_cpu_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def max_current_rate(self) -> float:
+        """
+        |di/dt| limit on both axes [A/s] on the whole torque interpolant; 0 or inf: off
+        """
+    @max_current_rate.setter
+    def max_current_rate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def max_iter(self) -> int:
         """
         Ipopt max_iter
@@ -1950,12 +1966,28 @@ class PlanOptions:
     def max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def peak_current_limit(self) -> bool:
+        """
+        |tau_i| <= min(torque_limit_i, Kt_i * peak_current_i)
+        """
+    @peak_current_limit.setter
+    def peak_current_limit(self, arg0: bool) -> None:
+        ...
+    @property
     def print_level(self) -> int:
         """
         Ipopt print_level
         """
     @print_level.setter
     def print_level(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rms_current_limit(self) -> bool:
+        """
+        Thermal limit: integral of i^2 over the move <= Ic^2 (tm + duty_cycle_rest) per axis, Ic = the robot's continuous_current
+        """
+    @rms_current_limit.setter
+    def rms_current_limit(self, arg0: bool) -> None:
         ...
     @property
     def second_start(self) -> bool:
@@ -2002,6 +2034,14 @@ class PlanOptions:
         ...
     @warm_newton_max_iter.setter
     def warm_newton_max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def zero_boundary_current(self) -> bool:
+        """
+        Smooth boundaries: the motor currents are zero at the start and the end of the move
+        """
+    @zero_boundary_current.setter
+    def zero_boundary_current(self, arg0: bool) -> None:
         ...
 class CollocationTrajectory:
     """
@@ -2089,6 +2129,11 @@ class Plan:
     @property
     def max_defect(self) -> float:
         ...
+    @property
+    def max_limit_violation(self) -> float:
+        """
+        Largest violation of a current-rate [A/s] or RMS [A^2 s] limit row (0: none set)
+        """
     @property
     def message(self) -> str:
         ...
@@ -2222,6 +2267,58 @@ class SequencePlan:
     def trajectory(self) -> TrajectorySequence:
         """
         Planned moves and rests (a TrajectorySequence)
+        """
+class LossTimeFront:
+    """
+    The tm-loss curve of one move (loss_time_front): arrays over the points, increasing tm.
+    """
+    @property
+    def loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Minimum loss J*(tm) of the planned move [J] (NaN where the plan failed)
+        """
+    @property
+    def loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (points, 2) [J]
+        """
+    @property
+    def ok(self) -> list[bool]:
+        """
+        Per point: the plan succeeded
+        """
+    @property
+    def paths(self) -> list[str]:
+        """
+        PlanResult.path per point (newton_warm when the warm start along tm was taken)
+        """
+    @property
+    def scurve_loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Loss of the S-curve (alpha, beta) at the same tm [J] (copper_loss)
+        """
+    @property
+    def scurve_loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (points, 2) [J]
+        """
+    @property
+    def solve_time(self) -> float:
+        """
+        [s] whole front
+        """
+    @property
+    def solve_times(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        [s] per point
+        """
+    @property
+    def statuses(self) -> list[PlanStatus]:
+        ...
+    @property
+    def tm(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Motion times [s]
         """
 class SimStatus:
     """
@@ -2963,6 +3060,32 @@ class FrequencyResponse:
     @property
     def theta2(self) -> float:
         ...
+class ClosedLoopMode:
+    """
+    A closed-loop mode: eigenvalue z of the sampled-data loop, s = ln(z) / T.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def damped_frequency(self) -> float:
+        """
+        |Im s| / 2pi [Hz]
+        """
+    @property
+    def damping_ratio(self) -> float:
+        """
+        zeta = -Re(s) / |s| [-]
+        """
+    @property
+    def eigenvalue(self) -> complex:
+        """
+        z [-]
+        """
+    @property
+    def frequency(self) -> float:
+        """
+        natural frequency |s| / 2pi [Hz]
+        """
 class StabilityResult:
     """
     Sampled-data closed-loop stability.
@@ -2973,6 +3096,31 @@ class StabilityResult:
     def dominant_frequency(self) -> float:
         """
         [Hz]
+        """
+    @property
+    def least_damped_mode_damping_ratio(self) -> float:
+        """
+        its damping ratio [-] (NaN: none)
+        """
+    @property
+    def least_damped_mode_frequency(self) -> float:
+        """
+        natural frequency of the oscillatory mode of smallest damping ratio [Hz] (NaN: none)
+        """
+    @property
+    def modes(self) -> list[ClosedLoopMode]:
+        """
+        oscillatory modes (one per conjugate pair, negative real z too), by damped frequency
+        """
+    @property
+    def slowest_mode_damping_ratio(self) -> float:
+        """
+        its damping ratio [-] (NaN: none)
+        """
+    @property
+    def slowest_mode_frequency(self) -> float:
+        """
+        natural frequency of the oscillatory mode of lowest damped frequency [Hz] (NaN: none)
         """
     @property
     def spectral_radius(self) -> float:
@@ -3047,16 +3195,23 @@ def frequency_response(robot: Robot, servo: ServoConfig, plant: PlantConfig, the
     """
     Open-loop (velocity loop), closed-loop and plant response of `axis` at elbow angle theta2 [rad].
     """
+def loss_time_front(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm_range: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], points: typing.SupportsInt | typing.SupportsIndex = 12, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> LossTimeFront:
+    """
+    The tm-loss (Pareto) curve of the move q_start -> q_end [rad]: minimum loss at `points` motion times evenly spaced in tm_range = (tm_min, tm_max) [s] (points <= MAX_FRONT_POINTS), warm-started along tm, with the S-curve's (alpha, beta; Table 5) loss at the same tm beside it. Ctrl-C stops it.
+    """
 def min_motion_time(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, rel_tol: typing.SupportsFloat | typing.SupportsIndex = 0.01) -> float:
     """
     Shortest feasible motion time [s] by a bracketing search on the planner's feasibility (a plan at the returned tm succeeds; one at tm / (1 + rel_tol) did not). NaN when nothing up to 130x the bang-bang estimate is feasible.
     """
-def plan_ptp(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, warm_start: Plan = None, guess: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"] | None = None) -> Plan:
+def plan_ptp(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex | None = None, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, warm_start: Plan = None, guess: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"] | None = None, loss_budget: typing.SupportsFloat | typing.SupportsIndex | None = None, budget_rel_tol: typing.SupportsFloat | typing.SupportsIndex = 0.001) -> Plan:
     """
     Minimum-copper-loss rest-to-rest move q_start -> q_end [rad] in tm [s] (Section IV, eqs. 26-33).
     
     segments overrides options.segments (default 50). warm_start: a previous Plan with the same segment
     count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
+    Free final time: tm=None with loss_budget [J] returns the plan with the shortest tm whose minimum loss is
+    within the budget (bracketing + bisection on tm to budget_rel_tol, warm-started along tm; a tm shorter
+    by the factor 1 + budget_rel_tol exceeds the budget); status Infeasible when no tm meets it.
     Raises ConfigError on bad input; an impossible move returns status Infeasible.
     """
 def plan_ptp_xy(robot: Robot, p_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], p_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, elbow: typing.SupportsInt | typing.SupportsIndex = 1, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None) -> Plan:
@@ -3130,5 +3285,6 @@ def tune_filters_detailed(robot: Robot, servo: ServoConfig, plant: PlantConfig, 
     Returns a TunedFilters (servo, peaks found, worst margins over the grid).
     """
 MAX_FILTERS: int = 6
+MAX_FRONT_POINTS: int = 200
 NUM_JOINTS: int = 2
 __version__: str = '0.1.0'

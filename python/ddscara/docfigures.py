@@ -80,13 +80,21 @@ def figures_from_summary(summary: Mapping[str, Any], dff_extra: Optional[Mapping
     out["bode.worst_frozen_shoulder"], out["bode.worst_frozen_elbow"] = _f(fz[0]), _f(fz[1])
     out["bode.rho_max_on"] = f"{over['scheduled filters']['max_spectral_radius']:.5f}"
     f = summary["dff"]
-    r = f["mae_ratio_off_over_on"]
-    out["dff.ratio0"], out["dff.ratio1"] = _f(r[0]), _f(r[1])
+    # "on" is the paper-default feedforward (DffModel.Elastic); "eq25" the rigid-model one, both in the report.
     for k in (0, 1):
+        out[f"dff.ratio{k}"] = _f(f["mae_ratio_off_over_elastic"][k])  # encoder side
+        out[f"dff.ratio_eq25_{k}"] = _f(f["mae_ratio_off_over_rigid"][k])
+        out[f"dff.link_ratio_on{k}"] = _f(f["mae_link_ratio_off_over_elastic"][k])  # link side
+        out[f"dff.link_ratio_eq25_{k}"] = _f(f["mae_link_ratio_off_over_rigid"][k])
+        out[f"dff.link_eq25_over_on{k}"] = _f(f["mae_link_ratio_rigid_over_elastic"][k])
         out[f"dff.mae_off{k}"] = _g(f["off"]["mae_deg"][k], 3)
-        out[f"dff.mae_on{k}"] = _g(f["on"]["mae_deg"][k], 3)
+        out[f"dff.mae_on{k}"] = _g(f["elastic"]["mae_deg"][k], 3)
+        out[f"dff.mae_eq25_{k}"] = _g(f["rigid"]["mae_deg"][k], 3)
+        out[f"dff.mae_link_off{k}"] = _g(f["off"]["mae_link_deg"][k], 3)
+        out[f"dff.mae_link_on{k}"] = _g(f["elastic"]["mae_link_deg"][k], 3)
+        out[f"dff.mae_link_eq25_{k}"] = _g(f["rigid"]["mae_link_deg"][k], 3)
     for k in (0, 1):
-        out[f"dff.sim_loss_on{k}"] = _g(f["on"]["copper_loss_J"][k])
+        out[f"dff.sim_loss_on{k}"] = _g(f["elastic"]["copper_loss_J"][k])
         out[f"dff.ref_loss{k}"] = _g(t["DDSCARA"][f"axis{k}_J"])
     for k, v in (dff_extra or {}).items():
         out[f"dff.{k}"] = _f(v)
@@ -102,6 +110,18 @@ def figures_from_summary(summary: Mapping[str, Any], dff_extra: Optional[Mapping
             out[f"square.mae_s_{key}_{k}"] = _g(v["mae_scurve_deg"][k], 2)
             out[f"square.mae_d_{key}_{k}"] = _g(v["mae_dcm_deg"][k], 2)
             out[f"square.mae_dec_{key}_{k}"] = _f(v["mae_decrease_pct"][k])
+        if "loss_dcm_smooth_J" in v:  # the DCM with zero boundary currents and the current-rate limit
+            out[f"square.loss_red_sm_{key}"] = _f(v["loss_reduction_dcm_smooth_pct"])
+            out[f"square.loss_sm_{key}"] = _f(sum(v["loss_dcm_smooth_J"]))
+            out[f"square.rate_sm_{key}"] = f"{v['dcm_smooth_max_current_rate_A_s']:.0f}"
+            for k in (0, 1):
+                out[f"square.mae_sm_{key}_{k}"] = _g(v["mae_dcm_smooth_deg"][k], 2)
+                out[f"square.mae_dec_sm_{key}_{k}"] = _f(v["mae_decrease_dcm_smooth_pct"][k])
+                out[f"square.mae_link_dec_sm_{key}_{k}"] = _f(v["mae_link_decrease_dcm_smooth_pct"][k])
+                out[f"square.mae_link_dec_{key}_{k}"] = _f(v["mae_link_decrease_pct"][k])
+    if all("loss_reduction_dcm_smooth_pct" in v for v in q.values()):
+        sm = [v["loss_reduction_dcm_smooth_pct"] for v in q.values()]
+        out["square.loss_red_sm_min"], out["square.loss_red_sm_max"] = f"{min(sm):.0f}", f"{max(sm):.0f}"
     return out
 
 
@@ -118,7 +138,8 @@ def dff_move(dd: Any, robot: Any) -> Any:
 
 
 def dff_variants(dd: Any, robot: Any) -> dict[str, float]:
-    """What limits the DFF, on the Fig. 14 move: MAE(DFF off) / MAE(DFF on) per axis on the rigid
+    """What limits the rigid-model DFF (eq. 25, ``DffModel.Rigid``, not the paper-default Elastic one), on the
+    Fig. 14 move: MAE(DFF off) / MAE(DFF on) per axis on the rigid
     plant (``PlantConfig.rigid``), on the compliant plant without its flexible base, and on the
     load side of the paper plant (``mae_link_deg``)."""
     from . import simtools as st  # noqa: PLC0415
@@ -130,7 +151,8 @@ def dff_variants(dd: Any, robot: Any) -> dict[str, float]:
     paper = dd.PlantConfig.paper_default(robot)
     out: dict[str, float] = {}
     for name, plant in (("rigid", rigid), ("nobase", nobase), ("paper", paper)):
-        logs = [dd.simulate(robot, traj, servo=st.paper_servo(dd, robot, dff=on), plant=plant) for on in (False, True)]
+        logs = [dd.simulate(robot, traj, servo=st.paper_servo(dd, robot, dff=on, dff_model="Rigid"), plant=plant)
+                for on in (False, True)]
         r = np.asarray(logs[0].mae_deg) / np.asarray(logs[1].mae_deg)
         out[f"{name}_ratio0"], out[f"{name}_ratio1"] = float(r[0]), float(r[1])
         if name == "paper":

@@ -116,3 +116,13 @@ def test_dff_variant_figures_match_the_simulator(paper: tuple) -> None:
     got = dfig.dff_variants(dd, paper[0])
     for k, v in got.items():
         near(f"dff.{k}", v)
+
+
+def test_smooth_dcm_sentence_of_the_report_page_holds() -> None:
+    """docs/report.md says the smooth DCM's MAE is below the S-curve's on both axes, link and encoder side, at
+    every tm of the full run, and that the default DFF is >= 10x (link) below no DFF: true of docs/figures.json."""
+    dec = [float(v.replace("−", "-")) for k, v in FIGS.items()
+           if k.startswith(("square.mae_dec_sm_", "square.mae_link_dec_sm_"))]
+    assert len(dec) == 16  # 4 tm x 2 axes x 2 sides
+    assert min(dec) > 0.0, dec
+    assert min(float(FIGS["dff.link_ratio_on0"]), float(FIGS["dff.link_ratio_on1"])) >= 10.0

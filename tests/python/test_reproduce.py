@@ -5,9 +5,12 @@ formulas written here, rather than trusting the summary the code under test prod
 * coupling (Figs. 3-4): the axis-0 torque equals eq. (19) evaluated here from the robot's
   parameters (parallel-axis folding done here), divided by N;
 * Table 2: the DCM loses less than the S-curve on both arms; the S-curve loss re-integrated here;
-* Fig. 14: the DFF lowers the closed-loop MAE on both axes (MAE recomputed from the error traces);
+* Fig. 14: no DFF / rigid / elastic (the default): link- and encoder-side MAE recomputed from the error traces
+  agree with the JSON, the JSON's ratios are those of its MAEs, the default DFF is >= 10x below no DFF on the
+  link side;
 * Fig. 13: the filters raise the phase margin (margins recomputed here from the Bode data);
-* Figs. 16-20: the DCM loses less than the S-curve at every tm (loss re-integrated from the logs).
+* Figs. 16-20: both DCMs lose less than the S-curve at every tm (loss re-integrated from the logs); the link
+  MAE and the residual vibration per rest recomputed from the logs agree with the summary.
 """
 from __future__ import annotations
 
@@ -123,10 +126,29 @@ def test_table2_dcm_below_scurve_and_scurve_loss(run: tuple[int, Path, float]) -
 def test_dff_lowers_mae(run: tuple[int, Path, float]) -> None:
     _, out, _ = run
     d = load(out / "fig14_dff.csv")
-    for k in (0, 1):
-        off = np.mean(np.abs(d[f"err{k}_off_rad"]))
-        on = np.mean(np.abs(d[f"err{k}_on_rad"]))
-        assert on < off, (k, on, off)
+    js = json.loads((out / "fig14_dff.json").read_text())
+    assert set(js) >= {"off", "rigid", "elastic", "mae_ratio_off_over_rigid", "mae_ratio_off_over_elastic",
+                       "mae_link_ratio_off_over_rigid", "mae_link_ratio_off_over_elastic",
+                       "mae_ratio_rigid_over_elastic", "mae_link_ratio_rigid_over_elastic"}
+    assert js["elastic"]["feedforward"].startswith("Elastic") and js["rigid"]["feedforward"] == "Rigid"
+    during = d["t_s"] < 0.5 - 1e-9  # the 0.4 s move and its 0.1 s rest (the MAE leaves the settle out)
+    for key in ("off", "rigid", "elastic"):
+        for k in (0, 1):
+            # MAE recomputed from the 2 kHz traces; the simulator's uses every 20 kHz tick.
+            link = np.degrees(np.mean(np.abs(d[f"link_err{k}_{key}_rad"][during])))
+            enc = np.degrees(np.mean(np.abs(d[f"err{k}_{key}_rad"][during])))
+            assert js[key]["mae_link_deg"][k] == pytest.approx(link, rel=0.05), (key, k)
+            assert js[key]["mae_deg"][k] == pytest.approx(enc, rel=0.05), (key, k)
+    for key in ("rigid", "elastic"):
+        np.testing.assert_allclose(js[f"mae_ratio_off_over_{key}"],
+                                   np.divide(js["off"]["mae_deg"], js[key]["mae_deg"]), rtol=1e-9)
+        np.testing.assert_allclose(js[f"mae_link_ratio_off_over_{key}"],
+                                   np.divide(js["off"]["mae_link_deg"], js[key]["mae_link_deg"]), rtol=1e-9)
+    np.testing.assert_allclose(js["mae_link_ratio_rigid_over_elastic"],
+                               np.divide(js["rigid"]["mae_link_deg"], js["elastic"]["mae_link_deg"]), rtol=1e-9)
+    # Measured: link side off / elastic x52 / x42, rigid / elastic x33 / x17 (the issue's >= 10x and >= 3x).
+    assert np.all(np.asarray(js["mae_link_ratio_off_over_elastic"]) >= 10.0)
+    assert np.all(np.asarray(js["mae_link_ratio_rigid_over_elastic"]) >= 3.0)
 
 
 def _phase_margin(f: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray) -> float:
@@ -220,18 +242,40 @@ def test_square_task_dcm_loses_less(run: tuple[int, Path, float]) -> None:
     _, out, _ = run
     R = np.asarray(dd.Robot.paper_ddscara().resistance)
     tms = [0.3, 0.4]
+    by = json.loads((out / "square_summary.json").read_text())["by_tm"]
+    vib = load_rows(out / "residual_vibration.csv")
+    rest = 0.1
     for tm in tms:
         loss = {}
-        for meth in ("scurve", "dcm"):
+        for meth in ("scurve", "dcm", "dcm_smooth"):
             g = load(out / f"square_log_{meth}_tm{int(round(tm * 1000))}.csv")
             loss[meth] = sum(np.trapezoid(g[f"i{k}_A"] ** 2 * R[k], g["t_s"]) for k in (0, 1))
             # The closed loop tracked the task: the error stays small against the motion.
             span = np.ptp(g["q_ref0_rad"]) + np.ptp(g["q_ref1_rad"])
             assert np.max(np.abs(g["q_ref0_rad"] - g["q0_rad"])) < 0.05 * span
+            # Link-side MAE recomputed from the logged link angle (2 kHz trace vs every tick).
+            during = g["t_s"] < 4 * (tm + rest) - 1e-9
+            for k in (0, 1):
+                link = np.degrees(np.mean(np.abs(g[f"q_ref{k}_rad"] - g[f"q_link{k}_rad"])[during]))
+                assert by[f"{tm:g}"][f"mae_link_{meth}_deg"][k] == pytest.approx(link, rel=0.05), (meth, tm, k)
+            # Residual vibration: the peak link error in each 100 ms rest, bracketed by the maxima over the
+            # rest shrunk and grown by 1 ms (the rest's end samples are found from the reference velocity).
+            name = {"scurve": "S-curve", "dcm": "DCM", "dcm_smooth": "DCM smooth"}[meth]
+            rows = [r for r in vib if r["method"] == name and float(r["tm_s"]) == tm]
+            assert len(rows) == 4, (meth, tm)
+            for r in rows:
+                t0 = int(r["rest"]) * (tm + rest) + tm
+                for k in (0, 1):
+                    e = np.degrees(np.abs(g[f"q_ref{k}_rad"] - g[f"q_link{k}_rad"]))
+                    inner = e[(g["t_s"] >= t0 + 1e-3) & (g["t_s"] <= t0 + rest - 1e-3)].max()
+                    outer = e[(g["t_s"] >= t0 - 1e-3) & (g["t_s"] <= t0 + rest + 1e-3)].max()
+                    assert inner - 1e-7 <= float(r[f"peak_link_error{k}_deg"]) <= outer + 1e-7, (meth, tm, k)  # CSV digits
         assert loss["dcm"] < loss["scurve"], (tm, loss)
+        assert loss["dcm_smooth"] < loss["scurve"], (tm, loss)
     rows = load_rows(out / "fig20_losses.csv")
     for r in rows:
         assert float(r["loss_dcm_J"]) < float(r["loss_scurve_J"])
+        assert float(r["loss_dcm_smooth_J"]) < float(r["loss_scurve_J"])
 
 
 def test_reruns_are_byte_identical(tmp_path: Path) -> None:

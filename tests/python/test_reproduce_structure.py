@@ -172,13 +172,16 @@ def test_a_dff_variant_appended_to_the_list_is_run_and_reported(tmp_path: Path,
     assert res.ok, res.errors
     js = json.loads((tmp_path / "more" / "fig14_dff.json").read_text())
     js0 = json.loads((tmp_path / "base" / "fig14_dff.json").read_text())
-    assert set(js) == set(js0) | {"nofilt", "mae_ratio_off_over_nofilt"}
+    assert set(js) == set(js0) | {"nofilt", "mae_ratio_off_over_nofilt", "mae_link_ratio_off_over_nofilt"}
     for k in js0:
         assert js[k] == js0[k], k
     ratio = np.asarray(js["off"]["mae_deg"]) / np.asarray(js["nofilt"]["mae_deg"])
     np.testing.assert_allclose(js["mae_ratio_off_over_nofilt"], ratio, rtol=1e-9)
+    link = np.asarray(js["off"]["mae_link_deg"]) / np.asarray(js["nofilt"]["mae_link_deg"])
+    np.testing.assert_allclose(js["mae_link_ratio_off_over_nofilt"], link, rtol=1e-9)
     head = next(csv.reader(open(tmp_path / "more" / "fig14_dff.csv")))
-    assert {"err0_nofilt_rad", "err1_nofilt_rad", "i0_nofilt_A", "i1_nofilt_A"} <= set(head)
+    assert {"err0_nofilt_rad", "err1_nofilt_rad", "link_err0_nofilt_rad", "link_err1_nofilt_rad", "i0_nofilt_A",
+            "i1_nofilt_A"} <= set(head)
     md = (tmp_path / "more" / "report.md").read_text(encoding="utf-8")
     assert re.search(r"^\| nofilt \|", md, re.M), "the variant's table row"
 

@@ -52,7 +52,9 @@ def _entry(b: Bode, robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2
     if servo.outer_loop_divider == 1:
         sr = extension().closed_loop_stability(robot, servo, plant, theta2)
         e.update(stable=bool(sr.stable), spectral_radius=float(sr.spectral_radius),
-                 dominant_Hz=float(sr.dominant_frequency))
+                 dominant_Hz=float(sr.dominant_frequency),
+                 slowest_mode_Hz=float(sr.slowest_mode_frequency),
+                 slowest_mode_damping_ratio=float(sr.slowest_mode_damping_ratio))
     return e
 
 
@@ -97,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
             margins={"without filters": st.margin_mark(off), "with filters": st.margin_mark(on)})
     for name, b, e in (("without filters", off, m["without_filters"]), ("with filters", on, m["with_filters"])):
         stab = (f"; sampled-data loop {'stable' if e['stable'] else 'UNSTABLE'} (spectral radius "
-                f"{e['spectral_radius']:.5f}, {e['dominant_Hz']:.0f} Hz)") if "stable" in e else ""
+                f"{e['spectral_radius']:.5f}, {e['dominant_Hz']:.0f} Hz; slowest mode {e['slowest_mode_Hz']:.3g} Hz, "
+                f"ζ = {e['slowest_mode_damping_ratio']:.3f})") if "stable" in e else ""
         xs = ", ".join(f"{fx:.4g} Hz ({px:.3g}°)" for fx, px in zip(e["crossings_Hz"], e["crossing_phase_margins_deg"]))
         out_print(f"{name}: phase margin {b.phase_margin_deg:.3g}° at the crossover {b.crossover_hz:.4g} Hz "
                   f"(0 dB crossings: {xs or 'none'}), gain margin {b.gain_margin_db:.3g} dB{stab}")

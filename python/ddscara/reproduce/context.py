@@ -118,9 +118,11 @@ def table2_task(ctx: Context) -> tuple[np.ndarray, np.ndarray, Robot]:
     return qA, qB, ctx.cache["reducer"]
 
 
-def servo_plant(ctx: Context, *, dff: bool = True, filters: bool = True) -> tuple[ServoConfig, PlantConfig]:
-    """Paper-default servo (with the given switches) and plant configurations for the robot."""
-    servo = st.paper_servo(ctx.dd, ctx.robot, dff=dff, filters=filters)
+def servo_plant(ctx: Context, *, dff: bool = True, filters: bool = True,
+                dff_model: Optional[str] = None) -> tuple[ServoConfig, PlantConfig]:
+    """Paper-default servo (with the given switches; ``dff_model`` "Rigid"/"Elastic" overrides the preset's
+    feedforward model) and plant configurations for the robot."""
+    servo = st.paper_servo(ctx.dd, ctx.robot, dff=dff, filters=filters, dff_model=dff_model)
     if "plant" not in ctx.cache:
         ctx.cache["plant"] = st.paper_plant(ctx.dd, ctx.robot)
     return servo, ctx.cache["plant"]

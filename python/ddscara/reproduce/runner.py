@@ -69,10 +69,11 @@ def headline_rows(summary: dict[str, Any]) -> list[list[str]]:
                      f"{b['with_filters']['phase_margin_deg']:.1f}°; {w:.1f}°",
                      f"resonance / about {SEED['bode_phase_margin_deg']:g}°"])
     f = summary.get("dff")
-    if f:
-        r = f["mae_ratio_off_over_on"]
-        rows.append(["Position error reduction by the DFF, axis 0 / axis 1 (Fig. 14)", f"×{r[0]:.1f} / ×{r[1]:.1f}",
-                     f"about ×{SEED['dff_error_ratio']:g}"])
+    if f and "mae_ratio_off_over_elastic" in f:
+        r, rl = f["mae_ratio_off_over_elastic"], f["mae_link_ratio_off_over_elastic"]
+        rows.append(["Position error reduction by the default (elastic) DFF, axis 0 / axis 1, encoder side; link "
+                     "side (Fig. 14)", f"×{r[0]:.1f} / ×{r[1]:.1f}; link ×{rl[0]:.1f} / ×{rl[1]:.1f}",
+                     f"about ×{SEED['dff_error_ratio']:g} (encoder)"])
     q = summary.get("square", {}).get("by_tm", {})
     for tm, red in SEED["fig20_loss_reduction_pct"].items():
         key = f"{tm:g}"
