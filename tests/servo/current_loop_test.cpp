@@ -210,6 +210,7 @@ struct SpinStep {
 
 ServoConfig spin_step_config(const ScaraModel& m, bool dq_decoupling) {
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // the DFF acceleration step drives eq. (25)'s current step on this rigid rotor
   c.current_input = CurrentInput::PhaseCurrents;
   c.dq_decoupling = dq_decoupling;
   c.filters_enabled = false;

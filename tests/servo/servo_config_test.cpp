@@ -45,6 +45,10 @@ TEST(Servo, ConfigurationErrorsNameFieldValueAndLimit) {
   // Filter frequencies are checked against the OUTER loop rate, where the bank runs.
   b = c;
   b.outer_loop_divider = 40;  // 500 Hz: the 272 Hz notch is above 0.45 x 500 Hz
+  // The Elastic default's 400 Hz reference filter is refused first at that rate (< 0.05 x 500 Hz) ...
+  EXPECT_NE(config_error(m, b).find("dff_elastic.reference_filter_cutoff = 400"), std::string::npos)
+      << config_error(m, b);
+  b.dff_model = DffModel::Rigid;  // ... with eq. (25) the filter bank's own limit shows
   EXPECT_NE(config_error(m, b).find("0.45 fs"), std::string::npos) << config_error(m, b);
   // A huge finite velocity_limit: the derived jump limit would not fit an int64 (the old cast was UB).
   b = c;

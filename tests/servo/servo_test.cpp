@@ -33,6 +33,7 @@ TEST(Servo, TracksSCurveOnRigidArmAndDffReducesError) {
   const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.2, 1.6), 0.6);
   for (bool filters : {true, false}) {
     ServoConfig on = ServoConfig::paper_default(m);
+    on.dff_model = DffModel::Rigid;  // a rigid arm: eq. (25), not the Elastic default (compliant plant)
     on.filters_enabled = filters;
     ServoConfig off = on;
     off.dff_enabled = false;
@@ -117,6 +118,7 @@ TEST(Servo, IncrementalFilterUpdateStaysWithinToleranceOfEveryTickUpdate) {
 TEST(Servo, OuterLoopDividerHoldsCurrentReference) {
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // the Elastic default's 400 Hz filter needs an outer rate > 8 kHz
   c.outer_loop_divider = 4;
   // Filters run at 5 kHz now; the 2 kHz low-pass stays below 0.45 x 5 kHz (it does).
   Servo s(m, c);
@@ -141,6 +143,7 @@ TEST(Servo, OuterLoopsAtQuarterRateStillTrack) {
   // k = 4: position/velocity loops, filters and DFF at 5 kHz, current loop at 20 kHz.
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // rigid arm; the Elastic default's 400 Hz filter needs an outer rate > 8 kHz
   c.outer_loop_divider = 4;
   const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.2, 1.6), 0.6);
   const Tracking r = run_move(m, c, tr, 0.8);

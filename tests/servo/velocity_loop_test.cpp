@@ -164,6 +164,7 @@ TEST(Servo, VelocityIntegratorBacksOffWhenDffAloneSaturatesCurrentReference) {
   // Kvi · Kpp · |e_q| as if unsaturated.
   const ScaraModel m = paper_model();
   ServoConfig c = ServoConfig::paper_default(m);
+  c.dff_model = DffModel::Rigid;  // the I_FF of eq. (25) this test sizes
   c.velocity_ff_enabled = false;
   for (auto& a : c.axes) a.i2t_time = 100.0;
   Servo s(m, c);
