@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'CollocationTrajectory', 'ConfigError', 'ConfigFileError', 'CurrentInput', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LumpedBody', 'MAX_FILTERS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'ClosedLoopMode', 'CollocationTrajectory', 'ConfigError', 'ConfigFileError', 'Continuity', 'CurrentInput', 'DffModel', 'ElasticBaseModel', 'ElasticFeedforwardConfig', 'ElasticJointModel', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LossTimeFront', 'LumpedBody', 'MAX_FILTERS', 'MAX_FRONT_POINTS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'loss_time_front', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -392,6 +392,62 @@ class Robot:
     @property
     def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         ...
+class Continuity:
+    """
+    How many derivatives of q a trajectory keeps continuous (Ck).
+    
+    Members:
+    
+      C0
+    
+      C1
+    
+      C2
+    
+      C3
+    
+      C4
+    """
+    C0: typing.ClassVar[Continuity]
+    C1: typing.ClassVar[Continuity]
+    C2: typing.ClassVar[Continuity]
+    C3: typing.ClassVar[Continuity]
+    C4: typing.ClassVar[Continuity]
+    __members__: typing.ClassVar[dict[str, Continuity]]
+    @typing.overload
+    def __eq__(self, other: Continuity) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Continuity) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class Trajectory:
     """
     Any joint-space trajectory: duration [s] and sample(t) -> (q, v, a).
@@ -414,6 +470,11 @@ class Trajectory:
         (q [rad], v [rad/s], a [rad/s²]) at t [s]: (2,) arrays for a scalar t, (n, 2) for an array.
         """
     @property
+    def continuity(self) -> Continuity:
+        """
+        Continuity (C0 for a type that states none)
+        """
+    @property
     def duration(self) -> float:
         """
         [s]
@@ -422,7 +483,7 @@ class ScurveTrajectory:
     """
     Jerk-limited S-curve PTP move (Fig. 8), see scurve().
     """
-    def __getstate__(self) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], float, float, float]:
+    def __getstate__(self) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], float, float, float, float]:
         ...
     def __repr__(self) -> str:
         ...
@@ -438,6 +499,10 @@ class ScurveTrajectory:
         """
         (q, v, a) at t [s], like Trajectory.sample.
         """
+    def snap(self, t: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        [rad/s⁴] (0 unless jerk_smoothing > 0)
+        """
     @property
     def alpha(self) -> float:
         ...
@@ -445,10 +510,18 @@ class ScurveTrajectory:
     def beta(self) -> float:
         ...
     @property
+    def continuity(self) -> Continuity:
+        """
+        C1 (alpha = 0), C2 (the seed's profile) or C4 (jerk_smoothing > 0)
+        """
+    @property
     def duration(self) -> float:
         """
         tm [s]
         """
+    @property
+    def jerk_smoothing(self) -> float:
+        ...
     @property
     def peak_acceleration(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
@@ -488,6 +561,11 @@ class TrajectorySequence:
         ...
     def sample(self, t: typing.Any) -> tuple:
         ...
+    @property
+    def continuity(self) -> Continuity:
+        """
+        the lowest of its moves
+        """
     @property
     def duration(self) -> float:
         """
@@ -684,6 +762,168 @@ class FilterUpdate:
         ...
     @property
     def value(self) -> int:
+        ...
+class DffModel:
+    """
+    Which dynamics feedforward the servo adds (ServoConfig.dff_model).
+    
+    Members:
+    
+      Rigid : eq. (25) on the link reference
+    
+      Elastic : inverse compliant model: motor-side references + current
+    """
+    Elastic: typing.ClassVar[DffModel]
+    Rigid: typing.ClassVar[DffModel]
+    __members__: typing.ClassVar[dict[str, DffModel]]
+    @typing.overload
+    def __eq__(self, other: DffModel) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: DffModel) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ElasticJointModel:
+    """
+    One joint's transmission as the elastic feedforward assumes it.
+    """
+    def __getstate__(self) -> tuple:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    @property
+    def damping(self) -> float:
+        """
+        K_CV [N·m·s/rad], >= 0
+        """
+    @damping.setter
+    def damping(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stiffness(self) -> float:
+        """
+        K_S [N·m/rad], > 0
+        """
+    @stiffness.setter
+    def stiffness(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def transferred_inertia(self) -> float:
+        """
+        ΔJ, motor side of the compliance [kg·m²], >= 0
+        """
+    @transferred_inertia.setter
+    def transferred_inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ElasticBaseModel:
+    """
+    The flexible mounting as the elastic feedforward assumes it.
+    """
+    def __getstate__(self) -> tuple:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    @property
+    def damping(self) -> float:
+        """
+        D_B [N·m·s/rad]
+        """
+    @damping.setter
+    def damping(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def enabled(self) -> bool:
+        """
+        False: rigid ground
+        """
+    @enabled.setter
+    def enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def inertia(self) -> float:
+        """
+        J_B [kg·m²]
+        """
+    @inertia.setter
+    def inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stiffness(self) -> float:
+        """
+        K_B [N·m/rad]
+        """
+    @stiffness.setter
+    def stiffness(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ElasticFeedforwardConfig:
+    """
+    Parameters of DffModel.Elastic (ServoConfig.dff_elastic).
+    
+    joints[i]: ElasticJointModel (live references); base: ElasticBaseModel; reference_filter_cutoff [Hz]:
+    0 = use the setpoint's jerk and snap (needs a C4 reference, e.g. scurve(..., jerk_smoothing=0.25)),
+    > 0 = derive them from the acceleration by a critically damped 2nd-order filter.
+    paper_default(robot) copies PlantConfig.paper_default's documented values.
+    """
+    @staticmethod
+    def paper_default(robot: Robot) -> ElasticFeedforwardConfig:
+        ...
+    def __getstate__(self) -> tuple:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    @property
+    def base(self) -> ElasticBaseModel:
+        """
+        ElasticBaseModel
+        """
+    @base.setter
+    def base(self, arg0: ElasticBaseModel) -> None:
+        ...
+    @property
+    def joints(self) -> tuple:
+        """
+        (joint 0, joint 1) ElasticJointModel, live references
+        """
+    @property
+    def reference_filter_cutoff(self) -> float:
+        """
+        [Hz], 0 = off
+        """
+    @reference_filter_cutoff.setter
+    def reference_filter_cutoff(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class ServoFault:
     """
@@ -1297,12 +1537,28 @@ class ServoConfig:
     def dff_coulomb_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def dff_elastic(self) -> ElasticFeedforwardConfig:
+        """
+        parameters of dff_model = "Elastic"
+        """
+    @dff_elastic.setter
+    def dff_elastic(self, arg0: ElasticFeedforwardConfig) -> None:
+        ...
+    @property
     def dff_enabled(self) -> bool:
         """
         dynamics feedforward, eq. (25)
         """
     @dff_enabled.setter
     def dff_enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def dff_model(self) -> DffModel:
+        """
+        "Rigid" (eq. 25 on the link reference) or "Elastic" (motor-side references θL + δ and the compliant-model current)
+        """
+    @dff_model.setter
+    def dff_model(self, arg0: DffModel) -> None:
         ...
     @property
     def dq_decoupling(self) -> bool:
@@ -1405,7 +1661,7 @@ class ServoOutput:
     @property
     def following_error(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
-        [rad]
+        position_reference - position [rad]
         """
     @property
     def i2t_level(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
@@ -1416,6 +1672,11 @@ class ServoOutput:
     def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         link, from the encoder [rad]
+        """
+    @property
+    def position_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        what the position loop tracks: the link reference, or θL + δ with DffModel.Elastic [rad]
         """
     @property
     def posture(self) -> float:
@@ -1643,6 +1904,14 @@ class PlanOptions:
     def derivative_test(self, arg0: str) -> None:
         ...
     @property
+    def duty_cycle_rest(self) -> float:
+        """
+        Rest after each move in the RMS duty cycle [s] (plan_sequence uses its own rest)
+        """
+    @duty_cycle_rest.setter
+    def duty_cycle_rest(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def hessian_approximation(self) -> str:
         """
         exact or limited-memory
@@ -1701,6 +1970,14 @@ class PlanOptions:
     def max_cpu_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def max_current_rate(self) -> float:
+        """
+        |di/dt| limit on both axes [A/s] on the whole torque interpolant; 0 or inf: off
+        """
+    @max_current_rate.setter
+    def max_current_rate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def max_iter(self) -> int:
         """
         Ipopt max_iter
@@ -1709,12 +1986,28 @@ class PlanOptions:
     def max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def peak_current_limit(self) -> bool:
+        """
+        |tau_i| <= min(torque_limit_i, Kt_i * peak_current_i)
+        """
+    @peak_current_limit.setter
+    def peak_current_limit(self, arg0: bool) -> None:
+        ...
+    @property
     def print_level(self) -> int:
         """
         Ipopt print_level
         """
     @print_level.setter
     def print_level(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rms_current_limit(self) -> bool:
+        """
+        Thermal limit: integral of i^2 over the move <= Ic^2 (tm + duty_cycle_rest) per axis, Ic = the robot's continuous_current
+        """
+    @rms_current_limit.setter
+    def rms_current_limit(self, arg0: bool) -> None:
         ...
     @property
     def second_start(self) -> bool:
@@ -1762,6 +2055,14 @@ class PlanOptions:
     @warm_newton_max_iter.setter
     def warm_newton_max_iter(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
+    @property
+    def zero_boundary_current(self) -> bool:
+        """
+        Smooth boundaries: the motor currents are zero at the start and the end of the move
+        """
+    @zero_boundary_current.setter
+    def zero_boundary_current(self, arg0: bool) -> None:
+        ...
 class CollocationTrajectory:
     """
     Interpolant of a plan: cubic Hermite states, quadratic torques.
@@ -1785,6 +2086,11 @@ class CollocationTrajectory:
     def torque(self, t: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         Planned motor torques [N·m] at t [s] (quadratic per segment)
+        """
+    @property
+    def continuity(self) -> Continuity:
+        """
+        C2 when the planned end accelerations are zero, else C1
         """
     @property
     def duration(self) -> float:
@@ -1844,6 +2150,11 @@ class Plan:
     def max_defect(self) -> float:
         ...
     @property
+    def max_limit_violation(self) -> float:
+        """
+        Largest violation of a current-rate [A/s] or RMS [A^2 s] limit row (0: none set)
+        """
+    @property
     def message(self) -> str:
         ...
     @property
@@ -1857,7 +2168,7 @@ class Plan:
     @property
     def path(self) -> str:
         """
-        Which path produced the plan: newton_cold, newton_warm, ipopt, ipopt_warm, ipopt_scurve_start, ipopt_continuation or precheck
+        Which path produced the plan: newton_cold, newton_active_set, newton_damped, newton_warm, ipopt, ipopt_warm, ipopt_scurve_start, ipopt_continuation or precheck
         """
     @property
     def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
@@ -1976,6 +2287,58 @@ class SequencePlan:
     def trajectory(self) -> TrajectorySequence:
         """
         Planned moves and rests (a TrajectorySequence)
+        """
+class LossTimeFront:
+    """
+    The tm-loss curve of one move (loss_time_front): arrays over the points, increasing tm.
+    """
+    @property
+    def loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Minimum loss J*(tm) of the planned move [J] (NaN where the plan failed)
+        """
+    @property
+    def loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (points, 2) [J]
+        """
+    @property
+    def ok(self) -> list[bool]:
+        """
+        Per point: the plan succeeded
+        """
+    @property
+    def paths(self) -> list[str]:
+        """
+        PlanResult.path per point (newton_warm when the warm start along tm was taken)
+        """
+    @property
+    def scurve_loss(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Loss of the S-curve (alpha, beta) at the same tm [J] (copper_loss)
+        """
+    @property
+    def scurve_loss_per_axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (points, 2) [J]
+        """
+    @property
+    def solve_time(self) -> float:
+        """
+        [s] whole front
+        """
+    @property
+    def solve_times(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        [s] per point
+        """
+    @property
+    def statuses(self) -> list[PlanStatus]:
+        ...
+    @property
+    def tm(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Motion times [s]
         """
 class SimStatus:
     """
@@ -2536,7 +2899,7 @@ class SimLog:
     @property
     def following_error(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        [rad]
+        position_reference - q [rad]
         """
     @property
     def mae_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
@@ -2566,6 +2929,11 @@ class SimLog:
     @property
     def plant_steps(self) -> int:
         ...
+    @property
+    def position_reference(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        what the position loop tracked: q_ref, or q_ref + deflection with DffModel.Elastic [rad]
+        """
     @property
     def posture(self) -> numpy.typing.NDArray[numpy.float64]:
         """
@@ -2674,6 +3042,11 @@ class FrequencyResponse:
         the 0 dB crossing where the phase margin is smallest [Hz] (NaN if none)
         """
     @property
+    def crossover_phase_deg(self) -> float:
+        """
+        open_loop_phase_deg at crossover_hz [deg] (NaN if none)
+        """
+    @property
     def f(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         [Hz]
@@ -2708,7 +3081,9 @@ class FrequencyResponse:
         ...
     @property
     def open_loop_phase_deg(self) -> numpy.typing.NDArray[numpy.float64]:
-        ...
+        """
+        angle L unwrapped from f_min on the branch (-270, 90] deg there: the margins' phase [deg]
+        """
     @property
     def peak_sensitivity_db(self) -> float:
         """
@@ -2730,6 +3105,32 @@ class FrequencyResponse:
     @property
     def theta2(self) -> float:
         ...
+class ClosedLoopMode:
+    """
+    A closed-loop mode: eigenvalue z of the sampled-data loop, s = ln(z) / T.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def damped_frequency(self) -> float:
+        """
+        |Im s| / 2pi [Hz]
+        """
+    @property
+    def damping_ratio(self) -> float:
+        """
+        zeta = -Re(s) / |s| [-]
+        """
+    @property
+    def eigenvalue(self) -> complex:
+        """
+        z [-]
+        """
+    @property
+    def frequency(self) -> float:
+        """
+        natural frequency |s| / 2pi [Hz]
+        """
 class StabilityResult:
     """
     Sampled-data closed-loop stability.
@@ -2740,6 +3141,31 @@ class StabilityResult:
     def dominant_frequency(self) -> float:
         """
         [Hz]
+        """
+    @property
+    def least_damped_mode_damping_ratio(self) -> float:
+        """
+        its damping ratio [-] (NaN: none)
+        """
+    @property
+    def least_damped_mode_frequency(self) -> float:
+        """
+        natural frequency of the oscillatory mode of smallest damping ratio [Hz] (NaN: none)
+        """
+    @property
+    def modes(self) -> list[ClosedLoopMode]:
+        """
+        oscillatory modes (one per conjugate pair, negative real z too), by damped frequency
+        """
+    @property
+    def slowest_mode_damping_ratio(self) -> float:
+        """
+        its damping ratio [-] (NaN: none)
+        """
+    @property
+    def slowest_mode_frequency(self) -> float:
+        """
+        natural frequency of the oscillatory mode of lowest damped frequency [Hz] (NaN: none)
         """
     @property
     def spectral_radius(self) -> float:
@@ -2814,16 +3240,23 @@ def frequency_response(robot: Robot, servo: ServoConfig, plant: PlantConfig, the
     """
     Open-loop (velocity loop), closed-loop and plant response of `axis` at elbow angle theta2 [rad].
     """
+def loss_time_front(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm_range: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], points: typing.SupportsInt | typing.SupportsIndex = 12, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> LossTimeFront:
+    """
+    The tm-loss (Pareto) curve of the move q_start -> q_end [rad]: minimum loss at `points` motion times evenly spaced in tm_range = (tm_min, tm_max) [s] (points <= MAX_FRONT_POINTS), warm-started along tm, with the S-curve's (alpha, beta; Table 5) loss at the same tm beside it. Ctrl-C stops it.
+    """
 def min_motion_time(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, rel_tol: typing.SupportsFloat | typing.SupportsIndex = 0.01) -> float:
     """
     Shortest feasible motion time [s] by a bracketing search on the planner's feasibility (a plan at the returned tm succeeds; one at tm / (1 + rel_tol) did not). NaN when nothing up to 130x the bang-bang estimate is feasible.
     """
-def plan_ptp(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, warm_start: Plan = None, guess: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"] | None = None) -> Plan:
+def plan_ptp(robot: Robot, q_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], q_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex | None = None, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None, warm_start: Plan = None, guess: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"] | None = None, loss_budget: typing.SupportsFloat | typing.SupportsIndex | None = None, budget_rel_tol: typing.SupportsFloat | typing.SupportsIndex = 0.001) -> Plan:
     """
     Minimum-copper-loss rest-to-rest move q_start -> q_end [rad] in tm [s] (Section IV, eqs. 26-33).
     
     segments overrides options.segments (default 50). warm_start: a previous Plan with the same segment
     count. guess: (2N+1, 6) array of (θ1, θ2, θ̇1, θ̇2, τ1, τ2) per collocation point (default eq. 33).
+    Free final time: tm=None with loss_budget [J] returns the plan with the shortest tm whose minimum loss is
+    within the budget (bracketing + bisection on tm to budget_rel_tol, warm-started along tm; a tm shorter
+    by the factor 1 + budget_rel_tol exceeds the budget); status Infeasible when no tm meets it.
     Raises ConfigError on bad input; an impossible move returns status Infeasible.
     """
 def plan_ptp_xy(robot: Robot, p_start: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], p_end: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"], tm: typing.SupportsFloat | typing.SupportsIndex, elbow: typing.SupportsInt | typing.SupportsIndex = 1, segments: typing.SupportsInt | typing.SupportsIndex | None = None, options: PlanOptions | None = None) -> Plan:
@@ -2842,13 +3275,15 @@ def plant_modes(robot: Robot, plant: PlantConfig, theta2: typing.SupportsFloat |
     """
     Undamped flexible-mode frequencies [Hz] of the plant at elbow angle theta2 [rad].
     """
-def scurve(q_start: typing.Any, q_end: typing.Any, tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2) -> ScurveTrajectory:
+def scurve(q_start: typing.Any, q_end: typing.Any, tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2, jerk_smoothing: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> ScurveTrajectory:
     """
     Joint-space S-curve q(t) = q0 + (q1 - q0) s(t) (Fig. 8, Table 5).
     
     q_start, q_end [rad]; tm motion time [s]; alpha = share of tm in the four jerk phases;
     beta = share at constant velocity. Requires tm >= 1e-6 s, 0 <= beta < 1, 0 <= alpha <= 1 - beta
     (alpha 0 or large enough that the peak jerk is finite). Sampling at a non-finite t is a ValueError.
+    jerk_smoothing in [0, 0.5]: 0 = the seed's profile (C2); > 0 replaces each jerk pulse by one of the same
+    length and area with smoothstep edges over that share of it (snap-continuous, C4; same tm, V, A).
     """
 def simulate(robot: Robot, trajectory: typing.Any, servo: ServoConfig | None = None, plant: PlantConfig | None = None, options: SimOptions | None = None, settle_time: typing.SupportsFloat | typing.SupportsIndex | None = None) -> SimLog:
     """
@@ -2895,5 +3330,6 @@ def tune_filters_detailed(robot: Robot, servo: ServoConfig, plant: PlantConfig, 
     Returns a TunedFilters (servo, peaks found, worst margins over the grid).
     """
 MAX_FILTERS: int = 6
+MAX_FRONT_POINTS: int = 200
 NUM_JOINTS: int = 2
 __version__: str = '0.1.0'

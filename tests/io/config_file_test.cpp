@@ -202,8 +202,17 @@ TEST(ServoFile, WrittenTextIsTheFormerPythonWritersByteForByte) {
       "SI units (angles rad, rates rad/s, currents A, voltages V, frequencies Hz unless the comment says rad/s).\n"
       "Use with --servo FILE; a file may also give only the keys it changes. Field reference: docs/config.md.";
   const ddscara::ScaraModel model(ddscara::paper_ddscara());
-  EXPECT_EQ(ddscara::servo_to_toml(ServoConfig::paper_default(model), header),
-            read_text(std::string(DDSCARA_SOURCE_DIR) + "/tests/python/config_py_reference/defaults_servo.toml"));
+  // The fields added after the recording (dff_model and the [dff_elastic] tables, issue 13) are not in it:
+  // the text of every field the former writer knew is compared, and the new ones are checked to be there.
+  std::string text = ddscara::servo_to_toml(ServoConfig::paper_default(model), header);
+  const auto line = text.find("\ndff_model = \"Elastic\"");
+  ASSERT_NE(line, std::string::npos);
+  text.erase(line, text.find('\n', line + 1) - line);
+  const auto tables = text.find("\n[dff_elastic]");
+  ASSERT_NE(tables, std::string::npos);
+  EXPECT_NE(text.find("\n[[dff_elastic.joints]]", tables), std::string::npos);
+  text.erase(tables);
+  EXPECT_EQ(text, read_text(std::string(DDSCARA_SOURCE_DIR) + "/tests/python/config_py_reference/defaults_servo.toml"));
 }
 
 TEST(ServoFile, EveryFieldRoundTrips) {
@@ -246,9 +255,18 @@ TEST(ServoFile, EveryValidFieldRoundTripsThroughAValidConfiguration) {
   c.current_input = ddscara::CurrentInput::PhaseCurrents;
   c.velocity_gain_scheduling = true;
   c.velocity_gain_reference_theta2 = 0.7;
+  c.dff_model = ddscara::DffModel::Rigid;  // paper_default's is Elastic
+  c.dff_elastic.reference_filter_cutoff = 350.0;  // < 0.05 x the 8 kHz outer rate
+  c.dff_elastic.base.enabled = false;
+  c.dff_elastic.base.inertia = 1.5;
+  c.dff_elastic.base.stiffness = 2.0e4;
+  c.dff_elastic.base.damping = 3.25;
   for (std::size_t i = 0; i < 2; ++i) {
     ddscara::AxisServoConfig& a = c.axes[i];
     const double k = 1.0 + 0.1 * static_cast<double>(i);
+    c.dff_elastic.joints[i].stiffness *= 1.1 * k;
+    c.dff_elastic.joints[i].damping *= 0.9 * k;
+    c.dff_elastic.joints[i].transferred_inertia *= 1.2 * k;
     a.position_gain *= 1.1 * k;
     a.velocity_command_limit = 12.0 * k;
     a.velocity_gain *= 0.9;
