@@ -6,6 +6,7 @@ itself run as an oracle. Also: pickling and the files share one field list.
 from __future__ import annotations
 
 import json
+import re
 import pickle
 import sys
 import tomllib
@@ -31,14 +32,28 @@ def kinds() -> list[tuple[str, Any, Any]]:
     return [("servo", dd.ServoConfig, config.load_servo), ("plant", dd.PlantConfig, config.load_plant)]
 
 
+#: Fields added after the recording (issue 13's elastic feedforward): not in the reference files; the data
+#: files must hold the preset's values of them.
+LATER_FIELDS = {"servo": ("dff_model", "dff_elastic"), "plant": ()}
+
+
+def _paper_default(kind: str, robot: "dd.Robot") -> Any:
+    return (dd.ServoConfig if kind == "servo" else dd.PlantConfig).paper_default(robot)
+
+
 @pytest.mark.parametrize("kind,cls,load", kinds())
 def test_data_files_load_as_the_old_loader_loaded_them(kind: str, cls: Any, load: Any, robot: "dd.Robot") -> None:
-    """Every field of data/<kind>_paper.toml as loaded now equals what the old config.py loaded."""
+    """Every field of data/<kind>_paper.toml as loaded now equals what the old config.py loaded; the fields
+    added since (LATER_FIELDS) equal the preset's."""
     old = json.loads((REFERENCE / "loaded_data_files.json").read_text())[kind]
-    new = config.to_dict(load(robot, REPO / "data" / f"{kind}_paper.toml"))
-    assert new == old
-    # Not only through to_dict: the C++ loader straight onto a default-constructed base, too.
-    assert config.to_dict(cls.load(str(REPO / "data" / f"{kind}_paper.toml"))) == old
+    later = LATER_FIELDS[kind]
+    preset = config.to_dict(_paper_default(kind, robot))
+    for new in (config.to_dict(load(robot, REPO / "data" / f"{kind}_paper.toml")),
+                # not only through to_dict: the C++ loader straight onto a default-constructed base, too
+                config.to_dict(cls.load(str(REPO / "data" / f"{kind}_paper.toml")))):
+        assert {k: v for k, v in new.items() if k not in later} == old
+        assert all(k not in old for k in later)
+        assert {k: new[k] for k in later} == {k: preset[k] for k in later}
 
 
 @pytest.mark.parametrize("kind", ["servo", "plant"])
@@ -46,7 +61,13 @@ def test_defaults_command_writes_the_old_bytes(kind: str, tmp_path: Path, capsys
     out = tmp_path / f"{kind}.toml"
     assert main(["defaults", kind, "--out", str(out)]) == 0
     capsys.readouterr()
-    assert out.read_bytes() == (REFERENCE / f"defaults_{kind}.toml").read_bytes()
+    text = out.read_text(encoding="utf-8")
+    if kind == "servo":  # the LATER_FIELDS: one key line and the trailing [dff_elastic] tables
+        line = re.search(r"^dff_model = .*\n", text, flags=re.M)
+        assert line is not None and "[dff_elastic]" in text
+        text = text[:line.start()] + text[line.end():]
+        text = text[:text.index("\n[dff_elastic]")]
+    assert text.encode("utf-8") == (REFERENCE / f"defaults_{kind}.toml").read_bytes()
 
 
 def _old_load(old: Any, kind: str, robot: "dd.Robot", text: str, tmp_path: Path) -> Any:
