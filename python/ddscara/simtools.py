@@ -8,11 +8,10 @@ probe of the package, and reported by :class:`MissingApiError` naming it — nev
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, Optional, Sequence, TypedDict, Union
+from typing import TYPE_CHECKING, Optional, Sequence, TypedDict, Union
 
 import numpy as np
 

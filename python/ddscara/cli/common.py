@@ -47,6 +47,16 @@ def extension() -> ModuleType:
     return ddscara
 
 
+def cpp_default(struct: str, field: str, fallback: float) -> float:
+    """The default of ``field`` in the C++ struct ``struct`` (e.g. ``PlanOptions.segments``): argparse
+    defaults are read from the structs, the one place they live. ``fallback`` only when the component
+    holding the struct is not built (then the command itself reports the missing component)."""
+    dd = extension()
+    if simtools.missing(dd, struct):
+        return fallback
+    return getattr(getattr(dd, struct)(), field)
+
+
 def require(*names: str) -> None:
     """Raises MissingComponent naming every ``ddscara`` attribute (dotted) that is absent."""
     missing = simtools.missing(extension(), *names)

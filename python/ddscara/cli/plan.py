@@ -12,7 +12,7 @@ import numpy as np
 from .. import caps
 from ..io import json_text, write_csv
 from ..units import DEG
-from .common import (EXIT_FAILED, EXIT_OK, ROBOT_HELP, UserError, extension, load_robot, number, out_print,
+from .common import (EXIT_FAILED, EXIT_OK, ROBOT_HELP, UserError, cpp_default, extension, load_robot, number, out_print,
                      parse_point, pos_int, positive, require, to_joint)
 
 if TYPE_CHECKING:
@@ -44,7 +44,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     pp.add_argument("--method", choices=("dcm", "scurve"), default="dcm", help="planner (default dcm)")
     pp.add_argument("--robot", metavar="FILE", help=ROBOT_HELP)
     pp.add_argument("--elbow", type=int, choices=(1, -1), default=1, help="IK branch: +1 θ2 >= 0 (default), -1")
-    pp.add_argument("--segments", type=pos_int, default=50, metavar="N", help="collocation segments (dcm)")
+    pp.add_argument("--segments", type=pos_int, default=int(cpp_default("PlanOptions", "segments", 50)), metavar="N",
+                    help="collocation segments (dcm; default PlanOptions.segments, %(default)s)")
     pp.add_argument("--alpha", type=number("--alpha"), default=0.2, help="S-curve jerk share α (default 0.2, Table 5)")
     pp.add_argument("--beta", type=number("--beta"), default=0.2, help="S-curve cruise share β (default 0.2, Table 5)")
     pp.add_argument("--rate", type=positive("--rate"), default=1000.0, metavar="HZ",

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import caps
 from ..io import read_csv, write_csv, write_json
-from .common import (EXIT_FAILED, EXIT_OK, ROBOT_HELP, MissingComponent, UserError, extension, load_robot,
+from .common import (EXIT_FAILED, EXIT_OK, ROBOT_HELP, MissingComponent, UserError, cpp_default, extension, load_robot,
                      out_print, pos_int, positive, require, require_files)
 
 if TYPE_CHECKING:
@@ -39,7 +39,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     src.add_argument("--task", choices=("square",), help="built-in task (Fig. 15)")
     sm.add_argument("--tm", type=positive("--tm"), default=0.4, metavar="S", help="motion time per move [s]")
     sm.add_argument("--method", choices=("dcm", "scurve"), default="scurve", help="moves of the task")
-    sm.add_argument("--segments", type=pos_int, default=50, metavar="N", help="collocation segments (dcm)")
+    sm.add_argument("--segments", type=pos_int, default=int(cpp_default("PlanOptions", "segments", 50)), metavar="N",
+                    help="collocation segments (dcm; default PlanOptions.segments, %(default)s)")
     sm.add_argument("--robot", metavar="FILE", help=ROBOT_HELP)
     sm.add_argument("--servo", metavar="FILE", help="servo configuration (TOML); default: the paper's")
     sm.add_argument("--plant", metavar="FILE", help="plant configuration (TOML); default: the paper's")

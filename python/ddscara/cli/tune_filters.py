@@ -11,7 +11,7 @@ import numpy as np
 from .. import caps
 from .. import simtools as st
 from ..units import DEG
-from .common import EXIT_OK, ROBOT_HELP, UserError, extension, load_robot, number, out_print, require
+from .common import EXIT_OK, ROBOT_HELP, UserError, cpp_default, extension, load_robot, number, out_print, require
 
 
 def _max_filters() -> int:
@@ -41,10 +41,12 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     tf.add_argument("--plant", metavar="FILE", help="plant configuration (TOML); default: the paper's")
     tf.add_argument("--theta2", metavar="A:B:N", default=None,
                     help="posture grid: N points from A to B degrees (default: 9 over the elbow's joint range)")
-    tf.add_argument("--min-frequency", type=number("--min-frequency"), default=0.0, metavar="HZ",
+    tf.add_argument("--min-frequency", type=number("--min-frequency"),
+                    default=float(cpp_default("TuneFiltersOptions", "min_frequency", 0.0)), metavar="HZ",
                     help="ignore resonance peaks below this frequency [Hz] (default 0: none)")
     max_filters = _max_filters()
-    tf.add_argument("--max-filters", type=int, choices=range(1, max_filters + 1), default=3, metavar="N",
+    tf.add_argument("--max-filters", type=int, choices=range(1, max_filters + 1),
+                    default=int(cpp_default("TuneFiltersOptions", "max_filters", 3)), metavar="N",
                     help=f"resonances treated per axis, 1 … {max_filters} (default 3)")
     tf.add_argument("--heuristic", choices=("notch", "compensate"), default=None,
                     help="shapes from the peak widths instead of the model-based search: notches, or two-mass "
