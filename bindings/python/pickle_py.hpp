@@ -18,7 +18,8 @@ namespace ddscara::python {
 namespace py = pybind11;
 
 //! Version of every state tuple written here; bump it when a field list changes.
-constexpr int kPickleVersion = 1;
+//! 2: ServoConfig gained dff_model and dff_elastic, PlanOptions the limit options, PlanResult max_limit_violation.
+constexpr int kPickleVersion = 2;
 
 //! (kPickleVersion, obj.*m0, obj.*m1, ...) for a tuple of member pointers.
 template <typename T, typename Fields>

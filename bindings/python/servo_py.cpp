@@ -492,6 +492,9 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
   bind_missing_fields<FilterBankConfig>(m);
   bind_missing_fields<AxisServoConfig>(m);
   bind_missing_fields<ServoConfig>(m);
+  bind_missing_fields<ElasticJointModel>(m);
+  bind_missing_fields<ElasticBaseModel>(m);
+  bind_missing_fields<ElasticFeedforwardConfig>(m);
 
   py::class_<ServoOutput>(m, "ServoOutput", "Outputs of one servo tick.")
       .def_readonly("voltage_q", &ServoOutput::voltage_q, "[V]")

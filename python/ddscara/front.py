@@ -150,6 +150,8 @@ def front_command(args: argparse.Namespace, resolve: Optional[Resolver] = None) 
     caps.check(f"--segments {segments}", segments, caps.MAX_SEGMENTS, "collocation segments")
     lo, hi = parse_range(getattr(args, "front_range", None), float(args.tm))
     robot, q0, q1 = (resolve or _default_resolver)(args)
+    if np.allclose(q0, q1, atol=1e-12):
+        raise ValueError("--from and --to are the same point: no move, no front")
     table = compute_front(robot, q0, q1, (lo, hi), points, segments=segments,
                           alpha=float(getattr(args, "alpha", 0.2)), beta=float(getattr(args, "beta", 0.2)))
     if getattr(args, "front_csv", None):
@@ -157,7 +159,7 @@ def front_command(args: argparse.Namespace, resolve: Optional[Resolver] = None) 
     if getattr(args, "front_plot", None):
         write_front_png(table, args.front_plot)
     if getattr(args, "json", False):
-        print(json_text({"tm_s": table.tm, "dcm_loss_J": table.loss, "dcm_loss_per_axis_J": table.loss_per_axis,
+        sys.stdout.write(json_text({"tm_s": table.tm, "dcm_loss_J": table.loss, "dcm_loss_per_axis_J": table.loss_per_axis,
                          "scurve_loss_J": table.scurve_loss, "scurve_loss_per_axis_J": table.scurve_loss_per_axis,
                          "ok": table.ok, "paths": list(table.paths), "solve_time_s": table.solve_time}))
     else:

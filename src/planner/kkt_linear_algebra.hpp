@@ -20,7 +20,8 @@ void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ip
 
 //! Second-order sufficiency at a KKT point: the KKT matrix [H Jᵀ; J 0] (H the Hessian of the
 //! Lagrangian at (z, λ)) over the variables with pos_var[j] >= 0 and the rows at pos_con must have
-//! exactly m negative and dim - m positive eigenvalues (reduced Hessian positive definite, J full
+//! exactly as many negative eigenvalues as rows in the system (those with pos_con >= 0: the defects; the limit
+//! rows are not in it) and positive ones for the rest (reduced Hessian positive definite, J full
 //! rank). Inertia from MUMPS's symmetric indefinite LDLᵀ (INFOG(12)), under mumps_mutex(). `buf` must
 //! hold tr's sparsity (KktBuffers::load); its values are overwritten.
 bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<double>& z,

@@ -27,7 +27,7 @@ const char* to_string(NewtonStop s) noexcept;
 struct NewtonOutcome {
   NewtonStop stop{NewtonStop::NotConverged};
   int iterations{0};
-  std::vector<double> z, lambda;  ///< The last iterate (Converged, ResultOnBound, NotMinimum: the KKT point).
+  std::vector<double> z, lambda;  ///< The last iterate (Converged, ResultOnBound, LimitRowActive, NotMinimum: the KKT point).
   std::vector<double> z_lower, z_upper;  ///< Bound multipliers (solve_active_set only).
   int active{0};                   ///< Bounds active at the result (solve_active_set only).
   bool ok() const noexcept { return stop == NewtonStop::Converged; }

@@ -132,3 +132,25 @@ def test_plan_front_bad_range_is_a_one_line_usage_error(capsys):
                      "--front-range", "0.6,0.3"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--front-range" in err[0]
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--out", "x.csv"], "--out not used"),
+    (["--method", "scurve"], "--method scurve not used"),
+    (["--segments", "1"], "at least 2 segments"),
+])
+def test_plan_front_refuses_options_it_does_not_use(extra, message, capsys):
+    """--front with an option of the single-move plan is a one-line usage error naming it (nothing planned)."""
+    from ddscara import cli
+
+    code = cli.main(["plan", "--joint", "--from", "-30,118", "--to", "29,31", "--tm", "0.4", "--front", *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
+
+
+def test_plan_front_same_point_is_a_usage_error(capsys):
+    from ddscara import cli
+
+    code = cli.main(["plan", "--joint", "--from", "10,20", "--to", "10,20", "--tm", "0.4", "--front"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "same point" in err[0]

@@ -161,14 +161,14 @@ struct ConfigFields<ServoConfig> {
       field("filter_update_threshold", &S::filter_update_threshold,
             "Incremental: theta2 change that triggers a slot reload [rad], [0, 0.01]"),
       field("dff_coulomb_width", &S::dff_coulomb_width, "[rad/s]"),
-      field("current_input", &S::current_input,
-            "\"QAxis\" (the q-axis current) or \"PhaseCurrents\" (two phase currents, Park transform)"),
-      field("velocity_gain_scheduling", &S::velocity_gain_scheduling, "scale Kvp, Kvi by J(θ2)/J(reference θ2)"),
-      field("velocity_gain_reference_theta2", &S::velocity_gain_reference_theta2, "[rad]"),
       field("dff_model", &S::dff_model,
             "\"Rigid\" (eq. 25 on the link reference) or \"Elastic\" (motor-side references θL + δ and the "
             "compliant-model current)"),
-      field("dff_elastic", &S::dff_elastic, "parameters of dff_model = \"Elastic\""));
+      field("dff_elastic", &S::dff_elastic, "parameters of dff_model = \"Elastic\""),
+      field("current_input", &S::current_input,
+            "\"QAxis\" (the q-axis current) or \"PhaseCurrents\" (two phase currents, Park transform)"),
+      field("velocity_gain_scheduling", &S::velocity_gain_scheduling, "scale Kvp, Kvi by J(θ2)/J(reference θ2)"),
+      field("velocity_gain_reference_theta2", &S::velocity_gain_reference_theta2, "[rad]"));
 };
 
 }  // namespace ddscara

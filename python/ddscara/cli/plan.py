@@ -187,11 +187,18 @@ def _plan_dcm(robot: Robot, q0: np.ndarray, q1: np.ndarray, args: argparse.Names
 
 def run(args: argparse.Namespace) -> int:
     """``ddscara plan``."""
-    check_plan_sizes(args)
     if args.front:
         from ..front import front_command  # noqa: PLC0415 (matplotlib only when plotting)
 
-        return front_command(args)
+        unused = [o for o, v in (("--method scurve", args.method == "scurve"), ("--out", args.out), ("--pvt", args.pvt),
+                                 ("--dff", args.dff), ("--allow-over-limit", args.allow_over_limit)) if v]
+        if unused:
+            raise UserError(f"--front plans the loss-time front only: {', '.join(unused)} not used with it "
+                            "(--front-csv / --front-plot write its table and plot)")
+        if args.segments < 2:
+            raise UserError(f"--segments {args.segments}: the planner needs at least 2 segments")
+        return front_command(args)  # checks --front-points and --segments against their caps itself
+    check_plan_sizes(args)
     dd = extension()
     robot, _, _ = load_robot(args.robot)
     p0 = parse_point(args.start, "--from", args.joint)
