@@ -82,3 +82,19 @@ def test_tools_setup_installs_what_pyproject_declares() -> None:
                                            ("pin", ("pin", ()))])
 def test_floor_parser(spec: str, expected: tuple) -> None:
     assert _floor(spec) == expected
+
+
+def test_tracked_symlinks_stay_inside_the_checkout() -> None:
+    """A committed symlink to a local folder (a `.venv` pointing into a worktree) works on the machine
+    that made it and breaks a fresh clone: every tracked symlink must resolve inside the repository."""
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    listing = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-s"], check=True,
+                             capture_output=True, text=True).stdout
+    links = [line.split("\t", 1)[1] for line in listing.splitlines() if line.startswith("120000 ")]
+    outside = [p for p in links if ROOT.resolve() not in (ROOT / p).resolve().parents]
+    assert outside == [], f"tracked symlinks leaving the checkout: {outside}"
+    assert ".venv" not in links and "build" not in links
