@@ -2,6 +2,7 @@
 tools/setup installs the lists pyproject declares (tools/demo the runtime ones only)."""
 from __future__ import annotations
 
+import os
 import re
 import tomllib
 from pathlib import Path
@@ -94,7 +95,18 @@ def test_tracked_symlinks_stay_inside_the_checkout() -> None:
         pytest.skip("not a git checkout")
     listing = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-s"], check=True,
                              capture_output=True, text=True).stdout
-    links = [line.split("\t", 1)[1] for line in listing.splitlines() if line.startswith("120000 ")]
-    outside = [p for p in links if ROOT.resolve() not in (ROOT / p).resolve().parents]
+    outside = []
+    links = []
+    for line in listing.splitlines():
+        if not line.startswith("120000 "):
+            continue
+        meta, path = line.split("\t", 1)
+        links.append(path)
+        # The link's target as committed (not as this machine happens to resolve it).
+        target = subprocess.run(["git", "-C", str(ROOT), "cat-file", "blob", meta.split()[1]], check=True,
+                                capture_output=True, text=True).stdout
+        resolved = Path(os.path.normpath(ROOT / Path(path).parent / target))
+        if Path(target).is_absolute() or ROOT not in resolved.parents:
+            outside.append(f"{path} -> {target}")
     assert outside == [], f"tracked symlinks leaving the checkout: {outside}"
     assert ".venv" not in links and "build" not in links
