@@ -156,6 +156,12 @@ IpoptSolver::IpoptSolver(const PlanOptions& opt) : derivative_test_(opt.derivati
   O.SetNumericValue("max_cpu_time", opt.max_cpu_time);
   O.SetStringValue("linear_solver", opt.linear_solver);
   O.SetStringValue("hessian_approximation", opt.hessian_approximation);
+  // MUMPS workspace relaxation: Ipopt's default 1000 % makes MUMPS allocate (and the kernel fault in)
+  // 11x its estimate at every factorization; 10 % suffices for this narrow-banded KKT system, and
+  // Ipopt 3.11 reallocates when MUMPS reports it short (INFO(1) = -8/-9). Only the memory changes:
+  // iterates, iterations and optima are identical (docs/planner.md, "Ipopt path"). Overridable
+  // through ipopt_int_options.
+  O.SetIntegerValue("mumps_mem_percent", 10);
   if (derivative_test_) {
     O.SetStringValue("derivative_test", opt.derivative_test);
     O.SetNumericValue("derivative_test_perturbation", 1e-7);

@@ -313,3 +313,37 @@ def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enou
     assert first.ok and first.loss > c["objective"] * (1 + 1e-5)  # the single start is worse
     assert plan.ok and plan.path == "ipopt_scurve_start" and plan.inertia_certified
     assert plan.loss <= c["objective"] * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("preset", ["paper_ddscara", "paper_reducer"])
+def test_mumps_workspace_default_changes_memory_not_the_solution(preset):
+    # The Ipopt path sets mumps_mem_percent = 10 instead of Ipopt's 1000 (speed: MUMPS allocates
+    # 11x its workspace estimate at every factorization otherwise). Claimed in docs/planner.md: only
+    # memory changes, so Ipopt-only solves (cold Newton and the second start off) take the same
+    # iterations to the same optimum as with Ipopt's default, on both presets; the reference
+    # objective is CasADi's (its own Ipopt 3.14 + MUMPS, default options) from the same start.
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "bench", "planner"))
+    import random_moves_bench as rmb
+    robot = getattr(dd.Robot, preset)()
+    checked = 0
+    for a, b, tm in rmb.random_moves(robot, 4, 14):
+        plans = []
+        for extra in ({}, {"mumps_mem_percent": 1000}):
+            o = dd.PlanOptions()
+            o.segments = 30
+            o.tol = o.constr_viol_tol = 1e-9
+            o.cold_newton = False
+            o.second_start = False
+            o.ipopt_int_options = extra
+            plans.append(dd.plan_ptp(robot, a, b, tm, options=o))
+        fast, ipopt_default = plans
+        assert fast.ok == ipopt_default.ok
+        if not fast.ok:
+            continue
+        checked += 1
+        assert fast.iterations == ipopt_default.iterations
+        assert abs(fast.loss - ipopt_default.loss) <= 1e-12 * abs(ipopt_default.loss)
+        c = ref.solve(robot, a, b, tm, segments=30, width=0.1, tol=1e-9)
+        if c["status"] == "Solve_Succeeded":
+            assert fast.loss <= c["objective"] * (1 + 1e-6)
+    assert checked >= 3
