@@ -8,7 +8,8 @@ default warm path is Newton on the KKT conditions (no Ipopt call when no inequal
 "dd warm ipopt" is ddscara's Ipopt warm start (warm_newton = False) for comparison.
 Medians of repeated runs; ddscara "cold" includes building the planner (plan_ptp does it per call);
 "dd cold" is the default path (certified Newton-KKT from eq. 33 when it applies, else Ipopt) and
-"dd cold ipopt" Ipopt only (cold_newton = False), the like-for-like comparison with CasADi.
+"dd cold ipopt" Ipopt only (cold_newton = second_start = False: one Ipopt solve from eq. 33, as CasADi's),
+the like-for-like comparison with CasADi.
 Run as a ctest test (label bench); prints a table and writes JSON (--out).
 """
 from __future__ import annotations
@@ -36,13 +37,16 @@ WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_sta
         "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6}
 
 
+CLOCK = time.perf_counter  # --clock cpu: time.process_time (steadier on a loaded machine)
+
+
 def median_time(fn, repeats):
     ts = []
     out = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         out = fn()
-        ts.append(time.perf_counter() - t0)
+        ts.append(CLOCK() - t0)
     return statistics.median(ts), out
 
 
@@ -61,7 +65,11 @@ def main():
     ap.add_argument("--out", default=None)
     ap.add_argument("--segments", default="25,50,100,200")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="wall: time.perf_counter (default); cpu: process CPU time (time.process_time)")
     args = ap.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
     robot = dd.Robot.paper_ddscara()
     qa = robot.inverse_kinematics((0.18, 0.10), 1)
     qb = robot.inverse_kinematics((0.275, 0.27), 1)
@@ -85,6 +93,7 @@ def main():
             d_cold, d = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=o), reps)
             oc = dd_options(n, tuned, tol)
             oc.cold_newton = False
+            oc.second_start = False  # else best_of_two_starts solves Ipopt twice (the reported iterations are one solve's)
             d_cold_ip, dci = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=oc), reps)
             d_warm, dw = median_time(lambda: dd.plan_ptp(robot, qa, qb2, 0.4, options=o, warm_start=d), reps)
             oi = dd_options(n, tuned, tol)
@@ -128,7 +137,7 @@ def main():
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(args.out)), suffix=".tmp")
         with os.fdopen(fd, "w") as f:
-            json.dump({"task": "Table 2, paper_ddscara, tm = 0.4 s", "rows": rows}, f, indent=1)
+            json.dump({"task": "Table 2, paper_ddscara, tm = 0.4 s", "clock": args.clock, "rows": rows}, f, indent=1)
         os.replace(tmp, args.out)
     return 0
 
