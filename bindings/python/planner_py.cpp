@@ -76,7 +76,7 @@ constexpr auto kPlanOptionFields = std::make_tuple(
     &PlanOptions::linear_solver, &PlanOptions::print_level, &PlanOptions::hessian_approximation,
     &PlanOptions::derivative_test, &PlanOptions::infeasible_precheck_factor, &PlanOptions::warm_newton,
     &PlanOptions::warm_newton_max_iter, &PlanOptions::warm_newton_certify, &PlanOptions::cold_newton,
-    &PlanOptions::cold_newton_max_iter, &PlanOptions::second_start, &PlanOptions::best_of_two_starts,
+    &PlanOptions::cold_newton_max_iter, &PlanOptions::cold_interior_point, &PlanOptions::second_start, &PlanOptions::best_of_two_starts,
     &PlanOptions::zero_boundary_current, &PlanOptions::max_current_rate, &PlanOptions::rms_current_limit,
     &PlanOptions::duty_cycle_rest, &PlanOptions::peak_current_limit, &PlanOptions::ipopt_string_options, &PlanOptions::ipopt_int_options,
     &PlanOptions::ipopt_num_options);
@@ -162,6 +162,9 @@ void define_planner(py::module_& m) {
       .def_readwrite("cold_newton", &PlanOptions::cold_newton,
                      "Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate")
       .def_readwrite("cold_newton_max_iter", &PlanOptions::cold_newton_max_iter)
+      .def_readwrite("cold_interior_point", &PlanOptions::cold_interior_point,
+                     "With cold_newton: a primal-dual interior-point iteration on the banded KKT system when the "
+                     "Newton-KKT attempts are refused (path newton_interior_point), before Ipopt")
       .def_readwrite("best_of_two_starts", &PlanOptions::best_of_two_starts,
                      "With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the "
                      "lower objective kept")

@@ -5,6 +5,7 @@
 // (assembly and certificate), plan_options.cpp, plan_functions.cpp (plan_ptp, min_motion_time, ...).
 #include <ddscara/planner/planner.hpp>
 
+#include "interior_point.hpp"
 #include "ipopt_solver.hpp"
 #include "newton_kkt.hpp"
 #include "plan_result.hpp"
@@ -34,8 +35,10 @@ struct Planner::Impl {
   detail::Bounds bounds;
   detail::KktBuffers buf;  // shared by the Newton-KKT path and the certificate
   detail::NewtonKkt newton_kkt;
+  detail::InteriorPointKkt interior_point_kkt;
   detail::NewtonOutcome last_newton;  // the last refused Newton attempt (why, and where it ended)
   static constexpr int kDampedIter = 12;  // steps of the damped (line-search) Newton attempt
+  static constexpr int kInteriorIter = 100;  // iterations of the interior-point attempt
 
   static PlanOptions validated(PlanOptions o) {
     o.validate();
@@ -254,6 +257,37 @@ struct Planner::Impl {
     return true;
   }
 
+  // The interior-point attempt (InteriorPointKkt) from z0. Accepted only with the certificate of
+  // every path (computed by finish(): KKT residual, inertia with the active bounds removed). Fills r on success.
+  bool interior_point(std::vector<double> z0, const char* start, PlanResult& r,
+                      std::chrono::steady_clock::time_point t_start) {
+    detail::NewtonOutcome o =
+        interior_point_kkt.solve(*tr, bounds, buf, std::move(z0), kInteriorIter, opt.tol, opt.constr_viol_tol);
+    if (!o.ok()) {
+      last_newton = std::move(o);
+      return false;
+    }
+    PlanResult a = new_result(r.q_start, r.q_end, r.tm);
+    a.status = PlanStatus::Solved;
+    a.iterations = o.iterations;
+    a.newton_kkt = true;
+    a.path = "newton_interior_point";
+    a.message = std::string("cold interior-point solve on the banded KKT system from ") + start + ", " +
+                std::to_string(o.active) + " active bounds, " + std::to_string(o.iterations) + " iterations";
+    a.z = std::move(o.z);
+    a.z_lower = std::move(o.z_lower);
+    a.z_upper = std::move(o.z_upper);
+    a.lambda = std::move(o.lambda);
+    finish(a, a.z, t_start);  // certifies, inertia included (a.inertia_certified is false before)
+    if (!a.inertia_certified) {
+      last_newton.stop = detail::NewtonStop::NotMinimum;
+      return false;
+    }
+    a.message += ", KKT inertia certified";
+    r = std::move(a);
+    return true;
+  }
+
   // The second start and the continuation of PlanOptions::second_start, after a cold first result.
   PlanResult second_start(const JointVec<>& q0, const JointVec<>& q1, double tm, PlanResult first,
                           std::chrono::steady_clock::time_point t0) {
@@ -376,6 +410,28 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
         impl_->newton_active_set(std::move(from_scurve), "the S-curve", r, t0))
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
     if (on_bound) why += std::string("; active set: ") + detail::to_string(impl_->last_newton.stop);
+    // A globalized iteration on the same banded KKT system: the interior-point method from the S-curve.
+    // Accepted only when the starts from the S-curve and from eq. (33) reach the same objective (to 1e-6
+    // relative; the lower kept): from one start alone it ended in a worse local minimum than Ipopt's on
+    // 4 of 60 random moves (up to +26 %), and on each of those the other start did not converge.
+    if (o.cold_interior_point) {
+      PlanResult ri = impl_->new_result(q_start, q_end, tm);
+      if (impl_->interior_point(impl_->scurve_guess(q_start, q_end), "the S-curve guess", r, t0)) {
+        if (impl_->interior_point(impl_->default_guess(q_start, q_end), "eq. (33)", ri, t0) &&
+            std::abs(ri.objective - r.objective) <= 1e-6 * std::abs(r.objective)) {
+          if (ri.objective < r.objective) r = std::move(ri);
+          r.message += "; both starts (S-curve, eq. (33)) reached this objective";
+          r.solve_time = Impl::elapsed(t0);
+          return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+        }
+        why += std::string("; interior point: from eq. (33) ") +
+               (ri.ok() ? "J = " + fmt(ri.objective) + " J against " + fmt(r.objective) + " J from the S-curve"
+                        : std::string(detail::to_string(impl_->last_newton.stop)));
+        r = impl_->new_result(q_start, q_end, tm);
+      } else {
+        why += std::string("; interior point: ") + detail::to_string(impl_->last_newton.stop);
+      }
+    }
     // Full Newton steps diverged: a damped Newton (backtracking on the KKT residual) from the S-curve,
     // then its active-set continuation.
     std::vector<double> zd = impl_->scurve_guess(q_start, q_end);

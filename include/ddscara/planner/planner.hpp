@@ -72,6 +72,13 @@ struct PlanOptions {
   //! indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
   bool cold_newton{true};
   int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
+  //! With cold_newton: when the Newton-KKT attempts (both starts, the active-set continuation) are
+  //! refused, a primal-dual interior-point iteration on the same banded KKT system runs from the
+  //! S-curve guess (log barrier on the bounds of eqs. 31-32, ℓ1-merit line search, curvature
+  //! regularization; at most 100 iterations; docs/planner.md). Its result is accepted with the
+  //! certificate of every path (KKT residual, KKT inertia with the active bounds removed) and the
+  //! path "newton_interior_point"; otherwise the damped Newton, then Ipopt, run as before.
+  bool cold_interior_point{true};
   //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
   //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
   //! guess, the S-curve of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is
