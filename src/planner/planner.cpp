@@ -267,6 +267,24 @@ struct Planner::Impl {
       last_newton = std::move(o);
       return false;
     }
+    // Polish: the bounds active at the interior-point result (multiplier > 1e-6) pinned, Newton on
+    // the KKT system (NewtonKkt::solve_active_set) - exact complementarity, no barrier offset.
+    if (o.active > 0) {
+      detail::NewtonOutcome p;
+      p.stop = detail::NewtonStop::ResultOnBound;
+      p.z = o.z;
+      p.lambda = o.lambda;
+      for (std::size_t j = 0; j < p.z.size(); ++j) {
+        if (o.z_lower[j] > 1e-6) p.z[j] = bounds.x_l[j];
+        if (o.z_upper[j] > 1e-6) p.z[j] = bounds.x_u[j];
+      }
+      detail::NewtonOutcome q = newton_kkt.solve_active_set(*tr, bounds, buf, std::move(p), opt.cold_newton_max_iter, 2,
+                                                            opt.tol, opt.constr_viol_tol);
+      if (q.ok()) {
+        q.iterations += o.iterations;
+        o = std::move(q);
+      }
+    }
     PlanResult a = new_result(r.q_start, r.q_end, r.tm);
     a.status = PlanStatus::Solved;
     a.iterations = o.iterations;
