@@ -1866,6 +1866,14 @@ class PlanOptions:
     def best_of_two_starts(self, arg0: bool) -> None:
         ...
     @property
+    def cold_interior_point(self) -> bool:
+        """
+        With cold_newton: a primal-dual interior-point iteration on the banded KKT system when the Newton-KKT attempts are refused (path newton_interior_point), before Ipopt
+        """
+    @cold_interior_point.setter
+    def cold_interior_point(self, arg0: bool) -> None:
+        ...
+    @property
     def cold_newton(self) -> bool:
         """
         Cold solves try Newton-KKT from eq. (33) first, accepted with a KKT-inertia certificate

@@ -43,7 +43,7 @@ def timed(fn):
     return out, time.process_time() - c0, time.perf_counter() - w0
 
 
-def run_moves(robot, moves, segments=50, tol=1e-9):
+def run_moves(robot, moves, segments=50, tol=1e-9, default_options=None):
     rows = []
     for k, (a, b, tm) in enumerate(moves):
         prob = ref.build(robot, a, b, tm, segments, width=0.1, tol=tol)
@@ -51,6 +51,8 @@ def run_moves(robot, moves, segments=50, tol=1e-9):
         o = dd.PlanOptions()
         o.segments = segments
         o.tol = o.constr_viol_tol = tol
+        for name, value in (default_options or {}).items():
+            setattr(o, name, value)
         d, d_cpu, d_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=o))
         oi = dd.PlanOptions()
         oi.segments = segments
@@ -111,9 +113,12 @@ def main():
     ap.add_argument("--moves", type=int, default=30)
     ap.add_argument("--seed", type=int, default=14)
     ap.add_argument("--segments", type=int, default=50)
+    ap.add_argument("--no-interior-point", action="store_true",
+                    help="ddscara default with cold_interior_point = False (the fast path before issue 14's interior point)")
     args = ap.parse_args()
     robot = dd.Robot.paper_ddscara()
-    rows = run_moves(robot, random_moves(robot, args.moves, args.seed), args.segments)
+    extra = {"cold_interior_point": False} if args.no_interior_point else None
+    rows = run_moves(robot, random_moves(robot, args.moves, args.seed), args.segments, default_options=extra)
     print("{:>3} {:>6} {:>6} {:>5} {:>18} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9}".format(
         "k", "dq0", "dq1", "tm", "dd path", "J cas", "J dd", "gap", "cas ms", "dd ms", "ipopt ms", "cas it",
         "ipopt it"))
