@@ -21,6 +21,7 @@ constexpr double kKappaEps = 10.0;     // barrier_tol_factor
 constexpr double kKappaSigma = 1e10;   // bound-multiplier safeguard
 constexpr double kCurvature = 1e-8;    // dzᵀ W dz >= kCurvature |dz|²
 constexpr double kAlphaMin = 1e-12;    // shorter steps: the line search failed
+constexpr int kMaxFilterResets = 5;    // Ipopt's max_filter_resets
 
 }  // namespace
 
@@ -163,6 +164,7 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
   };
 
   double mu = kMu0, delta_w_last = 0.0, theta_max = -1.0, theta_min = 0.0;
+  int resets = 0;
   filter_.clear();
   const double mu_min = tol / 10.0;
   int it = 0;
@@ -322,6 +324,23 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
         }
       }
       if (!accepted) alpha *= 0.5;
+    }
+    if (!accepted && resets < kMaxFilterResets) {
+      // Filter reset (a cheap stand-in for Ipopt's restoration phase): the longest step along dz that
+      // reduces θ is taken and the filter is emptied, at most kMaxFilterResets times per solve.
+      ++resets;
+      for (alpha = alpha_max; alpha >= kAlphaMin && !accepted; alpha *= 0.5) {
+        tz_ = z;
+        for (std::size_t j = 0; j < un; ++j)
+          if (pos_var[j] >= 0) tz_[j] += alpha * rhs_[static_cast<std::size_t>(pos_var[j])];
+        tr.constraints(tz_.data(), g_.data());
+        double theta = 0.0;
+        for (int i = 0; i < md; ++i) theta += std::abs(g_[static_cast<std::size_t>(i)]);
+        accepted = std::isfinite(theta) && theta < theta0 && std::isfinite(barrier_merit(tz_, mu));
+        if (accepted) break;
+      }
+      filter_.clear();
+      f_type = true;
     }
     if (accepted && !f_type) filter_.emplace_back((1.0 - 1e-5) * theta0, phi0 - 1e-8 * theta0);
     if (!accepted) return stop(NewtonStop::NotConverged, it);

@@ -39,6 +39,7 @@ struct Planner::Impl {
   detail::NewtonOutcome last_newton;  // the last refused Newton attempt (why, and where it ended)
   static constexpr int kDampedIter = 12;  // steps of the damped (line-search) Newton attempt
   static constexpr int kInteriorIter = 100;  // iterations of the interior-point attempt
+  static constexpr int kInteriorCheckIter = 300;  // and of its check from eq. (33)
 
   static PlanOptions validated(PlanOptions o) {
     o.validate();
@@ -259,10 +260,10 @@ struct Planner::Impl {
 
   // The interior-point attempt (InteriorPointKkt) from z0. Accepted only with the certificate of
   // every path (computed by finish(): KKT residual, inertia with the active bounds removed). Fills r on success.
-  bool interior_point(std::vector<double> z0, const char* start, PlanResult& r,
+  bool interior_point(std::vector<double> z0, const char* start, int max_iter, PlanResult& r,
                       std::chrono::steady_clock::time_point t_start) {
     detail::NewtonOutcome o =
-        interior_point_kkt.solve(*tr, bounds, buf, std::move(z0), kInteriorIter, opt.tol, opt.constr_viol_tol);
+        interior_point_kkt.solve(*tr, bounds, buf, std::move(z0), max_iter, opt.tol, opt.constr_viol_tol);
     if (!o.ok()) {
       last_newton = std::move(o);
       return false;
@@ -434,8 +435,9 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
     // 4 of 60 random moves (up to +26 %), and on each of those the other start did not converge.
     if (o.cold_interior_point) {
       PlanResult ri = impl_->new_result(q_start, q_end, tm);
-      if (impl_->interior_point(impl_->scurve_guess(q_start, q_end), "the S-curve guess", r, t0)) {
-        if (impl_->interior_point(impl_->default_guess(q_start, q_end), "eq. (33)", ri, t0) &&
+      if (impl_->interior_point(impl_->scurve_guess(q_start, q_end), "the S-curve guess", Impl::kInteriorIter, r, t0)) {
+        if (impl_->interior_point(impl_->default_guess(q_start, q_end), "eq. (33)", Impl::kInteriorCheckIter, ri,
+                                  t0) &&
             std::abs(ri.objective - r.objective) <= 1e-6 * std::abs(r.objective)) {
           if (ri.objective < r.objective) r = std::move(ri);
           r.message += "; both starts (S-curve, eq. (33)) reached this objective";
@@ -444,7 +446,8 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
         }
         why += std::string("; interior point: from eq. (33) ") +
                (ri.ok() ? "J = " + fmt(ri.objective) + " J against " + fmt(r.objective) + " J from the S-curve"
-                        : std::string(detail::to_string(impl_->last_newton.stop)));
+                        : std::string(detail::to_string(impl_->last_newton.stop)) + " after " +
+                              std::to_string(impl_->last_newton.iterations) + " iterations");
         r = impl_->new_result(q_start, q_end, tm);
       } else {
         why += std::string("; interior point: ") + detail::to_string(impl_->last_newton.stop);
