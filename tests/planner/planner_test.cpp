@@ -256,9 +256,12 @@ TEST(Planner, DampedNewtonAndActiveSetSolveMovesThatWentToIpopt) {
   const ScaraModel m(paper_ddscara());
   PlanOptions o = with_segments(50);
   o.tol = o.constr_viol_tol = 1e-9;
+  o.cold_interior_point = false;  // it runs before the damped Newton (it takes moves 1 and 4 then: below)
   PlanOptions oi = o;
   oi.cold_newton = false;
   oi.second_start = false;
+  PlanOptions op = o;
+  op.cold_interior_point = true;
   for (const Case& c : cases) {
     const PlanResult rn = plan_ptp(m, c.a, c.b, c.tm, o), ri = plan_ptp(m, c.a, c.b, c.tm, oi);
     ASSERT_TRUE(rn.ok()) << rn.message;
@@ -269,6 +272,12 @@ TEST(Planner, DampedNewtonAndActiveSetSolveMovesThatWentToIpopt) {
     EXPECT_LT(rn.max_defect, 1e-8) << rn.path;
     EXPECT_LE(rn.max_bound_violation, 0.0) << rn.path;
     EXPECT_LE(rn.objective, ri.objective * (1.0 + 1e-8)) << rn.path;
+    // With the interior-point path (the default): certified and never above Ipopt's objective either.
+    const PlanResult rp = plan_ptp(m, c.a, c.b, c.tm, op);
+    ASSERT_TRUE(rp.ok()) << rp.message;
+    EXPECT_TRUE(rp.inertia_certified) << rp.path;
+    EXPECT_LT(rp.kkt_residual, 1e-6) << rp.path;
+    EXPECT_LE(rp.objective, ri.objective * (1.0 + 1e-8)) << rp.path << ": " << rp.message;
   }
 }
 
