@@ -1,5 +1,5 @@
 // The primal-dual interior-point fast path on the banded KKT system (see interior_point.hpp and
-// docs/planner.md "Interior point on the banded KKT").
+// docs/planner.md, "Newton-KKT paths").
 #include "interior_point.hpp"
 
 #include "kkt_linear_algebra.hpp"

@@ -16,10 +16,11 @@ namespace ddscara::planner::detail {
 //! ln(x_u - z) over the finite bounds, the primal-dual Newton step on the banded KKT matrix
 //! [H + Σ + δ_w I, Jᵀ; J, -δ_c I] (banded LU), δ_w raised until the step has positive curvature
 //! dzᵀ(H + Σ + δ_w I)dz >= 1e-8 |dz|² (an inertia-free test, Chiang & Zavala 2014; the result's
-//! inertia is certified separately), fraction to the boundary τ = max(0.99, 1 - μ), a backtracking line
-//! search on the ℓ1 merit φ_μ(z) + ν |g|₁ (a full step is also taken when it shrinks the barrier KKT
-//! error by 10 %), Fiacco-McCormick μ update (Ipopt's monotone rule: μ ← max(tol/10, min(0.2 μ, μ^1.5))
-//! once the barrier error is <= 10 μ). Converged when |g|∞ <= constr_viol_tol, the scaled dual residual
+//! inertia is certified separately), fraction to the boundary τ = max(0.99, 1 - μ), the filter line
+//! search of Wächter & Biegler 2006 (θ = |g|₁, φ = the barrier objective, Ipopt's constants, no
+//! second-order correction; instead of a restoration phase at most 5 filter resets, each taking the
+//! longest step along dz that reduces θ), Fiacco-McCormick μ update (Ipopt's monotone rule:
+//! μ ← max(tol/10, min(0.2 μ, μ^1.5)) once the barrier error is <= 10 μ; the filter is emptied then). Converged when |g|∞ <= constr_viol_tol, the scaled dual residual
 //! |∇J + Jᵀλ - z_L + z_U|∞ / s_d <= tol and the complementarity max(z_L (z - x_l), z_U (x_u - z)) <= tol.
 //! Limit rows (current rate, RMS) are not in the iteration: the result is refused (LimitRowActive)
 //! unless each lies strictly inside its bounds.
