@@ -74,10 +74,11 @@ struct PlanOptions {
   int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
   //! With cold_newton: when the Newton-KKT attempts (both starts, the active-set continuation) are
   //! refused, a primal-dual interior-point iteration on the same banded KKT system runs from the
-  //! S-curve guess (log barrier on the bounds of eqs. 31-32, ℓ1-merit line search, curvature
-  //! regularization; at most 100 iterations; docs/planner.md). Its result is accepted with the
-  //! certificate of every path (KKT residual, KKT inertia with the active bounds removed) and the
-  //! path "newton_interior_point"; otherwise the damped Newton, then Ipopt, run as before.
+  //! S-curve guess and then from eq. (33) (log barrier on the bounds of eqs. 31-32, filter line search,
+  //! curvature regularization; docs/planner.md). Accepted only when both starts reach the same
+  //! objective (1e-6 relative) and with the certificate of every path (KKT residual, KKT inertia with
+  //! the active bounds removed); path "newton_interior_point". Otherwise the damped Newton, then
+  //! Ipopt, run as before.
   bool cold_interior_point{true};
   //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
   //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
