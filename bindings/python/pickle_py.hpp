@@ -19,7 +19,8 @@ namespace py = pybind11;
 
 //! Version of every state tuple written here; bump it when a field list changes.
 //! 2: ServoConfig gained dff_model and dff_elastic, PlanOptions the limit options, PlanResult max_limit_violation.
-constexpr int kPickleVersion = 2;
+//! 3: PlanOptions gained cold_interior_point.
+constexpr int kPickleVersion = 3;
 
 //! (kPickleVersion, obj.*m0, obj.*m1, ...) for a tuple of member pointers.
 template <typename T, typename Fields>
