@@ -486,6 +486,28 @@ rests (float [s]) — for its duration plus settle_time [s] (default 0.2). Retur
       py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"),
       "Spectral radius of the linearized sampled-data loop (both axes closed) at theta2 [rad].");
 
+  m.def(
+      "sampled_loop_matrices",
+      [](const Robot& r, const ServoConfig& s, const PlantConfig& p, double theta2) {
+        const SampledLoopMatrices l = sampled_loop_matrices(r.model(), s, p, theta2);
+        py::dict d;
+        d["period"] = l.period;
+        d["phi"] = Eigen::MatrixXd(l.phi);
+        d["current_injection"] = Eigen::MatrixXd(l.current_injection);
+        d["plant_a"] = Eigen::MatrixXd(l.plant_a);
+        d["plant_b"] = Eigen::MatrixXd(l.plant_b);
+        d["plant_ad"] = Eigen::MatrixXd(l.plant_ad);
+        d["plant_bd"] = Eigen::MatrixXd(l.plant_bd);
+        d["plant_c"] = Eigen::MatrixXd(l.plant_c);
+        d["controller_states"] = l.controller_states;
+        return d;
+      },
+      py::arg("robot"), py::arg("servo"), py::arg("plant"), py::arg("theta2"),
+      "closed_loop_stability's sampled-data loop at theta2 [rad] as matrices (dict): period T [s]; phi, the "
+      "transition matrix over one tick of z = [plant (12), controller states, inverter delay line]; "
+      "current_injection (n, 2), the response to a current-reference correction [A] added after the filters; "
+      "plant_a, plant_b (continuous), plant_ad, plant_bd (ZOH over T), plant_c (currents, encoder angles).");
+
   py::class_<TunedFilters>(m, "TunedFilters", "Result of tune_filters_detailed(): the servo and what the tuner found.")
       .def_readonly("servo", &TunedFilters::servo, "the base servo with the new filter banks")
       .def_property_readonly("theta2_grid", [](const TunedFilters& t) { return vec(t.theta2_grid); }, "[rad]")

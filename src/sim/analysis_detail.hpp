@@ -40,6 +40,17 @@ FrequencyResponse response_on(const ScaraModel& robot, const ServoConfig& servo,
 //! damping ratios accurate when the states have very different scales.
 Eigen::VectorXcd balanced_eigenvalues(Eigen::MatrixXd P);
 
+//! The sampled-data loop over one tick T (outer_loop_divider 1): state [plant (12), the model's controller
+//! states, per axis the inverter's delay line]; Phi its transition matrix, G the response to a current-
+//! reference correction di [A] added after the filter bank; Ad, Bd the plant's ZOH discretization, C its outputs.
+struct LoopMatrices {
+  Eigen::MatrixXd Phi, G;
+  PlantMatrix Ad;
+  Eigen::Matrix<double, kPlantStates, kNumJoints> Bd;
+  OutputMatrix C;
+};
+LoopMatrices loop_matrices(const ServoLinearModel& model, const PlantConfig& plant_cfg, const PlantLinearization& lin);
+
 //! closed_loop_stability() on a given linearization (outer_loop_divider 1, not checked here).
 StabilityResult stability_on(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant_cfg,
                              const PlantLinearization& lin, double theta2, const CancelHook& cancel = {});

@@ -85,20 +85,18 @@ Eigen::VectorXcd detail::balanced_eigenvalues(Eigen::MatrixXd P) {
   return P.eigenvalues();
 }
 
-StabilityResult detail::stability_on(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
-                                     const PlantLinearization& lin, double theta2, const CancelHook& cancel) {
-  using I = PlantIndex;
-  poll_cancel(cancel, "closed_loop_stability");
-  const ServoLinearModel model(robot, s, theta2);
+detail::LoopMatrices detail::loop_matrices(const ServoLinearModel& model, const PlantConfig& plant_cfg,
+                                           const PlantLinearization& lin) {
   const double T = model.period();
   // Exact ZOH discretization: exp([[A, B], [0, 0]] T).
   Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2> Mc = Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2>::Zero();
   Mc.topLeftCorner<kPlantStates, kPlantStates>() = lin.A * T;
   Mc.topRightCorner<kPlantStates, 2>() = lin.B * T;
   const Eigen::Matrix<double, kPlantStates + 2, kPlantStates + 2> Md = Mc.exp();
-  const PlantMatrix Ad = Md.topLeftCorner<kPlantStates, kPlantStates>();
-  const Eigen::Matrix<double, kPlantStates, 2> Bd = Md.topRightCorner<kPlantStates, 2>();
-  const OutputMatrix C = output_matrix(plant_cfg);
+  LoopMatrices out;
+  out.Ad = Md.topLeftCorner<kPlantStates, kPlantStates>();
+  out.Bd = Md.topRightCorner<kPlantStates, 2>();
+  out.C = output_matrix(plant_cfg);
 
   // State: [plant, the servo's controller states (ServoLinearModel's layout), per axis the inverter's
   // delay line u(k-1), ..., u(k-d)].
@@ -106,11 +104,13 @@ StabilityResult detail::stability_on(const ScaraModel& robot, const ServoConfig&
   const int nc = model.states();
   const int delay_base = kPlantStates + nc;
   const int n = delay_base + kNumJoints * delay;
-  const auto step = [&](const Eigen::VectorXd& z) {
+  // di: a current-reference correction added after the filter bank (the current PI sees i_ref + di - i,
+  // i.e. the measured current lowered by di).
+  const auto step = [&](const Eigen::VectorXd& z, const Eigen::Vector2d& di) {
     Eigen::VectorXd zn = z;
     const PlantState x = z.head<kPlantStates>();
-    const Eigen::Matrix<double, 4, 1> y = C * x;
-    const JointVec<> u = model.step(zn.data() + kPlantStates, y.tail<2>(), y.head<2>(), 0);
+    const Eigen::Matrix<double, 4, 1> y = out.C * x;
+    const JointVec<> u = model.step(zn.data() + kPlantStates, y.tail<2>(), JointVec<>(y.head<2>() - di), 0);
     Eigen::Vector2d applied = u;
     if (delay > 0) {
       for (int a = 0; a < kNumJoints; ++a) {
@@ -120,11 +120,25 @@ StabilityResult detail::stability_on(const ScaraModel& robot, const ServoConfig&
         zn(dl) = u(a);
       }
     }
-    zn.head<kPlantStates>() = Ad * x + Bd * applied;
+    zn.head<kPlantStates>() = out.Ad * x + out.Bd * applied;
     return zn;
   };
-  Eigen::MatrixXd Phi(n, n);
-  for (int j = 0; j < n; ++j) Phi.col(j) = step(Eigen::VectorXd::Unit(n, j));
+  out.Phi.resize(n, n);
+  for (int j = 0; j < n; ++j) out.Phi.col(j) = step(Eigen::VectorXd::Unit(n, j), Eigen::Vector2d::Zero());
+  out.G.resize(n, 2);
+  for (int a = 0; a < kNumJoints; ++a) out.G.col(a) = step(Eigen::VectorXd::Zero(n), Eigen::Vector2d::Unit(a));
+  return out;
+}
+
+StabilityResult detail::stability_on(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
+                                     const PlantLinearization& lin, double theta2, const CancelHook& cancel) {
+  using I = PlantIndex;
+  poll_cancel(cancel, "closed_loop_stability");
+  const ServoLinearModel model(robot, s, theta2);
+  const double T = model.period();
+  const LoopMatrices lm = loop_matrices(model, plant_cfg, lin);
+  const Eigen::MatrixXd& Phi = lm.Phi;
+  const int n = static_cast<int>(Phi.rows());
   // Keep the plant states that take part (slaved / disabled ones only carry eigenvalues at 1 or 0).
   std::vector<int> keep;
   for (int i = 0; i < kPlantStates; ++i) {
@@ -156,6 +170,33 @@ StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig
                       " is invalid: must be 1 for this analysis");
   Plant plant(robot, plant_cfg);
   return detail::stability_on(robot, s, plant_cfg, plant.linearize(JointVec<>(0.0, theta2)), theta2, cancel);
+}
+
+}  // namespace ddscara::sim
+
+namespace ddscara::sim {
+
+SampledLoopMatrices sampled_loop_matrices(const ScaraModel& robot, const ServoConfig& s, const PlantConfig& plant_cfg,
+                                          double theta2) {
+  detail::check_args(s, theta2, 0);
+  if (s.outer_loop_divider != 1)
+    throw ConfigError("sampled_loop_matrices: ServoConfig.outer_loop_divider = " + std::to_string(s.outer_loop_divider) +
+                      " is invalid: must be 1 for this analysis");
+  Plant plant(robot, plant_cfg);
+  const PlantLinearization lin = plant.linearize(JointVec<>(0.0, theta2));
+  const ServoLinearModel model(robot, s, theta2);
+  const detail::LoopMatrices lm = detail::loop_matrices(model, plant_cfg, lin);
+  SampledLoopMatrices r;
+  r.period = model.period();
+  r.phi = lm.Phi;
+  r.current_injection = lm.G;
+  r.plant_a = lin.A;
+  r.plant_b = lin.B;
+  r.plant_ad = lm.Ad;
+  r.plant_bd = lm.Bd;
+  r.plant_c = lm.C;
+  r.controller_states = model.states();
+  return r;
 }
 
 }  // namespace ddscara::sim

@@ -146,6 +146,25 @@ struct StabilityResult {
 StabilityResult closed_loop_stability(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
                                       double theta2, const CancelHook& cancel = {});
 
+//! The linear sampled-data loop closed_loop_stability analyses, as matrices (for offline design and checks).
+//! State z = [plant (PlantState, 12), the servo's controller states (ServoLinearModel's layout), per axis
+//! the inverter's delay line u(k-1) ... u(k-d) [V]]; one current-loop tick T: z+ = phi z + current_injection di,
+//! di [A] a per-axis current-reference correction added after the filter bank.
+struct SampledLoopMatrices {
+  double period{0.0};                  ///< T [s]
+  Eigen::MatrixXd phi;                 ///< transition matrix over one tick [-]
+  Eigen::MatrixXd current_injection;   ///< (n, 2) [state units / A]
+  PlantMatrix plant_a;                 ///< continuous plant x' = A x + B v, PlantLinearization [1/s]
+  Eigen::Matrix<double, kPlantStates, kNumJoints> plant_b;  ///< [state units / (V s)]
+  PlantMatrix plant_ad;                ///< ZOH over T [-]
+  Eigen::Matrix<double, kPlantStates, kNumJoints> plant_bd;  ///< [state units / V]
+  Eigen::Matrix<double, 4, kPlantStates> plant_c;  ///< outputs (current 0, current 1, encoder 0, encoder 1)
+  int controller_states{0};            ///< ServoLinearModel::states()
+};
+//! At rest at (0, θ2) [rad]; outer_loop_divider must be 1 (ConfigError).
+SampledLoopMatrices sampled_loop_matrices(const ScaraModel& robot, const ServoConfig& servo, const PlantConfig& plant,
+                                          double theta2);
+
 //! Cap on the candidate shapes of the tuner's search, 1 + |pole_damping| (1 + |pole_ratio| |zero_damping|):
 //! each is scored over the whole grid at every step.
 constexpr int kMaxTunerCandidates = 1000;
