@@ -3,6 +3,11 @@ closed_loop_stability, checked against an independent time-domain estimate (a ma
 simulation's response to a step disturbance), and the state it is in over the θ2 grid."""
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -100,3 +105,68 @@ def test_slowest_mode_is_even_in_theta2(robot):
     plant = dd.PlantConfig.paper_default(robot)
     zetas = np.array([_slowest(dd.closed_loop_stability(robot, servo, plant, th))[1] for th in GRID])
     np.testing.assert_allclose(zetas, zetas[::-1], atol=1e-3)
+
+
+# --- The offline feasibility design (step 1 of the task: docs/vibration.md, "State feedback with an observer") ---
+
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _design_tool():
+    loader = importlib.machinery.SourceFileLoader("slow_mode_design", str(_ROOT / "tools" / "slow_mode_design"))
+    spec = importlib.util.spec_from_loader("slow_mode_design", loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("theta2_deg", [0.0, 150.0])
+def test_sampled_loop_matrices_are_the_analysed_loop(robot, theta2_deg):
+    """sampled_loop_matrices' transition matrix is closed_loop_stability's (same spectral radius and modes), and
+    the current-reference injection enters as the current PI's feedthrough Kcp + Kci T into the inverter's delay
+    line of its own axis only (voltage_delay_ticks = 1: nothing reaches the plant within the tick)."""
+    servo = dd.ServoConfig.paper_default(robot)
+    plant = dd.PlantConfig.paper_default(robot)
+    th = np.deg2rad(theta2_deg)
+    lp = dd.sampled_loop_matrices(robot, servo, plant, th)
+    st = dd.closed_loop_stability(robot, servo, plant, th)
+    ev = np.linalg.eigvals(lp["phi"])
+    assert abs(np.abs(ev).max() - st.spectral_radius) < 1e-9
+    f_st, z_st = _slowest(st)
+    s = np.log(ev[np.argmin(np.abs(np.abs(np.log(ev.astype(complex))) / lp["period"] / (2 * np.pi) - f_st))]) / lp["period"]
+    assert abs(-s.real / abs(s) - z_st) < 1e-6
+    n = lp["phi"].shape[0]
+    assert lp["phi"].shape == (n, n) and n == 12 + lp["controller_states"] + 2 * plant.voltage_delay_ticks
+    G = lp["current_injection"]
+    T = lp["period"]
+    np.testing.assert_array_equal(G[:12], 0.0)
+    for a in range(2):
+        c = servo.axes[a]
+        d = 12 + lp["controller_states"] + a  # u(k-1) of axis a
+        assert G[d, a] == pytest.approx(c.current_gain + c.current_integral_gain * T, rel=1e-12)
+        assert G[12 + lp["controller_states"] + (1 - a), a] == 0.0
+
+
+def test_state_feedback_design_damps_the_slow_modes(robot):
+    """The stored design (data/slow_mode_gains.json, tools/slow_mode_design) on the sampled-data loop with its
+    observer: at all 13 grid postures stable and every mode below 45 Hz at ζ >= 0.2 (issue 13's figure; the
+    cascade alone: 0.034 ... 0.078), at the 12 midpoints between them with K interpolated as well, and stable
+    with ±20 % joint and base stiffness and ±50 % payload on the plant (the observer and K nominal)."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    servo = dd.ServoConfig.paper_default(robot)
+    nominal = dd.PlantConfig.paper_default(robot)
+    mids = 0.5 * (GRID[1:] + GRID[:-1])
+    for th in np.concatenate([GRID, mids]):
+        K = tool.gains_at(table, th)
+        obs = tool.observer_at(robot, servo, th)
+        lp = dd.sampled_loop_matrices(robot, servo, nominal, th)
+        rho, z_slow, z_fast = tool.summary(tool.augmented(lp, K, obs), lp["period"])
+        assert rho < 1.0, f"unstable at θ2 = {np.rad2deg(th):.1f}°"
+        assert z_slow >= 0.2, f"ζ {z_slow:.3f} at θ2 = {np.rad2deg(th):.1f}°"
+        assert z_fast > 0.0
+        if th in GRID:
+            for kind, f in tool.MISMATCH:
+                lq = dd.sampled_loop_matrices(robot, servo, tool.mismatched(robot, kind, f), th)
+                rq = tool.summary(tool.augmented(lq, K, obs), lq["period"])[0]
+                assert rq < 1.0, f"{kind} ×{f}: unstable at θ2 = {np.rad2deg(th):.0f}°"
