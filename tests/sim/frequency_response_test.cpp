@@ -326,6 +326,36 @@ TEST(ClosedLoopStability, ModesAreSymmetricInTheta2LikeThePlant) {
   }
 }
 
+TEST(ClosedLoopStability, SampledLoopMatricesAreTheAnalysedLoop) {
+  // sampled_loop_matrices (the loop as matrices, for offline design: tools/slow_mode_design) is the loop whose
+  // eigenvalues closed_loop_stability reports, and its current-reference injection enters through the current
+  // PI's feedthrough Kcp + Kci T into the inverter's delay line of its own axis (delay 1: not yet the plant).
+  const ScaraModel m = paper();
+  const ServoConfig servo = ServoConfig::paper_default(m);
+  const PlantConfig plant = PlantConfig::paper_default(m);
+  for (double deg : {0.0, 150.0}) {
+    SCOPED_TRACE(deg);
+    const double th = deg * kPi / 180.0;
+    const auto l = ddscara::sim::sampled_loop_matrices(m, servo, plant, th);
+    const auto st = ddscara::sim::closed_loop_stability(m, servo, plant, th);
+    const Eigen::Index n = l.phi.rows();
+    ASSERT_EQ(n, ddscara::sim::kPlantStates + l.controller_states + 2 * plant.voltage_delay_ticks);
+    EXPECT_NEAR(ddscara::sim::detail::balanced_eigenvalues(l.phi).cwiseAbs().maxCoeff(), st.spectral_radius, 1e-12);
+    EXPECT_EQ(l.current_injection.topRows(ddscara::sim::kPlantStates).cwiseAbs().maxCoeff(), 0.0);
+    for (int a = 0; a < 2; ++a) {
+      const auto& c = servo.axes[static_cast<std::size_t>(a)];
+      const Eigen::Index d = ddscara::sim::kPlantStates + l.controller_states;
+      EXPECT_NEAR(l.current_injection(d + a, a), c.current_gain + c.current_integral_gain * l.period,
+                  1e-12 * c.current_gain);
+      EXPECT_EQ(l.current_injection(d + 1 - a, a), 0.0);
+    }
+    EXPECT_EQ(l.plant_a, Plant(m, plant).linearize(JointVec<>(0.0, th)).A);
+  }
+  ServoConfig slow = servo;
+  slow.outer_loop_divider = 2;
+  EXPECT_THROW(ddscara::sim::sampled_loop_matrices(m, slow, plant, 0.0), ddscara::ConfigError);
+}
+
 //! The paper servo with the filter banks of both axes reduced to slot 0 (the low-pass).
 ServoConfig low_pass_only(const ServoConfig& s) {
   ServoConfig b = s;
