@@ -1593,6 +1593,14 @@ class ServoConfig:
     def outer_loop_divider(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def state_feedback_enabled(self) -> bool:
+        """
+        observer-based vibration-damping state feedback (paper arm's table, 20 kHz, divider 1)
+        """
+    @state_feedback_enabled.setter
+    def state_feedback_enabled(self, arg0: bool) -> None:
+        ...
+    @property
     def velocity_gain_reference_theta2(self) -> float:
         """
         [rad]

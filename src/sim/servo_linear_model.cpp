@@ -146,10 +146,25 @@ ServoLinearModel::ServoLinearModel(const ScaraModel& robot, const ServoConfig& s
     for (int j = 0; j < m.filter_count; ++j) n += m.filters[static_cast<std::size_t>(j)].states();
     if (divider_ > 1) n += 2;  // held v and i_ref
   }
+  state_feedback_ = s.state_feedback_enabled;  // validate(): divider 1, 20 kHz
+  feedback_offset_ = n;
+  if (state_feedback_) {
+    StateFeedback sf(&paper_state_feedback_table());
+    sf.set_posture(theta2);
+    sf_A_ = sf.A();
+    sf_B_ = sf.B();
+    sf_L_ = sf.L();
+    sf_K_ = sf.K();
+    n += kStateFeedbackStates;
+  }
   states_ = n;
 }
 
 AxisResponse ServoLinearModel::response(int a, double w) const {
+  if (state_feedback_)
+    throw ConfigError("ServoLinearModel::response: ServoConfig.state_feedback_enabled = 1 is invalid: the z-domain view "
+                      "(frequency_response, bode, tune_filters) does not model the multivariable state feedback "
+                      "(use closed_loop_stability)");
   const AxisLinearModel& m = axes_[static_cast<std::size_t>(a)];
   const cd jw(0.0, w);
   const cd z = std::exp(jw * period_), zo = std::exp(jw * (period_ * divider_));
@@ -174,6 +189,9 @@ std::pair<cd, cd> ServoLinearModel::voltage_response(int a, double w) const {
 JointVec<> ServoLinearModel::step(double* x, const JointVec<>& theta, const JointVec<>& current, long tick) const noexcept {
   JointVec<> u;
   const bool outer = tick % divider_ == 0;
+  JointVec<> di = JointVec<>::Zero();
+  Eigen::Map<StateFeedbackVec> xf(x + feedback_offset_);
+  if (state_feedback_) di = -(sf_K_ * xf);
   for (int a = 0; a < kNumJoints; ++a) {
     const AxisLinearModel& m = axes_[static_cast<std::size_t>(a)];
     double* est = x + offset_[static_cast<std::size_t>(a)];
@@ -193,13 +211,17 @@ JointVec<> ServoLinearModel::step(double* x, const JointVec<>& theta, const Join
         i = b.step(f, i);
         f += b.states();
       }
-      i_ref = i;
+      i_ref = i + di(a);
       if (divider_ > 1) {
         held[0] = v;
         held[1] = i_ref;
       }
     }
     u(a) = m.current_pi.step(cur, i_ref - current(a)) + m.back_emf_gain * v;
+  }
+  if (state_feedback_) {
+    const StateFeedbackVec xo = xf;
+    xf = sf_A_ * xo + sf_B_ * current + sf_L_ * (theta - state_feedback_output(xo));
   }
   return u;
 }

@@ -160,7 +160,7 @@ TEST(ConfigFields, MemberCountCatchesAFieldMissingFromItsList) {
   static_assert(ddscara::aggregate_member_count<TwoMembers>() == 2);
   static_assert(!ddscara::field_list_is_complete<TwoMembers>());
   // Counted by hand in servo/servo_config.hpp and sim/plant.hpp.
-  static_assert(ddscara::aggregate_member_count<ServoConfig>() == 20);  // 18 + dff_model, dff_elastic
+  static_assert(ddscara::aggregate_member_count<ServoConfig>() == 21);  // 18 + dff_model, dff_elastic, state_feedback_enabled
   static_assert(ddscara::aggregate_member_count<ddscara::AxisServoConfig>() == 22);
   static_assert(ddscara::aggregate_member_count<PlantConfig>() == 19);
   SUCCEED();
@@ -208,6 +208,9 @@ TEST(ServoFile, WrittenTextIsTheFormerPythonWritersByteForByte) {
   const auto line = text.find("\ndff_model = \"Elastic\"");
   ASSERT_NE(line, std::string::npos);
   text.erase(line, text.find('\n', line + 1) - line);
+  const auto sf = text.find("\nstate_feedback_enabled = false");  // added later still (issue 13, item 4)
+  ASSERT_NE(sf, std::string::npos);
+  text.erase(sf, text.find('\n', sf + 1) - sf);
   const auto tables = text.find("\n[dff_elastic]");
   ASSERT_NE(tables, std::string::npos);
   EXPECT_NE(text.find("\n[[dff_elastic.joints]]", tables), std::string::npos);

@@ -34,7 +34,7 @@ def kinds() -> list[tuple[str, Any, Any]]:
 
 #: Fields added after the recording (issue 13's elastic feedforward): not in the reference files; the data
 #: files must hold the preset's values of them.
-LATER_FIELDS = {"servo": ("dff_model", "dff_elastic"), "plant": ()}
+LATER_FIELDS = {"servo": ("dff_model", "dff_elastic", "state_feedback_enabled"), "plant": ()}
 
 
 def _paper_default(kind: str, robot: "dd.Robot") -> Any:
@@ -65,6 +65,9 @@ def test_defaults_command_writes_the_old_bytes(kind: str, tmp_path: Path, capsys
     if kind == "servo":  # the LATER_FIELDS: one key line and the trailing [dff_elastic] tables
         line = re.search(r"^dff_model = .*\n", text, flags=re.M)
         assert line is not None and "[dff_elastic]" in text
+        text = text[:line.start()] + text[line.end():]
+        line = re.search(r"^state_feedback_enabled = .*\n", text, flags=re.M)  # issue 13, item 4
+        assert line is not None
         text = text[:line.start()] + text[line.end():]
         text = text[:text.index("\n[dff_elastic]")]
     assert text.encode("utf-8") == (REFERENCE / f"defaults_{kind}.toml").read_bytes()

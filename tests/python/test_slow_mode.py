@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.machinery
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -173,3 +174,43 @@ def test_state_feedback_design_damps_the_slow_modes(robot):
                 lq = dd.sampled_loop_matrices(robot, servo, tool.mismatched(robot, kind, f), th)
                 rq = tool.summary(tool.augmented(lq, K, obs), lq["period"])[0]
                 assert rq < 1.0, f"{kind} ×{f}: unstable at θ2 = {np.rad2deg(th):.0f}°"
+
+
+def test_generated_state_feedback_table_is_fresh(robot):
+    """include/ddscara/servo/paper_state_feedback_table.hpp holds what tools/slow_mode_design --header computes
+    from data/slow_mode_gains.json (observer A, B, L at the knots and K), to 1e-9 relative: regenerate it
+    after changing the gains, the servo preset or the plant preset."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    want = np.array(tool.table_numbers(robot, dd.ServoConfig.paper_default(robot), table))
+    text = tool.HEADER.read_text()
+    body = text[text.index("kPaperStateFeedback[") :]
+    body = body[body.index("= {") + 3 : body.index("};")]
+    got = np.array([float(v) for v in re.findall(r"[-+0-9.eE]+(?:e[-+]?[0-9]+)?", body)]).reshape(want.shape)
+    for r in range(want.shape[0]):
+        for lo, hi in [(0, 1), (1, 101), (101, 121), (121, 141), (141, 161)]:  # θ2, A, B, L, K
+            scale = np.abs(want[r, lo:hi]).max()
+            np.testing.assert_allclose(got[r, lo:hi], want[r, lo:hi], rtol=0, atol=1e-9 * scale)
+
+
+def test_servo_state_feedback_is_the_offline_design(robot):
+    """ServoConfig.state_feedback_enabled (state_feedback.hpp in Servo and ServoLinearModel) on the paper plant:
+    closed_loop_stability's loop equals the offline design's (the loop without it, from sampled_loop_matrices,
+    closed by the Python observer and K of tools/slow_mode_design): the same spectral radius and least ζ below
+    45 Hz at every grid posture, so ζ >= 0.2 there (the cascade alone: 0.034 ... 0.078)."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    plant = dd.PlantConfig.paper_default(robot)
+    off = dd.ServoConfig.paper_default(robot)
+    on = dd.ServoConfig.paper_default(robot)
+    on.state_feedback_enabled = True
+    for th in GRID:
+        st = dd.closed_loop_stability(robot, on, plant, th)
+        lp = dd.sampled_loop_matrices(robot, off, plant, th)
+        rho, z_slow, _ = tool.summary(tool.augmented(lp, tool.gains_at(table, th), tool.observer_at(robot, off, th)),
+                                      lp["period"])
+        assert st.stable
+        assert st.spectral_radius == pytest.approx(rho, abs=1e-9)
+        z_cpp = min(m.damping_ratio for m in st.modes if 0.3 < m.frequency < 45.0 and m.damping_ratio < 0.99)
+        assert z_cpp == pytest.approx(z_slow, abs=1e-4)
+        assert z_cpp >= 0.2

@@ -256,5 +256,98 @@ TEST(Servo, StepNeverAllocates) {
   EXPECT_EQ(faults, 0u);
 }
 
+TEST(StateFeedback, StepNeverAllocates) {
+  // The same 1e5 ticks with the observer-based state feedback on (state_feedback.hpp): interpolation of the
+  // table at the measured θ2 every outer tick, the observer every tick.
+  const ScaraModel m = paper_model();
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.state_feedback_enabled = true;
+  Servo servo(m, c);
+  RigidPlant plant{m};
+  const ScurveTrajectory tr(JointVec<>(0.0, 0.5), JointVec<>(1.0, 1.5), 4.0);
+  plant.q = tr.sample(0.0).q;
+  servo.reset(plant.q);
+  ServoInput in;
+  long allocs = 0;
+  bool finite = true;
+  {
+    test::AllocationGuard guard;
+    for (int k = 0; k < 100000; ++k) {
+      in.setpoint = tr.sample(k * servo.dt());
+      for (int a = 0; a < kNumJoints; ++a) in.encoder_counts[static_cast<std::size_t>(a)] = counts(m, c, a, plant.q(a));
+      in.current_q = plant.i;
+      const ServoOutput out = servo.step(in);
+      finite = finite && out.voltage_q.allFinite();
+      plant.advance(out.voltage_q, servo.dt());
+    }
+    allocs = guard.count();
+  }
+  EXPECT_EQ(allocs, 0);
+  EXPECT_TRUE(finite);
+}
+
+TEST(StateFeedback, ObserverErrorDecaysOnItsOwnModel) {
+  // Driven by the outputs of its own model (x+ = A x + B i, y = C x) from a wrong initial estimate, the
+  // predictor's error obeys e+ = (A - L C) e: it must decay (the design's slowest error mode is 15 Hz, ζ 0.45).
+  const StateFeedbackTable& t = paper_state_feedback_table();
+  StateFeedback sf(&t);
+  const double th = 1.1;
+  sf.set_posture(th);
+  sf.reset(JointVec<>(0.3, th));
+  StateFeedbackVec x = sf.estimate();
+  x(0) += 1e-4;  // base
+  x(5) += 1e-2;  // base rate
+  x(7) -= 2e-2;  // link 0 rate
+  const double e0 = (x - sf.estimate()).norm();
+  const StateFeedbackVec rest = sf.estimate();
+  for (int k = 0; k < 4000; ++k) {  // 0.2 s
+    const JointVec<> i(std::sin(1e-3 * k), 0.5 * std::cos(2e-3 * k));
+    sf.update(state_feedback_output(x), i, state_feedback_output(rest), JointVec<>::Zero());
+    x = sf.A() * x + sf.B() * i;
+  }
+  EXPECT_LT((x - sf.estimate()).norm(), 1e-3 * e0);
+  // The reference predictor, fed the rest state's outputs and no current, stays at rest.
+  EXPECT_LT((sf.reference_estimate() - rest).norm(), 1e-10 * rest.norm());  // rounding over 4000 ticks
+}
+
+TEST(StateFeedback, GainsInterpolateLinearlyInAbsTheta2BetweenKnots) {
+  const StateFeedbackTable& t = paper_state_feedback_table();
+  ASSERT_GE(t.count, 2);
+  StateFeedback sf(&t);
+  const StateFeedbackKnot& k0 = t.knots[1];
+  const StateFeedbackKnot& k1 = t.knots[2];
+  sf.set_posture(-k0.theta2);
+  EXPECT_EQ(sf.K(), k0.K);
+  sf.set_posture(0.5 * (k0.theta2 + k1.theta2));
+  EXPECT_LT((sf.K() - 0.5 * (k0.K + k1.K)).cwiseAbs().maxCoeff(), 1e-12 * k0.K.cwiseAbs().maxCoeff());
+  EXPECT_LT((sf.A() - 0.5 * (k0.A + k1.A)).cwiseAbs().maxCoeff(), 1e-15);
+  sf.set_posture(10.0);  // beyond the last knot: held
+  EXPECT_EQ(sf.L(), t.knots[static_cast<std::size_t>(t.count - 1)].L);
+  // Δi = −K (x̂ − x̂_ref): zero at rest on the reference; one tick after a measured offset of encoder 1 that
+  // the reference does not have, −K L (y − y_ref) (the predictors start at rest, zero currents).
+  sf.reset(JointVec<>(0.1, 0.2));
+  EXPECT_EQ(sf.correction(), JointVec<>::Zero());
+  sf.update(JointVec<>(0.1, 0.2 + 1e-6), JointVec<>::Zero(), JointVec<>(0.1, 0.2), JointVec<>::Zero());
+  const JointVec<> want = -(sf.K() * sf.L().col(1)) * 1e-6;
+  EXPECT_LT((sf.correction() - want).norm(), 1e-6 * want.norm());
+  // Unknown position: no correction until the first measurement.
+  sf.reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));
+  EXPECT_EQ(sf.correction(), JointVec<>::Zero());
+}
+
+TEST(StateFeedback, ConfigurationErrorNamesTheField) {
+  ServoConfig c = ServoConfig::paper_default(paper_model());
+  c.state_feedback_enabled = true;
+  EXPECT_TRUE(c.validate<false>());
+  c.current_loop_rate = 16000.0;
+  try {
+    c.validate<true>();
+    ADD_FAILURE() << "accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("ServoConfig.state_feedback_enabled"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("20000"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace ddscara

@@ -43,13 +43,14 @@ constexpr double kTheta2 = 2.2;  // analysed posture [rad] (126°), far from the
                                 bus_voltage_max, voltage_limit_factor, dff_enabled, velocity_ff_enabled,
                                 back_emf_decoupling, dq_decoupling, filters_enabled, filter_update,
                                 filter_update_threshold, dff_coulomb_width, current_input,
-                                velocity_gain_scheduling, velocity_gain_reference_theta2, dff_model, dff_elastic] = c;
+                                velocity_gain_scheduling, velocity_gain_reference_theta2, dff_model, dff_elastic,
+                                state_feedback_enabled] = c;
 }
 const std::vector<std::string> kServoConfigFields{
     "current_loop_rate", "outer_loop_divider", "axes", "bus_voltage_nominal", "bus_voltage_min", "bus_voltage_max",
     "voltage_limit_factor", "dff_enabled", "velocity_ff_enabled", "back_emf_decoupling", "dq_decoupling",
     "filters_enabled", "filter_update", "filter_update_threshold", "dff_coulomb_width", "current_input", "velocity_gain_scheduling",
-    "velocity_gain_reference_theta2", "dff_model", "dff_elastic"};
+    "velocity_gain_reference_theta2", "dff_model", "dff_elastic", "state_feedback_enabled"};
 [[maybe_unused]] void axis_servo_config_fields(const AxisServoConfig& a) {
   [[maybe_unused]] const auto& [position_gain, velocity_command_limit, velocity_gain, velocity_integral_gain,
                                 velocity_filter_cutoff, filters, current_limit, current_gain, current_integral_gain,
@@ -67,6 +68,7 @@ const std::vector<std::string> kAxisServoConfigFields{
 enum class Role {
   Modelled,             ///< changes frequency_response and (divider 1) closed_loop_stability's loop
   RejectedByStability,  ///< modelled by frequency_response; closed_loop_stability throws ConfigError naming it
+  StateSpaceOnly,       ///< modelled by closed_loop_stability; frequency_response throws ConfigError naming it
   Irrelevant,           ///< does not enter the linear small-signal loop: the analysis is bit-identical
   PerAxis,              ///< `axes`: walked field by field in the axis table
 };
@@ -135,6 +137,9 @@ std::vector<Field> servo_fields() {
          s.dff_elastic.joints[0].stiffness *= 2.0;
          s.dff_elastic.base.enabled = !s.dff_elastic.base.enabled;
        }},
+      {"state_feedback_enabled", Role::StateSpaceOnly,
+       "observer and current-reference correction of both axes (multivariable: not in the z-domain view)",
+       [](ServoConfig& s) { s.state_feedback_enabled = !s.state_feedback_enabled; }},
   };
 }
 
@@ -229,6 +234,16 @@ TEST(ServoConfigFields, EveryFieldIsModelledRejectedOrIrrelevant) {
       } catch (const ddscara::ConfigError& e) {
         EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
       }
+    }
+    if (role == Role::StateSpaceOnly) {
+      try {
+        ddscara::sim::frequency_response(m, changed, plant, kTheta2, 0);
+        ADD_FAILURE() << "frequency_response accepted " << name;
+      } catch (const ddscara::ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+      }
+      EXPECT_NE(ddscara::sim::closed_loop_stability(m, changed, plant, kTheta2).spectral_radius, ref.radius);
+      return;
     }
     const Analysis got = analyse(m, changed, plant);
     const double d = response_change(ref, got);
@@ -445,6 +460,7 @@ TEST(ServoLinearModel, ZDomainResponseIsTheRealServosLoopGain) {
   const std::vector<double> freqs{10.0, 100.0, 1000.0};  // whole numbers of 20 kHz ticks per period
   for (const auto& [name, cfg] : modelled_variants(m)) {
     SCOPED_TRACE(name);
+    if (cfg.state_feedback_enabled) continue;  // StateSpaceOnly: response() refuses it
     const ddscara::sim::ServoLinearModel model(m, cfg, kTheta2);
     const double T = 1.0 / cfg.current_loop_rate;
     for (int a = 0; a < 2; ++a)

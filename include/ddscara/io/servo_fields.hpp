@@ -168,7 +168,9 @@ struct ConfigFields<ServoConfig> {
       field("current_input", &S::current_input,
             "\"QAxis\" (the q-axis current) or \"PhaseCurrents\" (two phase currents, Park transform)"),
       field("velocity_gain_scheduling", &S::velocity_gain_scheduling, "scale Kvp, Kvi by J(θ2)/J(reference θ2)"),
-      field("velocity_gain_reference_theta2", &S::velocity_gain_reference_theta2, "[rad]"));
+      field("velocity_gain_reference_theta2", &S::velocity_gain_reference_theta2, "[rad]"),
+      field("state_feedback_enabled", &S::state_feedback_enabled,
+            "observer-based vibration-damping state feedback (paper arm's table, 20 kHz, divider 1)"));
 };
 
 }  // namespace ddscara

@@ -48,6 +48,8 @@
 #include <ddscara/servo/protection.hpp>
 #include <ddscara/servo/servo_config.hpp>
 #include <ddscara/servo/servo_signals.hpp>
+#include <ddscara/servo/paper_state_feedback_table.hpp>
+#include <ddscara/servo/state_feedback.hpp>
 #include <ddscara/servo/velocity_gain_schedule.hpp>
 #include <ddscara/servo/velocity_loop.hpp>
 
@@ -141,6 +143,8 @@ class Servo {
   JointVec<> elastic_offset_{JointVec<>::Zero()};       // δ of the last outer tick [rad]
   JointVec<> elastic_rate_offset_{JointVec<>::Zero()};  // δ̇ of the last outer tick [rad/s]
   JointVec<> elastic_current_{JointVec<>::Zero()};      // its feedforward current [A]
+  StateFeedback state_feedback_{};                      // state_feedback_enabled: observer and gains
+  JointVec<> state_feedback_current_{JointVec<>::Zero()};  // its correction of the last outer tick [A]
   FaultLatch faults_;
   int tick_{0};
 };
@@ -156,7 +160,8 @@ inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ScaraMode
 
 inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
     : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(model, config)),
-      elastic_(config.dff_elastic, dt_ * config.outer_loop_divider) {
+      elastic_(config.dff_elastic, dt_ * config.outer_loop_divider),
+      state_feedback_(config.state_feedback_enabled ? &paper_state_feedback_table() : nullptr) {
   for (int i = 0; i < kNumJoints; ++i)
     reference_inertia_(i) = detail::axis_inertia(model_, i, config_.velocity_gain_reference_theta2);
   reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));  // position unknown until the first reading
@@ -182,6 +187,9 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   elastic_offset_.setZero();
   elastic_rate_offset_.setZero();
   elastic_current_.setZero();
+  state_feedback_.reset(q_link);
+  state_feedback_.set_posture(q_link(1));
+  state_feedback_current_.setZero();
   tick_ = 0;
 }
 
@@ -218,6 +226,12 @@ inline void Servo::safe_state(ServoOutput* out) noexcept {
   int filter_axis = -1;
   if (c.filters_enabled && c.filter_update == FilterUpdate::Incremental)
     filter_axis = axes_[0].bank.staleness(q(1)) >= axes_[1].bank.staleness(q(1)) ? 0 : 1;
+  state_feedback_current_.setZero();
+  if (c.state_feedback_enabled && sp_finite) {
+    state_feedback_.set_posture(q(1));
+    state_feedback_current_ = state_feedback_.correction();
+    if (!state_feedback_current_.allFinite()) state_feedback_current_.setZero();
+  }
   for (int i = 0; i < kNumJoints; ++i) {
     AxisState& s = axis(i);
     const double v = s.velocity.update(s.encoder.take_counts_since_velocity_sample());
@@ -234,7 +248,7 @@ inline void Servo::safe_state(ServoOutput* out) noexcept {
       i_fb = s.bank.step(i_pi);
     }
     s.current_ff = i_ff(i);
-    s.loop.limit_current_reference(i_fb + s.current_ff);
+    s.loop.limit_current_reference(i_fb + state_feedback_current_(i) + s.current_ff);
   }
 }
 
@@ -321,6 +335,12 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     if (v.saturated) out.saturated = true;
     out.voltage_q(i) = v.q;
     out.voltage_d(i) = v.d;
+  }
+  // x̂ for the next tick; the reference predictor on the position references and the feedforward current.
+  if (c.state_feedback_enabled) {
+    const JointVec<> y_ref = sp_finite ? out.position_reference : q;
+    const JointVec<> i_ff(axis(0).current_ff, axis(1).current_ff);
+    state_feedback_.update(q, out.current_q_measured, y_ref, sp_finite ? i_ff : JointVec<>::Zero());
   }
 
   // --- faults latch; safe state; never NaN out

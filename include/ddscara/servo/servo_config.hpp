@@ -103,6 +103,12 @@ struct ServoConfig {
   //! seed changes its loop gains with posture, Section III-B). Off by default.
   bool velocity_gain_scheduling{false};
   double velocity_gain_reference_theta2{0.82030474843733492};  ///< θ2 the gains were designed at [rad] (47°)
+  //! Vibration-damping state feedback (state_feedback.hpp, docs/vibration.md): an observer of the base and both
+  //! axes' rotor and link states from the encoders and the measured currents, and a current-reference
+  //! correction on both axes, both scheduled on θ2 from paper_state_feedback_table.hpp — designed for
+  //! paper_ddscara() on the simulator's paper plant at 20 kHz (another arm needs its own table). Needs
+  //! current_loop_rate = 20 kHz and outer_loop_divider = 1. Off by default.
+  bool state_feedback_enabled{false};
 
   //! Checks every field. Throw = true: throws ConfigError naming field, value and limit.
   template <bool Throw>
@@ -157,6 +163,10 @@ bool ServoConfig::validate(std::string* why) const {
             "ServoConfig.filter_update", static_cast<int>(filter_update), "0 (Incremental) or 1 (EveryTick)");
   c.require(dff_model == DffModel::Rigid || dff_model == DffModel::Elastic, "ServoConfig.dff_model",
             static_cast<int>(dff_model), "0 (Rigid) or 1 (Elastic)");
+  c.require(!state_feedback_enabled || (current_loop_rate == 20000.0 && outer_loop_divider == 1),
+            "ServoConfig.state_feedback_enabled", state_feedback_enabled ? 1.0 : 0.0,
+            "0 unless current_loop_rate = 20000 Hz and outer_loop_divider = 1 (the table's rate; current_loop_rate = " +
+                std::to_string(current_loop_rate) + " Hz, outer_loop_divider = " + std::to_string(outer_loop_divider) + ")");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
   if (dff_model == DffModel::Elastic && !dff_elastic.validate<Throw>("ServoConfig.dff_elastic", f_outer, why))

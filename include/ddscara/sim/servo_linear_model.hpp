@@ -14,6 +14,10 @@
 //!   hold              i_ref held over the k ticks of the outer period                         (outer -> current)
 //!   current PI        e_i -> u    Kcp + Kci T / (1 - z^-1)                                     (current rate)
 //!   back-EMF          u += Ke N v (back_emf_decoupling; v held like i_ref)                    (current rate)
+//! With state_feedback_enabled (both axes together, state_feedback.hpp at θ2; current rate, divider 1): i_ref
+//! += Δi = −K x̂ after the filter bank, then x̂+ = A x̂ + B i + L (θ − C x̂) on the measured angles and
+//! currents. It is multivariable: the state-space view (step, closed_loop_stability) has it; the z-domain
+//! view (response, hence frequency_response, bode and tune_filters) does not and refuses it (ConfigError).
 //! The plant side (inverter delay, ZOH, the linearized plant) is PlantConfig's and stays in the analysis.
 //!
 //! What does not enter: limits, clamps and protections (inactive in the small-signal loop), encoder
@@ -25,6 +29,7 @@
 
 #include <ddscara/core/scara_model.hpp>
 #include <ddscara/servo/servo.hpp>
+#include <ddscara/servo/state_feedback.hpp>
 
 #include <Eigen/Dense>
 
@@ -96,8 +101,9 @@ class ServoLinearModel {
   //! -Ci Ho F Cv (Kpp + D) + E and -Ci [V/rad], [V/A].
   std::pair<std::complex<double>, std::complex<double>> voltage_response(int a, double omega) const;
 
-  //! Controller states of both axes (layout private to the model).
+  //! Controller states of both axes (layout private to the model), the state feedback's last.
   int states() const noexcept { return states_; }
+  bool state_feedback() const noexcept { return state_feedback_; }
   //! One current-loop tick of both axes' controllers: measured θ and i (deviation from rest) in, voltage
   //! command out; `tick` counts ticks, the outer loops run when tick % k == 0 (as Servo::step: the first
   //! tick after reset is an outer one). x has states() entries and is advanced.
@@ -111,6 +117,11 @@ class ServoLinearModel {
   // held i_ref), current PI.
   std::array<int, kNumJoints> offset_{};
   int states_{0};
+  bool state_feedback_{false};
+  int feedback_offset_{0};  // x̂ (kStateFeedbackStates) from here
+  Eigen::Matrix<double, kStateFeedbackStates, kStateFeedbackStates> sf_A_{};
+  Eigen::Matrix<double, kStateFeedbackStates, kNumJoints> sf_B_{}, sf_L_{};
+  Eigen::Matrix<double, kNumJoints, kStateFeedbackStates> sf_K_{};
 };
 
 }  // namespace ddscara::sim

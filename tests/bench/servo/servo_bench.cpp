@@ -191,6 +191,43 @@ void BM_ServoStep_NoDffNoFilters(benchmark::State& state) {
 }
 BENCHMARK(BM_ServoStep_NoDffNoFilters);
 
+// paper_default (Elastic DFF, its filter banks) without and with the observer-based state feedback
+// (state_feedback.hpp, issue 13 item 4) on the same inputs, and the block alone (interpolation at θ2,
+// correction, observer update: what it adds per tick with outer_loop_divider 1).
+void servo_step_paper(benchmark::State& state, bool state_feedback) {
+  const ScaraModel m(paper_ddscara());
+  ServoConfig c = ServoConfig::paper_default(m);
+  c.state_feedback_enabled = state_feedback;
+  c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;  // replay must not trip
+  Servo servo(m, c);
+  const auto& rec = inputs();
+  std::uint32_t faults = 0;
+  timed_ticks(state, [&](std::size_t k) {
+    if (k == 0) servo.reset(rec[0].setpoint.q);
+    const ServoOutput out = servo.step(rec[k]);
+    faults |= out.faults;
+    benchmark::DoNotOptimize(out);
+  });
+  state.counters["faults"] = faults;
+}
+void BM_ServoStep_PaperDefault(benchmark::State& state) { servo_step_paper(state, false); }
+BENCHMARK(BM_ServoStep_PaperDefault);
+void BM_ServoStep_PaperDefaultStateFeedback(benchmark::State& state) { servo_step_paper(state, true); }
+BENCHMARK(BM_ServoStep_PaperDefaultStateFeedback);
+
+void BM_StateFeedbackBlock(benchmark::State& state) {
+  StateFeedback sf(&paper_state_feedback_table());
+  const auto& rec = inputs();
+  sf.reset(rec[0].setpoint.q);
+  timed_ticks(state, [&](std::size_t k) {
+    const ServoInput& in = rec[k];
+    sf.set_posture(in.setpoint.q(1));
+    benchmark::DoNotOptimize(sf.correction());
+    sf.update(in.setpoint.q, in.current_q, in.setpoint.q, in.current_q);
+  });
+}
+BENCHMARK(BM_StateFeedbackBlock);
+
 template <typename T>
 void BM_FilterBankTwoAxes(benchmark::State& state) {
   const ScaraModel m(paper_ddscara());
