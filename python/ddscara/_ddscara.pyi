@@ -7,7 +7,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'ClosedLoopMode', 'CollocationTrajectory', 'ConfigError', 'ConfigFileError', 'Continuity', 'CurrentInput', 'DffModel', 'ElasticBaseModel', 'ElasticFeedforwardConfig', 'ElasticJointModel', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LossTimeFront', 'LumpedBody', 'MAX_FILTERS', 'MAX_FRONT_POINTS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'loss_time_front', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
+__all__: list[str] = ['AxisServoConfig', 'BaseFlexibility', 'Biquad', 'BiquadParams', 'Cancelled', 'ClosedLoopMode', 'CollocationTrajectory', 'ConfigError', 'ConfigFileError', 'Continuity', 'CurrentInput', 'DffModel', 'ElasticBaseModel', 'ElasticFeedforwardConfig', 'ElasticJointModel', 'EncoderDropout', 'FaultInjection', 'FilterBankConfig', 'FilterSlotConfig', 'FilterType', 'FilterUpdate', 'FrequencyResponse', 'Integrator', 'JointCompliance', 'JointParams', 'LossTimeFront', 'LumpedBody', 'MAX_FILTERS', 'MAX_FRONT_POINTS', 'NUM_JOINTS', 'Plan', 'PlanOptions', 'PlanStatus', 'Planner', 'PlantConfig', 'PostureSchedule', 'Robot', 'RobotFileError', 'RobotParams', 'ScheduleMode', 'ScurveTrajectory', 'SequencePlan', 'Servo', 'ServoConfig', 'ServoFault', 'ServoOutput', 'SimLog', 'SimOptions', 'SimStatus', 'StabilityResult', 'Status', 'Trajectory', 'TrajectorySequence', 'TunedFilters', 'closed_loop_stability', 'copper_loss', 'copper_loss_details', 'discretize_biquad', 'estimate_min_motion_time', 'fault_names', 'frequency_response', 'loss_time_front', 'min_motion_time', 'plan_ptp', 'plan_ptp_xy', 'plan_sequence', 'plant_integrator', 'plant_modes', 'sampled_loop_matrices', 'scurve', 'simulate', 'square_task', 'square_task_corners', 'square_task_from_moves', 'square_task_joint_targets', 'tune_filters', 'tune_filters_detailed']
 class ConfigError(ValueError):
     pass
 class RobotFileError(ConfigError):
@@ -1591,6 +1591,14 @@ class ServoConfig:
         """
     @outer_loop_divider.setter
     def outer_loop_divider(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def state_feedback_enabled(self) -> bool:
+        """
+        observer-based vibration-damping state feedback (paper arm's table, 20 kHz, divider 1)
+        """
+    @state_feedback_enabled.setter
+    def state_feedback_enabled(self, arg0: bool) -> None:
         ...
     @property
     def velocity_gain_reference_theta2(self) -> float:
@@ -3282,6 +3290,10 @@ def plant_integrator(robot: Robot, plant: PlantConfig, dt: typing.SupportsFloat 
 def plant_modes(robot: Robot, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
     """
     Undamped flexible-mode frequencies [Hz] of the plant at elbow angle theta2 [rad].
+    """
+def sampled_loop_matrices(robot: Robot, servo: ServoConfig, plant: PlantConfig, theta2: typing.SupportsFloat | typing.SupportsIndex) -> dict:
+    """
+    closed_loop_stability's sampled-data loop at theta2 [rad] as matrices (dict): period T [s]; phi, the transition matrix over one tick of z = [plant (12), controller states, inverter delay line]; current_injection (n, 2), the response to a current-reference correction [A] added after the filters; plant_a, plant_b (continuous), plant_ad, plant_bd (ZOH over T), plant_c (currents, encoder angles).
     """
 def scurve(q_start: typing.Any, q_end: typing.Any, tm: typing.SupportsFloat | typing.SupportsIndex, alpha: typing.SupportsFloat | typing.SupportsIndex = 0.2, beta: typing.SupportsFloat | typing.SupportsIndex = 0.2, jerk_smoothing: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> ScurveTrajectory:
     """

@@ -3,6 +3,12 @@ closed_loop_stability, checked against an independent time-domain estimate (a ma
 simulation's response to a step disturbance), and the state it is in over the θ2 grid."""
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
+import json
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -100,3 +106,111 @@ def test_slowest_mode_is_even_in_theta2(robot):
     plant = dd.PlantConfig.paper_default(robot)
     zetas = np.array([_slowest(dd.closed_loop_stability(robot, servo, plant, th))[1] for th in GRID])
     np.testing.assert_allclose(zetas, zetas[::-1], atol=1e-3)
+
+
+# --- The offline feasibility design (step 1 of the task: docs/vibration.md, "State feedback with an observer") ---
+
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _design_tool():
+    loader = importlib.machinery.SourceFileLoader("slow_mode_design", str(_ROOT / "tools" / "slow_mode_design"))
+    spec = importlib.util.spec_from_loader("slow_mode_design", loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("theta2_deg", [0.0, 150.0])
+def test_sampled_loop_matrices_are_the_analysed_loop(robot, theta2_deg):
+    """sampled_loop_matrices' transition matrix is closed_loop_stability's (same spectral radius and modes), and
+    the current-reference injection enters as the current PI's feedthrough Kcp + Kci T into the inverter's delay
+    line of its own axis only (voltage_delay_ticks = 1: nothing reaches the plant within the tick)."""
+    servo = dd.ServoConfig.paper_default(robot)
+    plant = dd.PlantConfig.paper_default(robot)
+    th = np.deg2rad(theta2_deg)
+    lp = dd.sampled_loop_matrices(robot, servo, plant, th)
+    st = dd.closed_loop_stability(robot, servo, plant, th)
+    ev = np.linalg.eigvals(lp["phi"])
+    assert abs(np.abs(ev).max() - st.spectral_radius) < 1e-9
+    f_st, z_st = _slowest(st)
+    s = np.log(ev[np.argmin(np.abs(np.abs(np.log(ev.astype(complex))) / lp["period"] / (2 * np.pi) - f_st))]) / lp["period"]
+    assert abs(-s.real / abs(s) - z_st) < 1e-6
+    n = lp["phi"].shape[0]
+    assert lp["phi"].shape == (n, n) and n == 12 + lp["controller_states"] + 2 * plant.voltage_delay_ticks
+    G = lp["current_injection"]
+    T = lp["period"]
+    np.testing.assert_array_equal(G[:12], 0.0)
+    for a in range(2):
+        c = servo.axes[a]
+        d = 12 + lp["controller_states"] + a  # u(k-1) of axis a
+        assert G[d, a] == pytest.approx(c.current_gain + c.current_integral_gain * T, rel=1e-12)
+        assert G[12 + lp["controller_states"] + (1 - a), a] == 0.0
+
+
+def test_state_feedback_design_damps_the_slow_modes(robot):
+    """The stored design (data/slow_mode_gains.json, tools/slow_mode_design) on the sampled-data loop with its
+    observer: at all 13 grid postures stable and every mode below 45 Hz at ζ >= 0.2 (issue 13's figure; the
+    cascade alone: 0.034 ... 0.078), at the 12 midpoints between them with K interpolated as well (with the
+    observer of the posture and with the knots' observers interpolated), and stable
+    with ±20 % joint and base stiffness and ±50 % payload on the plant (the observer and K nominal)."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    servo = dd.ServoConfig.paper_default(robot)
+    nominal = dd.PlantConfig.paper_default(robot)
+    mids = 0.5 * (GRID[1:] + GRID[:-1])
+    for th in np.concatenate([GRID, mids]):
+        K = tool.gains_at(table, th)
+        obs = tool.observer_at(robot, servo, th)
+        lp = dd.sampled_loop_matrices(robot, servo, nominal, th)
+        observers = [obs] if th in GRID else [obs, tool.observer_interpolated(robot, servo, table["knots_deg"], th)]
+        for o in observers:
+            rho, z_slow, z_fast = tool.summary(tool.augmented(lp, K, o), lp["period"])
+            assert rho < 1.0, f"unstable at θ2 = {np.rad2deg(th):.1f}°"
+            assert z_slow >= 0.2, f"ζ {z_slow:.3f} at θ2 = {np.rad2deg(th):.1f}°"
+            assert z_fast > 0.0
+        if th in GRID:
+            for kind, f in tool.MISMATCH:
+                lq = dd.sampled_loop_matrices(robot, servo, tool.mismatched(robot, kind, f), th)
+                rq = tool.summary(tool.augmented(lq, K, obs), lq["period"])[0]
+                assert rq < 1.0, f"{kind} ×{f}: unstable at θ2 = {np.rad2deg(th):.0f}°"
+
+
+def test_generated_state_feedback_table_is_fresh(robot):
+    """include/ddscara/servo/paper_state_feedback_table.hpp holds what tools/slow_mode_design --header computes
+    from data/slow_mode_gains.json (observer A, B, L at the knots and K), to 1e-9 relative: regenerate it
+    after changing the gains, the servo preset or the plant preset."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    want = np.array(tool.table_numbers(robot, dd.ServoConfig.paper_default(robot), table))
+    text = tool.HEADER.read_text()
+    body = text[text.index("kPaperStateFeedback[") :]
+    body = body[body.index("= {") + 3 : body.index("};")]
+    got = np.array([float(v) for v in re.findall(r"[-+0-9.eE]+(?:e[-+]?[0-9]+)?", body)]).reshape(want.shape)
+    for r in range(want.shape[0]):
+        for lo, hi in [(0, 1), (1, 101), (101, 121), (121, 141), (141, 161)]:  # θ2, A, B, L, K
+            scale = np.abs(want[r, lo:hi]).max()
+            np.testing.assert_allclose(got[r, lo:hi], want[r, lo:hi], rtol=0, atol=1e-9 * scale)
+
+
+def test_servo_state_feedback_is_the_offline_design(robot):
+    """ServoConfig.state_feedback_enabled (state_feedback.hpp in Servo and ServoLinearModel) on the paper plant:
+    closed_loop_stability's loop equals the offline design's (the loop without it, from sampled_loop_matrices,
+    closed by the Python observer and K of tools/slow_mode_design): the same spectral radius and least ζ below
+    45 Hz at every grid posture, so ζ >= 0.2 there (the cascade alone: 0.034 ... 0.078)."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    plant = dd.PlantConfig.paper_default(robot)
+    off = dd.ServoConfig.paper_default(robot)
+    on = dd.ServoConfig.paper_default(robot)
+    on.state_feedback_enabled = True
+    for th in GRID:
+        st = dd.closed_loop_stability(robot, on, plant, th)
+        lp = dd.sampled_loop_matrices(robot, off, plant, th)
+        rho, z_slow, _ = tool.summary(tool.augmented(lp, tool.gains_at(table, th), tool.observer_at(robot, off, th)),
+                                      lp["period"])
+        assert st.stable
+        assert st.spectral_radius == pytest.approx(rho, abs=1e-9)
+        z_cpp = min(m.damping_ratio for m in st.modes if 0.3 < m.frequency < 45.0 and m.damping_ratio < 0.99)
+        assert z_cpp == pytest.approx(z_slow, abs=1e-4)
+        assert z_cpp >= 0.2
