@@ -19,7 +19,7 @@ namespace py = pybind11;
 
 //! Version of every state tuple written here; bump it when a field list changes.
 //! 2: ServoConfig gained dff_model and dff_elastic, PlanOptions the limit options, PlanResult max_limit_violation.
-//! 3: PlanOptions gained cold_interior_point.
+//! 3: PlanOptions gained cold_interior_point, ServoConfig state_feedback_enabled.
 constexpr int kPickleVersion = 3;
 
 //! (kPickleVersion, obj.*m0, obj.*m1, ...) for a tuple of member pointers.
