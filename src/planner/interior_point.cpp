@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <utility>
 
 namespace ddscara::planner::detail {
@@ -37,7 +38,11 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
   const std::vector<double>& x_u = bounds.x_u;
   const int m = tr.num_constraints(), md = tr.num_defects();
   const auto un = static_cast<std::size_t>(tr.num_vars()), um = static_cast<std::size_t>(m);
-  if (z.size() != un) return stop(NewtonStop::BadMultipliers, 0);
+  if (z.size() != un || x_l.size() != un || x_u.size() != un) return stop(NewtonStop::BadInput, 0);
+  // A NaN bound would read as "no bound" below (NaN > -kInfBound is false): refused, as crossed bounds
+  // (no strictly interior start exists).
+  for (std::size_t j = 0; j < un; ++j)
+    if (std::isnan(x_l[j]) || std::isnan(x_u[j]) || x_l[j] > x_u[j]) return stop(NewtonStop::BadInput, 0);
   // The banded layout of newton_kkt.cpp: point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...
   pos_var_.assign(un, -1);
   pos_con_.assign(um, -1);
@@ -122,7 +127,7 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
       const auto sk = static_cast<std::size_t>(k);
       rd[static_cast<std::size_t>(jc[sk])] += jv[sk] * ll[static_cast<std::size_t>(jr[sk])];
     }
-    double lam_sum = 0.0, z_sum = 0.0;
+    double lam_sum = 0.0, z_sum = 0.0, rd_sum = 0.0;
     int nz = 0;
     for (int i = 0; i < md; ++i) {
       const auto si = static_cast<std::size_t>(i);
@@ -133,6 +138,7 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
     for (std::size_t j = 0; j < un; ++j) {
       if (pos_var[j] < 0) continue;
       e.dual = std::max(e.dual, std::abs(rd[j]));
+      rd_sum += std::abs(rd[j]);
       if (has_l(j)) {
         const double c = zzl[j] * (zz[j] - x_l[j]);
         e.compl0 = std::max(e.compl0, std::abs(c));
@@ -148,6 +154,9 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
         ++nz;
       }
     }
+    // std::max(x, NaN) is x: a NaN defect or dual residual would vanish from the max-norms above (and
+    // the iteration could report convergence at a NaN point); the sums carry it.
+    if (!(std::isfinite(e.g1) && std::isfinite(rd_sum))) e.primal = e.dual = std::numeric_limits<double>::quiet_NaN();
     // Ipopt's scalings (s_max = 100).
     e.s_d = std::max(100.0, (lam_sum + z_sum) / std::max(1, md + nz)) / 100.0;
     e.s_c = std::max(100.0, z_sum / std::max(1, nz)) / 100.0;
@@ -361,10 +370,11 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
   // Limit rows (not in the iteration): strictly inside, or Ipopt's job.
   if (m > md) {
     tr.constraints(z.data(), g_.data());
-    std::vector<double> gl(um), gu(um);
-    tr.constraint_bounds(gl.data(), gu.data());
+    gl_.resize(um);
+    gu_.resize(um);
+    tr.constraint_bounds(gl_.data(), gu_.data());
     for (std::size_t i = static_cast<std::size_t>(md); i < um; ++i)
-      if (!(g_[i] > gl[i] && g_[i] < gu[i])) return stop(NewtonStop::LimitRowActive, it);
+      if (!(g_[i] > gl_[i] && g_[i] < gu_[i])) return stop(NewtonStop::LimitRowActive, it);
   }
   out.z = std::move(z);
   out.lambda = lam_;

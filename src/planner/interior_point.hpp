@@ -30,14 +30,15 @@ class InteriorPointKkt {
   //! λ = 0, z_L = z_U = 1, μ = 0.1; at most max_iter iterations. Converged: the KKT point with
   //! z_lower / z_upper (zero for fixed and infinite bounds) and λ (zero on the limit rows); `active`
   //! counts the bounds with a multiplier > 1e-6. Otherwise NotConverged (line search or regularization
-  //! failed, max_iter), NonFinite, Singular or LimitRowActive.
+  //! failed, max_iter), NonFinite (a NaN/Inf start value, function value or step), Singular,
+  //! LimitRowActive or BadInput (sizes, a NaN bound, x_l > x_u).
   NewtonOutcome solve(HermiteSimpson& tr, const Bounds& bounds, KktBuffers& buf, std::vector<double> z0,
                       int max_iter, double tol, double constr_viol_tol);
 
  private:
   std::vector<int> ipiv_, pos_var_, pos_con_;
   std::vector<std::pair<double, double>> filter_;  // (θ, φ) pairs of the filter line search
-  std::vector<double> grad_, g_, ab_, rhs_, zl_, zu_, dzl_, dzu_, tz_, lam_, hv_tmp_;
+  std::vector<double> grad_, g_, ab_, rhs_, zl_, zu_, dzl_, dzu_, tz_, lam_, hv_tmp_, gl_, gu_;
 };
 
 }  // namespace ddscara::planner::detail

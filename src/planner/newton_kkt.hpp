@@ -21,6 +21,7 @@ enum class NewtonStop {
   ResultOnBound,   ///< Converged, but a bound is active or violated there.
   LimitRowActive,  ///< Converged, but a limit row (current rate, RMS) is not strictly inside its bounds.
   NotMinimum,      ///< Converged inside, but the KKT inertia is not that of a strict minimum.
+  BadInput,        ///< A start or bound of the wrong size, a NaN bound or x_l > x_u (interior point).
 };
 const char* to_string(NewtonStop s) noexcept;
 

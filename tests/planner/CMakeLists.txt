@@ -3,3 +3,7 @@ ddscara_add_gtest(planner_hermite_simpson_test hermite_simpson_test.cpp LIBS dds
 ddscara_add_gtest(planner_planner_test planner_test.cpp collocation_trajectory_test.cpp LIBS ddscara_planner)
 ddscara_add_gtest(planner_limits_test planner_limits_test.cpp LIBS ddscara_planner)
 ddscara_add_gtest(planner_loss_time_front_test loss_time_front_test.cpp LIBS ddscara_planner)
+
+# The interior-point iteration itself (a private header of src/planner).
+ddscara_add_gtest(planner_interior_point_test interior_point_test.cpp LIBS ddscara_planner)
+target_include_directories(planner_interior_point_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
