@@ -299,7 +299,11 @@ struct Planner::Impl {
     a.lambda = std::move(o.lambda);
     finish(a, a.z, t_start);  // certifies, inertia included (a.inertia_certified is false before)
     if (!a.inertia_certified) {
+      // Not only the stop: solve() reports "... after <iterations> iterations" from last_newton, which
+      // otherwise still held an earlier attempt's count.
+      last_newton = detail::NewtonOutcome{};
       last_newton.stop = detail::NewtonStop::NotMinimum;
+      last_newton.iterations = a.iterations;
       return false;
     }
     a.message += ", KKT inertia certified";

@@ -202,7 +202,9 @@ TEST(PlannerInteriorPointRefusal, NonFiniteStartIsRefused) {
   const pd::Bounds b = bounds_of(m, tr, kMove6);
   pd::KktBuffers buf;
   pd::InteriorPointKkt ip;
-  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+  // 1e300 is finite, but the dynamics overflow on it (θ̇² = inf, inf - inf = NaN in the defects).
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e300,
+                           -1e300}) {
     std::vector<double> z = scurve_start(m, tr, kMove6);
     z[static_cast<std::size_t>(kV * kN + 3)] = bad;  // θ̇2 at the middle knot: a free, unbounded variable
     const pd::NewtonOutcome o = ip.solve(tr, b, buf, z, 100, 1e-8, 1e-8);
