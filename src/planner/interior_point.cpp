@@ -183,9 +183,15 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
     if (e.primal <= constr_viol_tol && e.dual / e.s_d <= tol && e.compl0 <= tol) break;
     if (it == max_iter) return stop(NewtonStop::NotConverged, it);
     // Monotone (Fiacco-McCormick) barrier update.
+    // Only the complementarity error depends on μ: the functions, Jacobian and dual residual of
+    // evaluate() are not recomputed for each μ.
     while (mu > mu_min && e.barrier() <= kKappaEps * mu) {
       mu = std::max(mu_min, std::min(kKappaMu * mu, std::pow(mu, kThetaMu)));
-      e = evaluate(z, lam_, zl_, zu_, mu);
+      e.compl_mu = 0.0;
+      for (std::size_t j = 0; j < un; ++j) {
+        if (has_l(j)) e.compl_mu = std::max(e.compl_mu, std::abs(zl_[j] * (z[j] - x_l[j]) - mu));
+        if (has_u(j)) e.compl_mu = std::max(e.compl_mu, std::abs(zu_[j] * (x_u[j] - z[j]) - mu));
+      }
       filter_.clear();  // a new barrier problem
     }
     const double tau = std::max(0.99, 1.0 - mu);

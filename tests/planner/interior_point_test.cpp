@@ -136,6 +136,32 @@ TEST_P(PlannerInteriorPoint, ConvergesToIpoptsSolution) {
 INSTANTIATE_TEST_SUITE_P(Moves, PlannerInteriorPoint, ::testing::Values(6, 12),
                          [](const ::testing::TestParamInfo<int>& tp) { return "move" + std::to_string(tp.param); });
 
+TEST(PlannerInteriorPointBounds, StartOnAndBeyondTheBoundsIsPushedInside) {
+  // Every free torque exactly on its upper bound (Σ = z_U / (x_u - z) would divide by zero without the
+  // bound push), every free position beyond its box: the iteration still reaches the S-curve start's optimum.
+  const ScaraModel m(paper_ddscara());
+  const IpRun ref = interior_point(m, kMove6);
+  ASSERT_TRUE(ref.out.ok()) << pd::to_string(ref.out.stop);
+  HermiteSimpson tr(m, kN, kMove6.tm, PlanOptions{}.coulomb_width);
+  const pd::Bounds b = bounds_of(m, tr, kMove6);
+  std::vector<double> z = scurve_start(m, tr, kMove6);
+  for (int p = 1; p + 1 < tr.num_points(); ++p)
+    for (int i = 0; i < 2; ++i) {
+      z[static_cast<std::size_t>(kV * p + 4 + i)] = b.x_u[static_cast<std::size_t>(kV * p + 4 + i)];
+      if (p % 7 == 0) z[static_cast<std::size_t>(kV * p + i)] = b.x_u[static_cast<std::size_t>(kV * p + i)] + 1.0;
+    }
+  pd::KktBuffers buf;
+  pd::InteriorPointKkt ip;
+  const pd::NewtonOutcome o = ip.solve(tr, b, buf, z, 300, 1e-10, 1e-10);
+  ASSERT_TRUE(o.ok()) << pd::to_string(o.stop) << " after " << o.iterations << " iterations";
+  for (std::size_t j = 0; j < o.z.size(); ++j) {
+    EXPECT_GE(o.z[j], b.x_l[j]) << j;
+    EXPECT_LE(o.z[j], b.x_u[j]) << j;
+  }
+  EXPECT_NEAR(tr.objective(o.z.data()), ref.objective, 1e-7 * std::abs(ref.objective));
+  EXPECT_LE(max_abs_diff(o.z, ref.out.z), 1e-7);
+}
+
 TEST(PlannerInteriorPointLimits, RefusesAnActiveCurrentRateRowAndIpoptSolvesWithinIt) {
   const ScaraModel m(paper_ddscara());
   const IpRun free = interior_point(m, kMove6);
