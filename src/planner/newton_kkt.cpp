@@ -22,7 +22,7 @@ const char* to_string(NewtonStop s) noexcept {
     case NewtonStop::ResultOnBound: return "a bound is active at the result";
     case NewtonStop::LimitRowActive: return "a limit row (current rate, RMS) is active at the result";
     case NewtonStop::NotMinimum: return "KKT inertia not that of a strict minimum";
-    case NewtonStop::BadInput: return "a start or bound of the wrong size, a NaN bound or a lower bound above the upper";
+    case NewtonStop::BadInput: return "a start or bound of the wrong size, a NaN bound or x_l > x_u";
   }
   return "unknown";
 }
