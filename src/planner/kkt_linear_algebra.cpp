@@ -118,4 +118,20 @@ bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<d
   return ok;
 }
 
+int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<int>& pos_var,
+                  const std::vector<int>& pos_con) noexcept {
+  int kl = 0;
+  for (int k = 0; k < nnzj; ++k) {
+    const int c = pos_var[static_cast<std::size_t>(buf.jc[static_cast<std::size_t>(k)])];
+    const int row = pos_con[static_cast<std::size_t>(buf.jr[static_cast<std::size_t>(k)])];
+    if (c >= 0 && row >= 0) kl = std::max(kl, std::abs(row - c));
+  }
+  for (int k = 0; k < nnzh; ++k) {
+    const int a = pos_var[static_cast<std::size_t>(buf.hr[static_cast<std::size_t>(k)])];
+    const int b = pos_var[static_cast<std::size_t>(buf.hc[static_cast<std::size_t>(k)])];
+    if (a >= 0 && b >= 0) kl = std::max(kl, std::abs(a - b));
+  }
+  return kl;
+}
+
 }  // namespace ddscara::planner::detail

@@ -18,6 +18,11 @@ bool band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept;
 //! Solves A x = b in place with band_lu's factors.
 void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv, double* b) noexcept;
 
+//! Half-bandwidth of the KKT matrix over the variables and rows placed by pos_var / pos_con (entries < 0 are
+//! not in the system), from the actual Jacobian and Hessian patterns held by `buf` (KktBuffers::load).
+int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<int>& pos_var,
+                  const std::vector<int>& pos_con) noexcept;
+
 //! Second-order sufficiency at a KKT point: the KKT matrix [H Jᵀ; J 0] (H the Hessian of the
 //! Lagrangian at (z, λ)) over the variables with pos_var[j] >= 0 and the rows at pos_con must have
 //! exactly as many negative eigenvalues as rows in the system (those with pos_con >= 0: the defects; the limit

@@ -75,17 +75,7 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   g_val_.resize(static_cast<std::size_t>(m));
   res_.resize(static_cast<std::size_t>(dim));
   // Bandwidth from the actual pattern.
-  int kl = 0;
-  for (int k = 0; k < nnzj; ++k) {
-    const int c = pos_var[static_cast<std::size_t>(jc[static_cast<std::size_t>(k)])];
-    const int row = pos_con[static_cast<std::size_t>(jr[static_cast<std::size_t>(k)])];
-    if (c >= 0 && row >= 0) kl = std::max(kl, std::abs(row - c));
-  }
-  for (int k = 0; k < nnzh; ++k) {
-    const int a = pos_var[static_cast<std::size_t>(hr[static_cast<std::size_t>(k)])];
-    const int b = pos_var[static_cast<std::size_t>(hc[static_cast<std::size_t>(k)])];
-    if (a >= 0 && b >= 0) kl = std::max(kl, std::abs(a - b));
-  }
+  const int kl = kkt_bandwidth(buf, nnzj, nnzh, pos_var, pos_con);
   const int ku = kl, ldab = 2 * kl + ku + 1;
   ab_.resize(static_cast<std::size_t>(ldab) * static_cast<std::size_t>(dim));
   ipiv_.resize(static_cast<std::size_t>(dim));
