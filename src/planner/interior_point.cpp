@@ -43,26 +43,7 @@ NewtonOutcome InteriorPointKkt::solve(HermiteSimpson& tr, const Bounds& bounds, 
   // (no strictly interior start exists).
   for (std::size_t j = 0; j < un; ++j)
     if (std::isnan(x_l[j]) || std::isnan(x_u[j]) || x_l[j] > x_u[j]) return stop(NewtonStop::BadInput, 0);
-  // The banded layout of newton_kkt.cpp: point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...
-  pos_var_.assign(un, -1);
-  pos_con_.assign(um, -1);
-  int dim = 0;
-  auto place_point = [&](int p) {
-    for (int j = kV * p; j < kV * (p + 1); ++j) {
-      const auto sj = static_cast<std::size_t>(j);
-      if (bounds.fixed(sj)) {
-        z[sj] = x_l[sj];
-      } else {
-        pos_var_[sj] = dim++;
-      }
-    }
-  };
-  place_point(0);
-  for (int k = 0; k < tr.segments(); ++k) {
-    place_point(2 * k + 1);
-    for (int i = 0; i < HermiteSimpson::kConsPerSegment; ++i) pos_con_[static_cast<std::size_t>(8 * k + i)] = dim++;
-    place_point(2 * k + 2);
-  }
+  const int dim = place_banded(tr, bounds, z, pos_var_, pos_con_);
   std::vector<int>& pos_var = pos_var_;
   std::vector<int>& pos_con = pos_con_;
   auto has_l = [&](std::size_t j) { return pos_var[j] >= 0 && x_l[j] > -kInfBound; };

@@ -134,4 +134,29 @@ int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<i
   return kl;
 }
 
+int place_banded(const HermiteSimpson& tr, const Bounds& bounds, std::vector<double>& z, std::vector<int>& pos_var,
+                 std::vector<int>& pos_con) {
+  pos_var.assign(static_cast<std::size_t>(tr.num_vars()), -1);
+  pos_con.assign(static_cast<std::size_t>(tr.num_constraints()), -1);
+  int dim = 0;
+  auto place_point = [&](int p) {
+    for (int j = kV * p; j < kV * (p + 1); ++j) {
+      const auto sj = static_cast<std::size_t>(j);
+      if (bounds.fixed(sj)) {
+        z[sj] = bounds.x_l[sj];  // fixed: the (new) boundary value
+      } else {
+        pos_var[sj] = dim++;
+      }
+    }
+  };
+  place_point(0);
+  for (int k = 0; k < tr.segments(); ++k) {
+    place_point(2 * k + 1);
+    for (int i = 0; i < HermiteSimpson::kConsPerSegment; ++i)
+      pos_con[static_cast<std::size_t>(HermiteSimpson::kConsPerSegment * k + i)] = dim++;
+    place_point(2 * k + 2);
+  }
+  return dim;
+}
+
 }  // namespace ddscara::planner::detail

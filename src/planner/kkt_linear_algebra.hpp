@@ -18,6 +18,13 @@ bool band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept;
 //! Solves A x = b in place with band_lu's factors.
 void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv, double* b) noexcept;
 
+//! The time-interleaved (banded) layout of the KKT matrix [H Jᵀ; J 0]: point 2k, point 2k+1, the 8 rows of
+//! segment k, point 2k+2, ... pos_var[j] / pos_con[i] become each free variable's / defect row's position
+//! (-1: fixed variable, or a limit row, not in the system); fixed variables get their bound value in z.
+//! Returns the system's dimension. pos_var and pos_con are resized (no allocation once they have the size).
+int place_banded(const HermiteSimpson& tr, const Bounds& bounds, std::vector<double>& z, std::vector<int>& pos_var,
+                 std::vector<int>& pos_con);
+
 //! Half-bandwidth of the KKT matrix over the variables and rows placed by pos_var / pos_con (entries < 0 are
 //! not in the system), from the actual Jacobian and Hessian patterns held by `buf` (KktBuffers::load).
 int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<int>& pos_var,

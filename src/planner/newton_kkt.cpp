@@ -41,26 +41,9 @@ NewtonOutcome NewtonKkt::solve(HermiteSimpson& tr, const Bounds& bounds, KktBuff
   const int n = tr.num_vars(), m = tr.num_constraints();
   const auto un = static_cast<std::size_t>(n);
   if (lam.size() != static_cast<std::size_t>(m)) return stop(NewtonStop::BadMultipliers, 0);
-  // Time-interleaved positions of the free variables (pos_var) and constraint rows (pos_con): the
-  // KKT matrix [H Jᵀ; J 0] is then banded (point 2k, point 2k+1, the 8 rows of segment k, point 2k+2, ...).
-  std::vector<int> pos_var(un, -1), pos_con(static_cast<std::size_t>(m), -1);
-  int dim = 0;
-  auto place_point = [&](int p) {
-    for (int j = kV * p; j < kV * (p + 1); ++j) {
-      const auto sj = static_cast<std::size_t>(j);
-      if (bounds.fixed(sj)) {
-        z[sj] = x_l[sj];  // fixed: the new boundary value
-      } else {
-        pos_var[sj] = dim++;
-      }
-    }
-  };
-  place_point(0);
-  for (int k = 0; k < tr.segments(); ++k) {
-    place_point(2 * k + 1);
-    for (int i = 0; i < HermiteSimpson::kConsPerSegment; ++i) pos_con[static_cast<std::size_t>(8 * k + i)] = dim++;
-    place_point(2 * k + 2);
-  }
+  // Time-interleaved positions of the free variables and rows: the KKT matrix is then banded.
+  std::vector<int> pos_var, pos_con;
+  const int dim = place_banded(tr, bounds, z, pos_var, pos_con);
   for (std::size_t j = 0; j < un && iterates_inside; ++j)
     if (pos_var[j] >= 0 && !(z[j] > x_l[j] && z[j] < x_u[j])) return stop(NewtonStop::StartOnBound, 0);
   const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz();
