@@ -145,7 +145,8 @@ const char* ipopt_name(Ipopt::ApplicationReturnStatus s) {
 }  // namespace
 
 // ---- options ---------------------------------------------------------------------------------
-IpoptSolver::IpoptSolver(const PlanOptions& opt) : derivative_test_(opt.derivative_test != "none") {
+IpoptSolver::IpoptSolver(const PlanOptions& opt)
+    : derivative_test_(opt.derivative_test != "none"), max_iter_(opt.max_iter) {
   app_ = IpoptApplicationFactory();
   auto& O = *app_->Options();
   O.SetStringValue("sb", "yes");
@@ -196,7 +197,7 @@ IpoptSolver::~IpoptSolver() {
 
 // ---- one solve -------------------------------------------------------------------------------
 IpoptOutcome IpoptSolver::solve(HermiteSimpson& tr, const Bounds& bounds, const std::vector<double>& z0, bool warm,
-                                const PlanResult* previous) {
+                                const PlanResult* previous, int max_iter) {
   PtpNlp& nlp = *nlp_;
   nlp.tr = &tr;
   nlp.bounds = &bounds;
@@ -210,6 +211,7 @@ IpoptOutcome IpoptSolver::solve(HermiteSimpson& tr, const Bounds& bounds, const 
   nlp.finalized = false;
 
   auto& O = *app_->Options();
+  O.SetIntegerValue("max_iter", max_iter >= 0 ? std::min(max_iter, max_iter_) : max_iter_);
   O.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
   if (warm) {
     O.SetNumericValue("warm_start_bound_push", 1e-9);

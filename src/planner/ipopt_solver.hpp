@@ -38,12 +38,14 @@ class IpoptSolver {
 
   //! Solves the NLP of `tr` within `bounds` from z0 (already inside the bounds). warm: Ipopt's warm
   //! start from `previous`'s multipliers (z_lower, z_upper, lambda). Re-uses Ipopt's structures
-  //! (ReOptimizeTNLP) when the fixed variables are those of the previous solve.
+  //! (ReOptimizeTNLP) when the fixed variables are those of the previous solve. max_iter >= 0 caps
+  //! PlanOptions::max_iter for this solve only.
   IpoptOutcome solve(HermiteSimpson& tr, const Bounds& bounds, const std::vector<double>& z0, bool warm,
-                     const PlanResult* previous);
+                     const PlanResult* previous, int max_iter = -1);
 
  private:
   bool derivative_test_;
+  int max_iter_;  // PlanOptions::max_iter
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   Ipopt::SmartPtr<PtpNlp> nlp_;
   std::ostringstream journal_text_;

@@ -163,7 +163,7 @@ struct Planner::Impl {
 
   // The Ipopt path from z0 (after the pre-check).
   PlanResult run(const JointVec<>& q0, const JointVec<>& q1, double tm, std::vector<double> z0, bool warm,
-                 const PlanResult* prev, std::chrono::steady_clock::time_point t_start) {
+                 const PlanResult* prev, std::chrono::steady_clock::time_point t_start, int max_iter = -1) {
     PlanResult r = new_result(q0, q1, tm);
     clip_to_bounds(&z0);
     const double est = estimate_min_motion_time(model, q0, q1);
@@ -176,7 +176,7 @@ struct Planner::Impl {
       finish(r, z0, t_start);
       return r;
     }
-    detail::IpoptOutcome o = ipopt.solve(*tr, bounds, z0, warm, prev);
+    detail::IpoptOutcome o = ipopt.solve(*tr, bounds, z0, warm, prev, max_iter);
     r.ipopt_time = o.ipopt_time;
     r.status = o.status;
     r.message = "Ipopt: " + o.return_name;
@@ -346,8 +346,14 @@ struct Planner::Impl {
       return first;
     }
     // Continuation: a longer tm first, then back down to tm in steps.
-    constexpr double kStretch = 1.3;
-    constexpr int kUp = 4, kDown = 3;
+    // 1.5^k (k <= 3) reaches 3.4 tm in fewer failing solves than 1.3^k (k <= 4; a failing Ipopt solve
+    // costs 2-4 times a successful one).
+    constexpr double kStretch = 1.5;
+    constexpr int kUp = 3, kDown = 3;
+    // A step down from the previous plan stretched in time took 11-18 Ipopt iterations where it
+    // succeeded (random moves of seed 14 and the test case, N = 20 and 50); where it fails, Ipopt runs
+    // 170-300 iterations to its infeasibility verdict. 60 iterations end such a step 3-5x sooner.
+    constexpr int kDownMaxIter = 60;
     double tm_hi = tm;
     PlanResult cur;
     for (int k = 0; k < kUp && !cur.ok(); ++k) {
@@ -355,11 +361,17 @@ struct Planner::Impl {
       prepare(q0, q1, tm_hi);
       cur = run(q0, q1, tm_hi, default_guess(q0, q1), false, nullptr, t0);
     }
+    std::string stopped;
     for (int j = 1; j <= kDown && cur.ok() && cur.tm != tm; ++j) {
       const double tj = j == kDown ? tm : tm_hi * std::pow(tm / tm_hi, static_cast<double>(j) / kDown);
       prepare(q0, q1, tj);
-      PlanResult next = run(q0, q1, tj, stretched(model, cur, tj, opt.coulomb_width), false, nullptr, t0);
-      if (!next.ok()) break;
+      PlanResult next =
+          run(q0, q1, tj, stretched(model, cur, tj, opt.coulomb_width), false, nullptr, t0, kDownMaxIter);
+      if (!next.ok()) {
+        stopped = "; its step to tm = " + fmt(tj) + " s ended " + std::string(to_string(next.status)) + " after " +
+                  std::to_string(next.iterations) + " iterations (at most " + std::to_string(kDownMaxIter) + ")";
+        break;
+      }
       cur = std::move(next);
     }
     if (cur.ok() && cur.tm == tm) {
@@ -369,7 +381,7 @@ struct Planner::Impl {
       return cur;
     }
     prepare(q0, q1, tm);
-    first.message += "; also from the S-curve guess and by continuation from tm = " + fmt(tm_hi) + " s";
+    first.message += "; also from the S-curve guess and by continuation from tm = " + fmt(tm_hi) + " s" + stopped;
     first.solve_time = elapsed(t0);
     return first;
   }
@@ -452,6 +464,25 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
                (ri.ok() ? "J = " + fmt(ri.objective) + " J against " + fmt(r.objective) + " J from the S-curve"
                         : std::string(detail::to_string(impl_->last_newton.stop)) + " after " +
                               std::to_string(impl_->last_newton.iterations) + " iterations");
+        if (o.second_start) {
+          // The S-curve start is solved and certified, but the start from eq. (33) did not confirm it.
+          // Ipopt from eq. (33) is the second start (the damped Newton and Ipopt's own S-curve start
+          // would repeat the S-curve's); the lowest objective of the certified results is kept, Ipopt's
+          // on a tie (1e-9 relative).
+          if (ri.ok() && ri.objective < r.objective) std::swap(r, ri);
+          PlanResult ip = impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0);
+          if (ip.ok() && ip.objective <= r.objective + 1e-9 * std::abs(r.objective)) {
+            ip.message += "; the interior point reached J = " + fmt(r.objective) + " J" + why + ")";
+            ip.solve_time = Impl::elapsed(t0);
+            return ip;
+          }
+          r.message += "; Ipopt from eq. (33) " +
+                       (ip.ok() ? "reached J = " + fmt(ip.objective) + " J, the interior-point result is kept"
+                                : "ended " + std::string(to_string(ip.status))) +
+                       why + ")";
+          r.solve_time = Impl::elapsed(t0);
+          return r;
+        }
         r = impl_->new_result(q_start, q_end, tm);
       } else {
         why += std::string("; interior point: ") + detail::to_string(impl_->last_newton.stop);

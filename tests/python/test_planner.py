@@ -298,21 +298,28 @@ def test_random_moves_never_worse_than_casadi():
 def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enough(move):
     # Two random moves (seed 15 of random_moves_bench.py) where Ipopt 3.11 from eq. (33) ends in a
     # slightly worse local optimum than CasADi's Ipopt 3.14 from the same start (measured 7e-5 and
-    # 3e-4 relative); the second Ipopt start from the S-curve (best_of_two_starts) reaches the reference's.
+    # 3e-4 relative). The second start from the S-curve reaches the reference's: on the Ipopt path
+    # (cold_newton off) Ipopt's own (best_of_two_starts), by default the interior point's.
     robot = dd.Robot.paper_ddscara()
     a, b, tm = move
     c = ref.solve(robot, a, b, tm, segments=50, width=0.1, tol=1e-9)
     assert c["status"] == "Solve_Succeeded"
-    o = dd.PlanOptions()
-    o.tol = o.constr_viol_tol = 1e-9
-    one = dd.PlanOptions()
-    one.tol = one.constr_viol_tol = 1e-9
-    one.best_of_two_starts = False
-    first = dd.plan_ptp(robot, a, b, tm, segments=50, options=one)
-    plan = dd.plan_ptp(robot, a, b, tm, segments=50, options=o)
+
+    def options(**fields):
+        o = dd.PlanOptions()
+        o.tol = o.constr_viol_tol = 1e-9
+        for k, v in fields.items():
+            setattr(o, k, v)
+        return o
+
+    first = dd.plan_ptp(robot, a, b, tm, segments=50, options=options(cold_newton=False, best_of_two_starts=False))
     assert first.ok and first.loss > c["objective"] * (1 + 1e-5)  # the single start is worse
-    assert plan.ok and plan.path == "ipopt_scurve_start" and plan.inertia_certified
-    assert plan.loss <= c["objective"] * (1 + 1e-9)
+    two = dd.plan_ptp(robot, a, b, tm, segments=50, options=options(cold_newton=False))
+    assert two.ok and two.path == "ipopt_scurve_start" and two.inertia_certified
+    assert two.loss <= c["objective"] * (1 + 1e-9)
+    plan = dd.plan_ptp(robot, a, b, tm, segments=50, options=options())
+    assert plan.ok and plan.inertia_certified, plan.message
+    assert plan.loss <= c["objective"] * (1 + 1e-9), plan.message
 
 
 @pytest.mark.parametrize("preset", ["paper_ddscara", "paper_reducer"])

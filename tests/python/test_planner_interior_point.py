@@ -69,7 +69,8 @@ def test_interior_point_with_an_active_position_bound(robot, move, axis, side):
 
 def test_interior_point_refuses_when_its_starts_disagree(robot):
     # From the S-curve guess the interior-point iteration ends in a worse local minimum on this move
-    # (J = 13.91 J against Ipopt's 13.78 J) and from eq. (33) it does not converge: refused, Ipopt solves.
+    # (J = 13.91 J against Ipopt's 13.78 J) and from eq. (33) in another (13.89 J): refused, and Ipopt
+    # from eq. (33), the second start, gives the lower objective that is kept.
     d = plan(robot, MOVE_9)
     assert d.ok and d.path.startswith("ipopt"), d.message
     assert "interior point: from eq. (33)" in d.message

@@ -77,13 +77,15 @@ struct PlanOptions {
   //! S-curve guess and then from eq. (33) (log barrier on the bounds of eqs. 31-32, filter line search,
   //! curvature regularization; docs/planner.md). Accepted only when both starts reach the same
   //! objective (1e-6 relative) and with the certificate of every path (KKT residual, KKT inertia with
-  //! the active bounds removed); path "newton_interior_point". Otherwise the damped Newton, then
-  //! Ipopt, run as before.
+  //! the active bounds removed); path "newton_interior_point". When the S-curve start converges and
+  //! the start from eq. (33) does not reach its objective, Ipopt from eq. (33) is the second start
+  //! (with second_start; the lowest certified objective is kept, Ipopt's on a tie, and neither the
+  //! damped Newton nor Ipopt's own S-curve start runs). Otherwise the damped Newton, then Ipopt, run as before.
   bool cold_interior_point{true};
   //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
   //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
   //! guess, the S-curve of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is
-  //! kept. If that fails too, continuation in tm (solve at 1.3^k tm, then step back down to tm, each
+  //! kept. If that fails too, continuation in tm (solve at 1.5^k tm, k <= 3, then step back down to tm, each
   //! step started from the previous solution stretched in time) runs before a failure such as
   //! Infeasible is reported. False: one start from eq. (33) only.
   bool second_start{true};
