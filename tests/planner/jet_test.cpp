@@ -38,3 +38,27 @@ TEST(PlannerJet, PackedIndexCoversUpperTriangle) {
     for (int j = i; j < 5; ++j) EXPECT_EQ(J5::hidx(i, j), k++);
   EXPECT_EQ(k, J5::kNumHess);
 }
+
+TEST(PlannerJet, ConstantOperandsMatchClosedForm) {
+  // f(x, y) = (3 - 2 x y) / 4 + 5 + x y * 0.5 - 1 (the mixed double/Jet operators of the dynamics'
+  // parameters): fx = -y/2 + y/2 = 0, fy = 0, fxy = 0; g = 2.5 x² + (x - 7): gx = 5x + 1, gxx = 5.
+  const double x = 0.7, y = -1.3;
+  const J2 X = J2::variable(x, 0), Y = J2::variable(y, 1);
+  const J2 f = (3.0 - 2.0 * (X * Y)) / 4.0 + 5.0 + (X * Y) * 0.5 - 1.0;
+  EXPECT_NEAR(f.v, (3.0 - 2.0 * x * y) / 4.0 + 4.0 + 0.5 * x * y, 1e-15);
+  for (double gi : f.g) EXPECT_NEAR(gi, 0.0, 1e-15);
+  for (double hi : f.h) EXPECT_NEAR(hi, 0.0, 1e-15);
+  const J2 g = 2.5 * (X * X) + (X - 7.0);
+  EXPECT_NEAR(g.v, 2.5 * x * x + x - 7.0, 1e-14);
+  EXPECT_NEAR(g.g[0], 5.0 * x + 1.0, 1e-14);
+  EXPECT_EQ(g.g[1], 0.0);
+  EXPECT_NEAR(g.h[J2::hidx(0, 0)], 5.0, 1e-14);
+  EXPECT_EQ(g.h[J2::hidx(0, 1)], 0.0);
+  EXPECT_EQ(g.h[J2::hidx(1, 1)], 0.0);
+  // The same as promoting the constant to a Jet (the full product rule), to round-off.
+  const J2 p = J2(2.5) * (X * Y) - J2(7.0), q = 2.5 * (X * Y) - 7.0;
+  EXPECT_NEAR(p.v, q.v, 1e-15);
+  for (int i = 0; i < 2; ++i) EXPECT_NEAR(p.g[static_cast<std::size_t>(i)], q.g[static_cast<std::size_t>(i)], 1e-15);
+  for (int k = 0; k < J2::kNumHess; ++k)
+    EXPECT_NEAR(p.h[static_cast<std::size_t>(k)], q.h[static_cast<std::size_t>(k)], 1e-15);
+}

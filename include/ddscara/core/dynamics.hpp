@@ -22,7 +22,7 @@ namespace ddscara {
 template <typename T>
 T coulomb_sign(const T& v, double width) noexcept {
   using std::tanh;
-  if (width > 0.0) return tanh(v / T(width));
+  if (width > 0.0) return tanh(v / width);
   if (v > T(0)) return T(1);
   if (v < T(0)) return T(-1);
   return T(0);
@@ -40,8 +40,9 @@ JointMat<T> mass_matrix(const ScaraModel& m, const JointVec<T>& q) noexcept {
   using std::cos;
   const T cq2 = cos(q(1));
   JointMat<T> M;
-  M(0, 0) = T(m.a()) + T(2.0 * m.b()) * cq2;  // eq. (12), corrected
-  M(0, 1) = T(m.c()) + T(m.b()) * cq2;        // eq. (13)
+  // Parameters as doubles (not T(...)): for a derivative scalar a constant factor is a scaling.
+  M(0, 0) = m.a() + (2.0 * m.b()) * cq2;  // eq. (12), corrected
+  M(0, 1) = m.c() + m.b() * cq2;          // eq. (13)
   M(1, 0) = M(0, 1);
   M(1, 1) = T(m.c());  // eq. (14)
   return M;
@@ -51,7 +52,7 @@ JointMat<T> mass_matrix(const ScaraModel& m, const JointVec<T>& q) noexcept {
 template <typename T>
 T christoffel_h(const ScaraModel& m, const JointVec<T>& q) noexcept {
   using std::sin;
-  return -T(m.b()) * sin(q(1));
+  return -m.b() * sin(q(1));
 }
 
 //! Centripetal and Coriolis torques c(θ, θ̇), link side [N·m], from eqs. (15)-(16):
@@ -60,7 +61,7 @@ template <typename T>
 JointVec<T> coriolis_torque(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v) noexcept {
   const T h = christoffel_h(m, q);
   JointVec<T> c;
-  c(0) = h * (T(2) * v(0) * v(1) + v(1) * v(1));
+  c(0) = h * (2.0 * v(0) * v(1) + v(1) * v(1));
   c(1) = -h * v(0) * v(0);
   return c;
 }
@@ -90,8 +91,8 @@ template <typename T>
 JointVec<T> friction_torque(const ScaraModel& m, const JointVec<T>& v, double coulomb_width = 0.0) noexcept {
   JointVec<T> f;
   for (int i = 0; i < kNumJoints; ++i) {
-    const T qd = T(m.ratio()(i)) * v(i);
-    f(i) = T(m.viscous()(i)) * qd + T(m.coulomb()(i)) * coulomb_sign(qd, coulomb_width);
+    const T qd = m.ratio()(i) * v(i);
+    f(i) = m.viscous()(i) * qd + m.coulomb()(i) * coulomb_sign(qd, coulomb_width);
   }
   return f;
 }
@@ -133,7 +134,7 @@ JointVec<T> forward_dynamics(const ScaraModel& m, const JointVec<T>& q, const Jo
   const JointVec<T> c = coriolis_torque(m, q, v);
   const JointVec<T> fr = friction_torque(m, v, coulomb_width);
   JointVec<T> rhs;
-  for (int i = 0; i < kNumJoints; ++i) rhs(i) = T(m.ratio()(i)) * (tau(i) - fr(i)) - c(i);
+  for (int i = 0; i < kNumJoints; ++i) rhs(i) = m.ratio()(i) * (tau(i) - fr(i)) - c(i);
   // Closed-form 2x2 solve (no pivoting needed: A is symmetric positive definite).
   const T det = A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
   JointVec<T> acc;

@@ -74,6 +74,31 @@ struct Jet {
     return r;
   }
   friend Jet operator/(const Jet& a, const Jet& b) { return a * reciprocal(b); }
+  // With a constant: the model's parameters enter the dynamics as doubles, and a constant promoted to
+  // a Jet would cost a full product (the 15 Hessian terms of Jet<5>) for a scaling.
+  friend Jet operator*(double k, const Jet& a) {
+    Jet r;
+    r.v = k * a.v;
+    for (int i = 0; i < Nv; ++i) r.g[i] = k * a.g[i];
+    for (int n = 0; n < kNumHess; ++n) r.h[n] = k * a.h[n];
+    return r;
+  }
+  friend Jet operator*(const Jet& a, double k) { return k * a; }
+  friend Jet operator/(const Jet& a, double k) {
+    Jet r;
+    r.v = a.v / k;
+    for (int i = 0; i < Nv; ++i) r.g[i] = a.g[i] / k;
+    for (int n = 0; n < kNumHess; ++n) r.h[n] = a.h[n] / k;
+    return r;
+  }
+  friend Jet operator+(const Jet& a, double k) {
+    Jet r = a;
+    r.v += k;
+    return r;
+  }
+  friend Jet operator+(double k, const Jet& a) { return a + k; }
+  friend Jet operator-(const Jet& a, double k) { return a + (-k); }
+  friend Jet operator-(double k, const Jet& a) { return -a + k; }
 
   //! f(a) from f(a.v), f'(a.v), f''(a.v).
   static Jet chain(const Jet& a, double f, double df, double d2f) {
