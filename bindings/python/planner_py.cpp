@@ -164,10 +164,12 @@ void define_planner(py::module_& m) {
       .def_readwrite("cold_newton_max_iter", &PlanOptions::cold_newton_max_iter)
       .def_readwrite("cold_interior_point", &PlanOptions::cold_interior_point,
                      "With cold_newton: a primal-dual interior-point iteration on the banded KKT system when the "
-                     "Newton-KKT attempts are refused (path newton_interior_point), before Ipopt")
+                     "Newton-KKT attempts are refused (path newton_interior_point), before Ipopt; when its start "
+                     "from eq. (33) does not confirm the S-curve start's objective, Ipopt from eq. (33) is the "
+                     "second start and the lower objective is kept")
       .def_readwrite("best_of_two_starts", &PlanOptions::best_of_two_starts,
                      "With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the "
-                     "lower objective kept")
+                     "lower objective kept (not after a converged interior-point S-curve start, which is that start)")
       .def_readwrite("second_start", &PlanOptions::second_start,
                      "A failed or poor cold solve (objective above the S-curve guess's) is re-solved from the "
                      "S-curve, then by continuation in tm, before a failure is reported")

@@ -1868,7 +1868,7 @@ class PlanOptions:
     @property
     def best_of_two_starts(self) -> bool:
         """
-        With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the lower objective kept
+        With second_start: an Ipopt-produced cold plan is also solved from the S-curve guess, the lower objective kept (not after a converged interior-point S-curve start, which is that start)
         """
     @best_of_two_starts.setter
     def best_of_two_starts(self, arg0: bool) -> None:
@@ -1876,7 +1876,7 @@ class PlanOptions:
     @property
     def cold_interior_point(self) -> bool:
         """
-        With cold_newton: a primal-dual interior-point iteration on the banded KKT system when the Newton-KKT attempts are refused (path newton_interior_point), before Ipopt
+        With cold_newton: a primal-dual interior-point iteration on the banded KKT system when the Newton-KKT attempts are refused (path newton_interior_point), before Ipopt; when its start from eq. (33) does not confirm the S-curve start's objective, Ipopt from eq. (33) is the second start and the lower objective is kept
         """
     @cold_interior_point.setter
     def cold_interior_point(self, arg0: bool) -> None:

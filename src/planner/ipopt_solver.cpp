@@ -187,6 +187,9 @@ IpoptSolver::IpoptSolver(const PlanOptions& opt)
   const Ipopt::ApplicationReturnStatus s = app_->Initialize();
   if (s != Ipopt::Solve_Succeeded)
     throw ConfigError(std::string("planner: Ipopt rejected the options (") + ipopt_name(s) + ")");
+  // The effective limit (ipopt_int_options["max_iter"] wins over PlanOptions::max_iter): solve()
+  // restores it after a capped solve.
+  O.GetIntegerValue("max_iter", max_iter_, "");
   nlp_ = new PtpNlp();
 }
 

@@ -39,13 +39,13 @@ class IpoptSolver {
   //! Solves the NLP of `tr` within `bounds` from z0 (already inside the bounds). warm: Ipopt's warm
   //! start from `previous`'s multipliers (z_lower, z_upper, lambda). Re-uses Ipopt's structures
   //! (ReOptimizeTNLP) when the fixed variables are those of the previous solve. max_iter >= 0 caps
-  //! PlanOptions::max_iter for this solve only.
+  //! the effective max_iter (PlanOptions::max_iter, or ipopt_int_options["max_iter"]) for this solve only.
   IpoptOutcome solve(HermiteSimpson& tr, const Bounds& bounds, const std::vector<double>& z0, bool warm,
                      const PlanResult* previous, int max_iter = -1);
 
  private:
   bool derivative_test_;
-  int max_iter_;  // PlanOptions::max_iter
+  int max_iter_;  // the effective max_iter: PlanOptions::max_iter or ipopt_int_options["max_iter"]
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   Ipopt::SmartPtr<PtpNlp> nlp_;
   std::ostringstream journal_text_;

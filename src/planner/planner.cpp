@@ -352,7 +352,8 @@ struct Planner::Impl {
     constexpr int kUp = 3, kDown = 3;
     // A step down from the previous plan stretched in time took 11-18 Ipopt iterations where it
     // succeeded (random moves of seed 14 and the test case, N = 20 and 50); where it fails, Ipopt runs
-    // 170-300 iterations to its infeasibility verdict. 60 iterations end such a step 3-5x sooner.
+    // 170-300 iterations to its infeasibility verdict. 60 iterations end such a step above tm 3-5x
+    // sooner (the search then stops there, as after any failed step).
     constexpr int kDownMaxIter = 60;
     double tm_hi = tm;
     PlanResult cur;
@@ -365,11 +366,15 @@ struct Planner::Impl {
     for (int j = 1; j <= kDown && cur.ok() && cur.tm != tm; ++j) {
       const double tj = j == kDown ? tm : tm_hi * std::pow(tm / tm_hi, static_cast<double>(j) / kDown);
       prepare(q0, q1, tj);
-      PlanResult next =
-          run(q0, q1, tj, stretched(model, cur, tj, opt.coulomb_width), false, nullptr, t0, kDownMaxIter);
+      // The last step, to tm itself, is not capped: its failure is the verdict.
+      const int cap = j == kDown ? -1 : kDownMaxIter;
+      PlanResult next = run(q0, q1, tj, stretched(model, cur, tj, opt.coulomb_width), false, nullptr, t0, cap);
       if (!next.ok()) {
         stopped = "; its step to tm = " + fmt(tj) + " s ended " + std::string(to_string(next.status)) + " after " +
-                  std::to_string(next.iterations) + " iterations (at most " + std::to_string(kDownMaxIter) + ")";
+                  std::to_string(next.iterations) + " iterations" +
+                  (cap > 0 && next.status == PlanStatus::MaxIterations
+                       ? " (the cap of a step above tm: " + std::to_string(cap) + ")"
+                       : std::string());
         break;
       }
       cur = std::move(next);
@@ -446,9 +451,10 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
     if (on_bound) why += std::string("; active set: ") + detail::to_string(impl_->last_newton.stop);
     // A globalized iteration on the same banded KKT system: the interior-point method from the S-curve.
-    // Accepted only when the starts from the S-curve and from eq. (33) reach the same objective (to 1e-6
-    // relative; the lower kept): from one start alone it ended in a worse local minimum than Ipopt's on
-    // 4 of 60 random moves (up to +26 %), and on each of those the other start did not converge.
+    // Accepted at once only when the starts from the S-curve and from eq. (33) reach the same objective
+    // (to 1e-6 relative; the lower kept): from one start alone it ended in a worse local minimum than
+    // Ipopt's on 4 of 60 random moves (up to +26 %), and on each of those the other start did not
+    // converge. Otherwise Ipopt from eq. (33) is the second start (below).
     if (o.cold_interior_point) {
       PlanResult ri = impl_->new_result(q_start, q_end, tm);
       if (impl_->interior_point(impl_->scurve_guess(q_start, q_end), "the S-curve guess", Impl::kInteriorIter, r, t0)) {
@@ -467,8 +473,8 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
         if (o.second_start) {
           // The S-curve start is solved and certified, but the start from eq. (33) did not confirm it.
           // Ipopt from eq. (33) is the second start (the damped Newton and Ipopt's own S-curve start
-          // would repeat the S-curve's); the lowest objective of the certified results is kept, Ipopt's
-          // on a tie (1e-9 relative).
+          // would repeat the S-curve's); the lowest objective is kept, Ipopt's on a tie (1e-9 relative),
+          // each result with the certificate of its path (Ipopt's as on the Ipopt path).
           if (ri.ok() && ri.objective < r.objective) std::swap(r, ri);
           PlanResult ip = impl_->run(q_start, q_end, tm, std::move(z), false, nullptr, t0);
           if (ip.ok() && ip.objective <= r.objective + 1e-9 * std::abs(r.objective)) {

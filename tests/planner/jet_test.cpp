@@ -44,7 +44,7 @@ TEST(PlannerJet, ConstantOperandsMatchClosedForm) {
   // parameters): fx = -y/2 + y/2 = 0, fy = 0, fxy = 0; g = 2.5 x² + (x - 7): gx = 5x + 1, gxx = 5.
   const double x = 0.7, y = -1.3;
   const J2 X = J2::variable(x, 0), Y = J2::variable(y, 1);
-  const J2 f = (3.0 - 2.0 * (X * Y)) / 4.0 + 5.0 + (X * Y) * 0.5 - 1.0;
+  const J2 f = (3.0 - 2.0 * (X * Y)) / 4.0 + 5.0 + (X * Y) * 0.5 - 1.0 + (2.0 + X) - X - 2.0;
   EXPECT_NEAR(f.v, (3.0 - 2.0 * x * y) / 4.0 + 4.0 + 0.5 * x * y, 1e-15);
   for (double gi : f.g) EXPECT_NEAR(gi, 0.0, 1e-15);
   for (double hi : f.h) EXPECT_NEAR(hi, 0.0, 1e-15);
@@ -56,7 +56,7 @@ TEST(PlannerJet, ConstantOperandsMatchClosedForm) {
   EXPECT_EQ(g.h[J2::hidx(0, 1)], 0.0);
   EXPECT_EQ(g.h[J2::hidx(1, 1)], 0.0);
   // The same as promoting the constant to a Jet (the full product rule), to round-off.
-  const J2 p = J2(2.5) * (X * Y) - J2(7.0), q = 2.5 * (X * Y) - 7.0;
+  const J2 p = J2(2.5) * (X * Y) - J2(7.0) + (J2(1.5) - Y), q = 2.5 * (X * Y) - 7.0 + (1.5 - Y);
   EXPECT_NEAR(p.v, q.v, 1e-15);
   for (int i = 0; i < 2; ++i) EXPECT_NEAR(p.g[static_cast<std::size_t>(i)], q.g[static_cast<std::size_t>(i)], 1e-15);
   for (int k = 0; k < J2::kNumHess; ++k)

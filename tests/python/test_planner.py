@@ -320,6 +320,9 @@ def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enou
     plan = dd.plan_ptp(robot, a, b, tm, segments=50, options=options())
     assert plan.ok and plan.inertia_certified, plan.message
     assert plan.loss <= c["objective"] * (1 + 1e-9), plan.message
+    # By default: the interior point from the S-curve is the second start, and its optimum is kept over
+    # Ipopt's worse one from eq. (33).
+    assert plan.path == "newton_interior_point" and "the interior-point result is kept" in plan.message, plan.message
 
 
 @pytest.mark.parametrize("preset", ["paper_ddscara", "paper_reducer"])

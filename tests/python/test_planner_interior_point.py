@@ -72,8 +72,9 @@ def test_interior_point_refuses_when_its_starts_disagree(robot):
     # (J = 13.91 J against Ipopt's 13.78 J) and from eq. (33) in another (13.89 J): refused, and Ipopt
     # from eq. (33), the second start, gives the lower objective that is kept.
     d = plan(robot, MOVE_9)
-    assert d.ok and d.path.startswith("ipopt"), d.message
-    assert "interior point: from eq. (33)" in d.message
+    assert d.ok and d.path == "ipopt", d.message
+    assert "interior point: from eq. (33) J = " in d.message and "the interior point reached J = " in d.message
+    assert "second start from the S-curve" not in d.message  # the interior point's S-curve start stands in
     ref = plan(robot, MOVE_9, cold_newton=False, second_start=False)
     assert d.loss <= ref.loss * (1 + 1e-9)
 

@@ -14,15 +14,30 @@
 #include <ddscara/core/types.hpp>
 
 #include <cmath>
+#include <type_traits>
 
 namespace ddscara {
+
+namespace detail {
+//! A model parameter in the arithmetic of T: T itself for a built-in floating type (float stays
+//! float), a double otherwise, so that a derivative scalar (the planner's Jet, Eigen's AutoDiffScalar)
+//! is scaled by it instead of promoting it to a derivative-carrying constant.
+template <typename T>
+constexpr auto param(double x) noexcept {
+  if constexpr (std::is_floating_point_v<T>) {
+    return static_cast<T>(x);
+  } else {
+    return x;
+  }
+}
+}  // namespace detail
 
 //! Sign used for Coulomb friction. width <= 0: the exact sign of eq. (18) (0 at v = 0);
 //! width > 0: the smooth tanh(v / width), which the planner needs for derivatives.
 template <typename T>
 T coulomb_sign(const T& v, double width) noexcept {
   using std::tanh;
-  if (width > 0.0) return tanh(v / width);
+  if (width > 0.0) return tanh(v / detail::param<T>(width));
   if (v > T(0)) return T(1);
   if (v < T(0)) return T(-1);
   return T(0);
@@ -40,9 +55,9 @@ JointMat<T> mass_matrix(const ScaraModel& m, const JointVec<T>& q) noexcept {
   using std::cos;
   const T cq2 = cos(q(1));
   JointMat<T> M;
-  // Parameters as doubles (not T(...)): for a derivative scalar a constant factor is a scaling.
-  M(0, 0) = m.a() + (2.0 * m.b()) * cq2;  // eq. (12), corrected
-  M(0, 1) = m.c() + m.b() * cq2;          // eq. (13)
+  using detail::param;
+  M(0, 0) = param<T>(m.a()) + param<T>(2.0 * m.b()) * cq2;  // eq. (12), corrected
+  M(0, 1) = param<T>(m.c()) + param<T>(m.b()) * cq2;        // eq. (13)
   M(1, 0) = M(0, 1);
   M(1, 1) = T(m.c());  // eq. (14)
   return M;
@@ -52,7 +67,7 @@ JointMat<T> mass_matrix(const ScaraModel& m, const JointVec<T>& q) noexcept {
 template <typename T>
 T christoffel_h(const ScaraModel& m, const JointVec<T>& q) noexcept {
   using std::sin;
-  return -m.b() * sin(q(1));
+  return -detail::param<T>(m.b()) * sin(q(1));
 }
 
 //! Centripetal and Coriolis torques c(θ, θ̇), link side [N·m], from eqs. (15)-(16):
@@ -61,7 +76,7 @@ template <typename T>
 JointVec<T> coriolis_torque(const ScaraModel& m, const JointVec<T>& q, const JointVec<T>& v) noexcept {
   const T h = christoffel_h(m, q);
   JointVec<T> c;
-  c(0) = h * (2.0 * v(0) * v(1) + v(1) * v(1));
+  c(0) = h * (detail::param<T>(2.0) * v(0) * v(1) + v(1) * v(1));
   c(1) = -h * v(0) * v(0);
   return c;
 }
@@ -91,8 +106,9 @@ template <typename T>
 JointVec<T> friction_torque(const ScaraModel& m, const JointVec<T>& v, double coulomb_width = 0.0) noexcept {
   JointVec<T> f;
   for (int i = 0; i < kNumJoints; ++i) {
-    const T qd = m.ratio()(i) * v(i);
-    f(i) = m.viscous()(i) * qd + m.coulomb()(i) * coulomb_sign(qd, coulomb_width);
+    const T qd = detail::param<T>(m.ratio()(i)) * v(i);
+    f(i) = detail::param<T>(m.viscous()(i)) * qd +
+           detail::param<T>(m.coulomb()(i)) * coulomb_sign(qd, coulomb_width);
   }
   return f;
 }
@@ -106,8 +122,9 @@ JointVec<T> motor_torque(const ScaraModel& m, const JointVec<T>& q, const JointV
   const JointVec<T> fr = friction_torque(m, v, coulomb_width);
   JointVec<T> tau;
   for (int i = 0; i < kNumJoints; ++i) {
-    const T N = T(m.ratio()(i));
-    tau(i) = T(m.rotor_inertia()(i)) * N * a(i) + fr(i) + link(i) * T(m.inverse_ratio()(i));  // eqs. (21)-(22)
+    const auto N = detail::param<T>(m.ratio()(i));
+    tau(i) = detail::param<T>(m.rotor_inertia()(i)) * N * a(i) + fr(i) +
+             link(i) * detail::param<T>(m.inverse_ratio()(i));  // eqs. (21)-(22)
   }
   return tau;
 }
@@ -119,7 +136,7 @@ JointMat<T> reflected_mass_matrix(const ScaraModel& m, const JointVec<T>& q) noe
   JointMat<T> M = mass_matrix(m, q);
   for (int i = 0; i < kNumJoints; ++i) {
     const double N = m.ratio()(i);
-    M(i, i) += T(m.rotor_inertia()(i) * N * N);
+    M(i, i) += detail::param<T>(m.rotor_inertia()(i) * N * N);
   }
   return M;
 }
@@ -134,7 +151,7 @@ JointVec<T> forward_dynamics(const ScaraModel& m, const JointVec<T>& q, const Jo
   const JointVec<T> c = coriolis_torque(m, q, v);
   const JointVec<T> fr = friction_torque(m, v, coulomb_width);
   JointVec<T> rhs;
-  for (int i = 0; i < kNumJoints; ++i) rhs(i) = m.ratio()(i) * (tau(i) - fr(i)) - c(i);
+  for (int i = 0; i < kNumJoints; ++i) rhs(i) = detail::param<T>(m.ratio()(i)) * (tau(i) - fr(i)) - c(i);
   // Closed-form 2x2 solve (no pivoting needed: A is symmetric positive definite).
   const T det = A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
   JointVec<T> acc;

@@ -75,24 +75,27 @@ struct PlanOptions {
   //! With cold_newton: when the Newton-KKT attempts (both starts, the active-set continuation) are
   //! refused, a primal-dual interior-point iteration on the same banded KKT system runs from the
   //! S-curve guess and then from eq. (33) (log barrier on the bounds of eqs. 31-32, filter line search,
-  //! curvature regularization; docs/planner.md). Accepted only when both starts reach the same
-  //! objective (1e-6 relative) and with the certificate of every path (KKT residual, KKT inertia with
-  //! the active bounds removed); path "newton_interior_point". When the S-curve start converges and
-  //! the start from eq. (33) does not reach its objective, Ipopt from eq. (33) is the second start
-  //! (with second_start; the lowest certified objective is kept, Ipopt's on a tie, and neither the
-  //! damped Newton nor Ipopt's own S-curve start runs). Otherwise the damped Newton, then Ipopt, run as before.
+  //! curvature regularization; docs/planner.md), with the certificate of every path (KKT residual, KKT
+  //! inertia with the active bounds removed); path "newton_interior_point". When both starts reach the
+  //! same objective (1e-6 relative) the plan is accepted at once. When the S-curve start converges and
+  //! the start from eq. (33) does not reach its objective, Ipopt from eq. (33) is the second start (with
+  //! second_start): the lowest objective is kept, Ipopt's on a tie (1e-9 relative; path "ipopt"), and
+  //! neither the damped Newton nor Ipopt's own S-curve start runs. When the S-curve start does not
+  //! converge, the damped Newton, then Ipopt, run as before.
   bool cold_interior_point{true};
   //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
   //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
   //! guess, the S-curve of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is
-  //! kept. If that fails too, continuation in tm (solve at 1.5^k tm, k <= 3, then step back down to tm, each
-  //! step started from the previous solution stretched in time) runs before a failure such as
-  //! Infeasible is reported. False: one start from eq. (33) only.
+  //! kept. If that fails too, continuation in tm (solve at 1.5^k tm, k <= 3, until a plan is found,
+  //! then step back down to tm in 3 geometric steps, each started from the previous solution stretched
+  //! in time, the steps above tm at most 60 Ipopt iterations) runs before a failure such as Infeasible
+  //! is reported. False: one start from eq. (33) only.
   bool second_start{true};
   //! With second_start: a cold solve that Ipopt produced (not the certified Newton path) is always
   //! solved again from the S-curve guess and the lower objective kept (Ipopt 3.11 from eq. 33 ends in a
   //! slightly worse local optimum than the reference on some moves, measured 7e-5 and 3e-4 relative;
   //! from the S-curve it reaches the reference's). Costs a second Ipopt solve (about 60 % of the first).
+  //! Not after a converged interior-point S-curve start (cold_interior_point), which is that start.
   bool best_of_two_starts{true};
   // ---- limits beyond the seed's eqs. (30)-(32) (issues 13 and 14); all off by default ----
   //! Smooth boundaries (issue 13): the motor currents (torques) are zero at the start and the end of
