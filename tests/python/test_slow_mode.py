@@ -150,26 +150,30 @@ def test_sampled_loop_matrices_are_the_analysed_loop(robot, theta2_deg):
 
 def test_state_feedback_design_damps_the_slow_modes(robot):
     """The stored design (data/slow_mode_gains.json, tools/slow_mode_design) on the sampled-data loop with its
-    observer: at all 13 grid postures stable and every mode below 45 Hz at ζ >= 0.2 (issue 13's figure; the
-    cascade alone: 0.034 ... 0.078), at the 12 midpoints between them with K interpolated at ζ >= 0.19 (with the
-    observer of the posture and with the knots' observers interpolated), and stable
-    with ±20 % joint and base stiffness and ±50 % payload on the plant (the observer and K nominal)."""
+    observer (ten mechanical states and a torque on each link): at all 13 grid postures stable and every mode
+    below 45 Hz at ζ >= 0.2 (issue 13's figure; the cascade alone: 0.034 ... 0.078), at the 12 midpoints
+    between them with K interpolated at ζ >= 0.2 (with the observer of the posture and with the knots'
+    observers interpolated; 0.229 least), at ±131.25° (between the knots 125 and 137.5°, the least found,
+    0.165) at ζ >= 0.16, and stable with ±20 % joint and base stiffness and ±50 % payload on the plant (the
+    observer and K nominal)."""
     tool = _design_tool()
     table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
     servo = dd.ServoConfig.paper_default(robot)
     nominal = dd.PlantConfig.paper_default(robot)
-    mids = 0.5 * (GRID[1:] + GRID[:-1])
+    mids = np.concatenate([0.5 * (GRID[1:] + GRID[:-1]), np.deg2rad([-131.25, 131.25])])
     for th in np.concatenate([GRID, mids]):
         K = tool.gains_at(table, th)
-        obs = tool.observer_at(robot, servo, th)
+        obs = tool.observer_of(table, robot, servo, th)
         lp = dd.sampled_loop_matrices(robot, servo, nominal, th)
-        observers = [obs] if th in GRID else [obs, tool.observer_interpolated(robot, servo, table["knots_deg"], th)]
+        observers = [obs] if th in GRID else [
+            obs, tool.observer_interpolated(robot, servo, table["knots_deg"], th, tool.disturbance_states(table),
+                                       table.get("q_disturbance"))]
         for o in observers:
             rho, z_slow, z_fast = tool.summary(tool.augmented(lp, K, o), lp["period"])
             assert rho < 1.0, f"unstable at θ2 = {np.rad2deg(th):.1f}°"
-            # ≥ 0.2 at the grid postures (the issue's figure; the design reaches 0.219); between the knots,
-            # with K interpolated, 0.193 at ±137.5° (docs/vibration.md)
-            floor = 0.2 if th in GRID else 0.19
+            # ≥ 0.2 at the grid postures (the issue's figure; the design reaches 0.208 at ±150°) and the
+            # midpoints; 0.165 at ±131.25° (docs/vibration.md, "A disturbance-torque state in the observer")
+            floor = 0.16 if abs(abs(np.rad2deg(th)) - 131.25) < 1e-9 else 0.2
             assert z_slow >= floor, f"ζ {z_slow:.3f} at θ2 = {np.rad2deg(th):.1f}°"
             assert z_fast > 0.0
         if th in GRID:
@@ -177,6 +181,30 @@ def test_state_feedback_design_damps_the_slow_modes(robot):
                 lq = dd.sampled_loop_matrices(robot, servo, tool.mismatched(robot, kind, f), th)
                 rq = tool.summary(tool.augmented(lq, K, obs), lq["period"])[0]
                 assert rq < 1.0, f"{kind} ×{f}: unstable at θ2 = {np.rad2deg(th):.0f}°"
+
+
+def test_state_feedback_design_holds_the_link_torque_response(robot):
+    """The stored design's observer estimates a torque on each link (its model is observable from the two
+    encoders: PBH margin well above rounding) and the loop's linear response to a 1 N·m external torque step on
+    either link (peak and integral of both link angles over 0.6 s) is no larger than the cascade's at every
+    knot (measured: ratio 1.001 at most, ×0.35–0.48 for the peaks at θ2 = 0), where the 10-state design gave
+    ×1.4–4 (docs/vibration.md)."""
+    tool = _design_tool()
+    table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
+    assert tool.disturbance_states(table) == 2
+    servo = dd.ServoConfig.paper_default(robot)
+    for d in table["knots_deg"]:
+        th = float(np.deg2rad(d))
+        lp = dd.sampled_loop_matrices(robot, servo, dd.PlantConfig.paper_default(robot), th)
+        assert tool.observability_margin(lp, tool.link_torque_columns(robot, servo, th, lp)[:, :2]) > 1e-10
+        obs = tool.observer_of(table, robot, servo, th)
+        assert np.abs(np.linalg.eigvals(obs[0] - obs[3] @ obs[2])).max() < 1.0
+        B = tool.link_torque_input(robot, servo, th, lp, 12)
+        on = tool.step_response_figures(tool.augmented(lp, tool.gains_at(table, th), obs), B, lp["period"])
+        off = tool.step_response_figures(tool.augmented(lp, np.zeros((2, 12)), obs), B, lp["period"])
+        assert np.all(on <= 1.005 * off), (d, on / off)
+        if d == 0:
+            assert np.all(on[:2] <= 0.5 * off[:2]), on / off
 
 
 def test_generated_state_feedback_table_is_fresh(robot):
@@ -190,8 +218,12 @@ def test_generated_state_feedback_table_is_fresh(robot):
     body = text[text.index("kPaperStateFeedback[") :]
     body = body[body.index("= {") + 3 : body.index("};")]
     got = np.array([float(v) for v in re.findall(r"[-+0-9.eE]+(?:e[-+]?[0-9]+)?", body)]).reshape(want.shape)
+    n = 10 + tool.disturbance_states(table)
+    assert want.shape[1] == 1 + n * n + 6 * n
+    assert f"kStateFeedbackStates == {n}" in text
+    cuts = np.cumsum([0, 1, n * n, 2 * n, 2 * n, 2 * n])
     for r in range(want.shape[0]):
-        for lo, hi in [(0, 1), (1, 101), (101, 121), (121, 141), (141, 161)]:  # θ2, A, B, L, K
+        for lo, hi in zip(cuts[:-1], cuts[1:]):  # θ2, A, B, L, K
             scale = np.abs(want[r, lo:hi]).max()
             np.testing.assert_allclose(got[r, lo:hi], want[r, lo:hi], rtol=0, atol=1e-9 * scale)
 
@@ -210,7 +242,7 @@ def test_servo_state_feedback_is_the_offline_design(robot):
     for th in GRID:
         st = dd.closed_loop_stability(robot, on, plant, th)
         lp = dd.sampled_loop_matrices(robot, off, plant, th)
-        rho, z_slow, _ = tool.summary(tool.augmented(lp, tool.gains_at(table, th), tool.observer_at(robot, off, th)),
+        rho, z_slow, _ = tool.summary(tool.augmented(lp, tool.gains_at(table, th), tool.observer_of(table, robot, off, th)),
                                       lp["period"])
         assert st.stable
         assert st.spectral_radius == pytest.approx(rho, abs=1e-9)

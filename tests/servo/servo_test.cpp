@@ -288,7 +288,7 @@ TEST(StateFeedback, StepNeverAllocates) {
 
 TEST(StateFeedback, ObserverErrorDecaysOnItsOwnModel) {
   // Driven by the outputs of its own model (x+ = A x + B i, y = C x) from a wrong initial estimate, the
-  // predictor's error obeys e+ = (A - L C) e: it must decay (the design's slowest error mode is 15 Hz, ζ 0.45).
+  // predictor's error obeys e+ = (A - L C) e: it must decay (the design's slowest error modes: docs/vibration.md).
   const StateFeedbackTable& t = paper_state_feedback_table();
   StateFeedback sf(&t);
   const double th = 1.1;
@@ -300,14 +300,40 @@ TEST(StateFeedback, ObserverErrorDecaysOnItsOwnModel) {
   x(7) -= 2e-2;  // link 0 rate
   const double e0 = (x - sf.estimate()).norm();
   const StateFeedbackVec rest = sf.estimate();
-  for (int k = 0; k < 4000; ++k) {  // 0.2 s
+  x(10) += 0.5;  // link-0 torque [N·m]
+  for (int k = 0; k < 8000; ++k) {  // 0.4 s
     const JointVec<> i(std::sin(1e-3 * k), 0.5 * std::cos(2e-3 * k));
     sf.update(state_feedback_output(x), i, state_feedback_output(rest), JointVec<>::Zero());
     x = sf.A() * x + sf.B() * i;
   }
   EXPECT_LT((x - sf.estimate()).norm(), 1e-3 * e0);
   // The reference predictor, fed the rest state's outputs and no current, stays at rest.
-  EXPECT_LT((sf.reference_estimate() - rest).norm(), 1e-10 * rest.norm());  // rounding over 4000 ticks
+  EXPECT_LT((sf.reference_estimate() - rest).norm(), 1e-10 * rest.norm());  // rounding over 8000 ticks
+}
+
+TEST(StateFeedback, EstimatesAConstantLinkTorque) {
+  // Its own model (x+ = A x + B i, y = C x) with a constant external torque on each link (states 10, 11: the
+  // model's random walks held constant): the estimate starts at rest with d̂ = 0 and must find the torques
+  // (the slowest disturbance error mode is a few Hz: 0.6 s is many time constants), while the currents keep
+  // the arm from running away (the currents that cancel them, i = −d / kt, plus a small wobble).
+  const StateFeedbackTable& t = paper_state_feedback_table();
+  StateFeedback sf(&t);
+  for (const double th : {0.0, 1.3, 2.6}) {
+    sf.set_posture(th);
+    sf.reset(JointVec<>(0.2, th));
+    StateFeedbackVec x = sf.estimate();
+    const JointVec<> d(2.0, -0.7);  // [N·m]
+    x(10) = d(0);
+    x(11) = d(1);
+    const StateFeedbackVec rest = sf.estimate();
+    for (int k = 0; k < 12000; ++k) {  // 0.6 s
+      const JointVec<> i(-d(0) / 2.0 + 0.1 * std::sin(1e-3 * k), -d(1) / 0.7);
+      sf.update(state_feedback_output(x), i, state_feedback_output(rest), JointVec<>::Zero());
+      x = sf.A() * x + sf.B() * i;
+    }
+    EXPECT_NEAR(sf.estimate()(10), d(0), 1e-6 * d.norm()) << "θ2 = " << th;
+    EXPECT_NEAR(sf.estimate()(11), d(1), 1e-6 * d.norm()) << "θ2 = " << th;
+  }
 }
 
 TEST(StateFeedback, GainsInterpolateLinearlyInAbsTheta2BetweenKnots) {

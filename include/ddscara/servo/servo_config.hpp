@@ -104,9 +104,10 @@ struct ServoConfig {
   bool velocity_gain_scheduling{false};
   double velocity_gain_reference_theta2{0.82030474843733492};  ///< θ2 the gains were designed at [rad] (47°)
   //! Vibration-damping state feedback (state_feedback.hpp, docs/vibration.md): an observer of the base and both
-  //! axes' rotor and link states from the encoders and the measured currents, and a current-reference
-  //! correction on both axes, both scheduled on θ2 from paper_state_feedback_table.hpp — designed for
-  //! paper_ddscara() on the simulator's paper plant at 20 kHz (another arm needs its own table). Needs
+  //! axes' rotor and link states and of an external torque on each link from the encoders and the measured
+  //! currents, and a current-reference correction on both axes, both scheduled on θ2 from
+  //! paper_state_feedback_table.hpp — designed for paper_ddscara() on the simulator's paper plant at 20 kHz
+  //! (another arm needs its own table). Needs
   //! current_loop_rate = 20 kHz and outer_loop_divider = 1. Off by default.
   bool state_feedback_enabled{false};
 

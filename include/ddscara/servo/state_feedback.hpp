@@ -1,9 +1,12 @@
 #pragma once
 //! Vibration-damping state feedback (issue 13, item 4; docs/vibration.md, "State feedback with an observer"):
 //! a Kalman predictor of the arm's ten mechanical states — base angle φ, rotor 0, link 0 (absolute), rotor 1,
-//! link 1 (relative to link 0), then their rates, as the simulator's PlantIndex — from both encoder angles
-//! (rotor relative to its stator: θm0 − φ, θm1) and the measured q-currents, and a current-reference
-//! correction on both axes Δi = −K(θ2) (x̂ − x̂_ref), everything scheduled on θ2 by linear interpolation in
+//! link 1 (relative to link 0), then their rates, as the simulator's PlantIndex — and of an external torque
+//! on each link (d0, d1 [N·m], modelled as constant: random walks; what dd.simulate's
+//! FaultInjection.external_torque applies), from both encoder angles (rotor relative to its stator: θm0 − φ,
+//! θm1) and the measured q-currents, and a current-reference correction on both axes Δi = −K(θ2) (x̂ − x̂_ref)
+//! (K acts on the disturbance estimates too: their compensation current), everything scheduled on θ2 by
+//! linear interpolation in
 //! |θ2| between the knots of a StateFeedbackTable (held outside). x̂_ref is the same predictor run on the
 //! references — the position references as encoder angles and the feedforward current — i.e. what x̂ would
 //! be under perfect tracking, so that the model's errors during motion (Coriolis terms, the posture
@@ -26,8 +29,9 @@
 
 namespace ddscara {
 
-constexpr int kStateFeedbackStates = 10;  ///< φ, θm0, θL0, θm1, θL1 and their rates
-constexpr int kMaxStateFeedbackKnots = 8;
+constexpr int kStateFeedbackMechanicalStates = 10;  ///< φ, θm0, θL0, θm1, θL1 and their rates
+constexpr int kStateFeedbackStates = 12;  ///< the mechanical states, then d0, d1 [N·m]
+constexpr int kMaxStateFeedbackKnots = 10;
 
 using StateFeedbackVec = Eigen::Matrix<double, kStateFeedbackStates, 1>;
 
@@ -105,7 +109,7 @@ class StateFeedback {
 
  private:
   void at_rest(const JointVec<>& q) noexcept {
-    x_.setZero();
+    x_.setZero();  // rates and disturbance torques 0
     x_(1) = x_(2) = q(0);
     x_(3) = x_(4) = q(1);
   }

@@ -16,7 +16,7 @@
 //!   back-EMF          u += Ke N v (back_emf_decoupling; v held like i_ref)                    (current rate)
 //! With state_feedback_enabled (both axes together, state_feedback.hpp at θ2; current rate, divider 1): i_ref
 //! += Δi = −K x̂ after the filter bank, then x̂+ = A x̂ + B i + L (θ − C x̂) on the measured angles and
-//! currents. It is multivariable: the state-space view (step, closed_loop_stability) has it; the z-domain
+//! currents (x̂: kStateFeedbackStates, the ten mechanical states and the two link-torque estimates). It is multivariable: the state-space view (step, closed_loop_stability) has it; the z-domain
 //! view (response, hence frequency_response, bode and tune_filters) does not and refuses it (ConfigError).
 //! The plant side (inverter delay, ZOH, the linearized plant) is PlantConfig's and stays in the analysis.
 //!
