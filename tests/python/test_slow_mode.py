@@ -209,7 +209,7 @@ def test_state_feedback_design_holds_the_link_torque_response(robot):
 
 def test_generated_state_feedback_table_is_fresh(robot):
     """include/ddscara/servo/paper_state_feedback_table.hpp holds what tools/slow_mode_design --header computes
-    from data/slow_mode_gains.json (observer A, B, L at the knots and K), to 1e-9 relative: regenerate it
+    from data/slow_mode_gains.json (observer A, B, L at the knots and K), to 1e-6 relative: regenerate it
     after changing the gains, the servo preset or the plant preset."""
     tool = _design_tool()
     table = json.loads((_ROOT / "data" / "slow_mode_gains.json").read_text())
@@ -222,10 +222,13 @@ def test_generated_state_feedback_table_is_fresh(robot):
     assert want.shape[1] == 1 + n * n + 6 * n
     assert f"kStateFeedbackStates == {n}" in text
     cuts = np.cumsum([0, 1, n * n, 2 * n, 2 * n, 2 * n])
+    # 1e-6 of each block's largest entry: the Kalman gain of the disturbance-augmented observer (an
+    # integrating model, an ill-conditioned Riccati equation) moved by 1.4e-7 relative between runs of
+    # the same code (the order of the tests changed LAPACK's rounding); a stale table differs by far more.
     for r in range(want.shape[0]):
         for lo, hi in zip(cuts[:-1], cuts[1:]):  # θ2, A, B, L, K
             scale = np.abs(want[r, lo:hi]).max()
-            np.testing.assert_allclose(got[r, lo:hi], want[r, lo:hi], rtol=0, atol=1e-9 * scale)
+            np.testing.assert_allclose(got[r, lo:hi], want[r, lo:hi], rtol=0, atol=1e-6 * scale)
 
 
 def test_servo_state_feedback_is_the_offline_design(robot):
