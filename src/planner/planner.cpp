@@ -237,20 +237,33 @@ struct Planner::Impl {
       last_newton = std::move(o);
       return false;
     }
+    std::string message = "cold Newton-KKT solve with " + std::to_string(o.active) + " active bounds (active set from " +
+                          start + "), " + std::to_string(o.iterations) + " steps";
+    return accept_certified(std::move(o), "newton_active_set", std::move(message), r, t_start);
+  }
+
+  // A converged Newton-path outcome as the plan (path, message), with the certificate of every path
+  // (finish(): KKT residual, inertia with the active bounds removed). Fills r when the inertia is
+  // certified; otherwise last_newton says NotMinimum (with this attempt's iteration count).
+  bool accept_certified(detail::NewtonOutcome o, const char* path, std::string message, PlanResult& r,
+                        std::chrono::steady_clock::time_point t_start) {
     PlanResult a = new_result(r.q_start, r.q_end, r.tm);
     a.status = PlanStatus::Solved;
     a.iterations = o.iterations;
     a.newton_kkt = true;
-    a.path = "newton_active_set";
-    a.message = "cold Newton-KKT solve with " + std::to_string(o.active) + " active bounds (active set from " + start +
-                "), " + std::to_string(o.iterations) + " steps";
+    a.path = path;
+    a.message = std::move(message);
     a.z = std::move(o.z);
     a.z_lower = std::move(o.z_lower);
     a.z_upper = std::move(o.z_upper);
     a.lambda = std::move(o.lambda);
     finish(a, a.z, t_start);  // certifies, inertia included (a.inertia_certified is false before)
     if (!a.inertia_certified) {
+      // Not only the stop: solve() reports "... after <iterations> iterations" from last_newton, which
+      // otherwise still held an earlier attempt's count.
+      last_newton = detail::NewtonOutcome{};
       last_newton.stop = detail::NewtonStop::NotMinimum;
+      last_newton.iterations = a.iterations;
       return false;
     }
     a.message += ", KKT inertia certified";
@@ -286,29 +299,9 @@ struct Planner::Impl {
         o = std::move(q);
       }
     }
-    PlanResult a = new_result(r.q_start, r.q_end, r.tm);
-    a.status = PlanStatus::Solved;
-    a.iterations = o.iterations;
-    a.newton_kkt = true;
-    a.path = "newton_interior_point";
-    a.message = std::string("cold interior-point solve on the banded KKT system from ") + start + ", " +
-                std::to_string(o.active) + " active bounds, " + std::to_string(o.iterations) + " iterations";
-    a.z = std::move(o.z);
-    a.z_lower = std::move(o.z_lower);
-    a.z_upper = std::move(o.z_upper);
-    a.lambda = std::move(o.lambda);
-    finish(a, a.z, t_start);  // certifies, inertia included (a.inertia_certified is false before)
-    if (!a.inertia_certified) {
-      // Not only the stop: solve() reports "... after <iterations> iterations" from last_newton, which
-      // otherwise still held an earlier attempt's count.
-      last_newton = detail::NewtonOutcome{};
-      last_newton.stop = detail::NewtonStop::NotMinimum;
-      last_newton.iterations = a.iterations;
-      return false;
-    }
-    a.message += ", KKT inertia certified";
-    r = std::move(a);
-    return true;
+    std::string message = std::string("cold interior-point solve on the banded KKT system from ") + start + ", " +
+                          std::to_string(o.active) + " active bounds, " + std::to_string(o.iterations) + " iterations";
+    return accept_certified(std::move(o), "newton_interior_point", std::move(message), r, t_start);
   }
 
   // The second start and the continuation of PlanOptions::second_start, after a cold first result.
