@@ -1,6 +1,8 @@
 // The Ipopt TNLP of the Hermite-Simpson minimum-copper-loss problem and one Ipopt solve of it.
 #include "ipopt_solver.hpp"
 
+#include "ma27_band.hpp"
+
 #include <IpJournalist.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -146,7 +148,8 @@ const char* ipopt_name(Ipopt::ApplicationReturnStatus s) {
 
 // ---- options ---------------------------------------------------------------------------------
 IpoptSolver::IpoptSolver(const PlanOptions& opt)
-    : derivative_test_(opt.derivative_test != "none"), max_iter_(opt.max_iter) {
+    : derivative_test_(opt.derivative_test != "none"), band_(lower(opt.linear_solver) == "band"),
+      max_iter_(opt.max_iter) {
   app_ = IpoptApplicationFactory();
   auto& O = *app_->Options();
   O.SetStringValue("sb", "yes");
@@ -155,7 +158,17 @@ IpoptSolver::IpoptSolver(const PlanOptions& opt)
   O.SetNumericValue("constr_viol_tol", opt.constr_viol_tol);
   O.SetIntegerValue("max_iter", opt.max_iter);
   O.SetNumericValue("max_cpu_time", opt.max_cpu_time);
-  O.SetStringValue("linear_solver", opt.linear_solver);
+  if (band_) {
+    // Our banded LDLᵀ (band_ldlt.hpp) through Ipopt's MA27 interface (ma27_band.hpp); no MC19 scaling
+    // (an HSL routine this build does not have).
+    if (!register_band_ma27())
+      throw ConfigError("planner: linear_solver = \"band\" is unavailable: Ipopt already has an MA27 (an HSL "
+                        "library was loaded before the planner), which is not overridden");
+    O.SetStringValue("linear_solver", "ma27");
+    O.SetStringValue("linear_system_scaling", "none");
+  } else {
+    O.SetStringValue("linear_solver", opt.linear_solver);
+  }
   O.SetStringValue("hessian_approximation", opt.hessian_approximation);
   // MUMPS workspace relaxation: Ipopt's default 1000 % makes MUMPS allocate (and the kernel fault in)
   // 11x its estimate at every factorization; 10 % suffices for this narrow-banded KKT system, and
@@ -194,7 +207,8 @@ IpoptSolver::IpoptSolver(const PlanOptions& opt)
 }
 
 IpoptSolver::~IpoptSolver() {
-  const std::lock_guard<std::mutex> lock(mumps_mutex());
+  std::unique_lock<std::mutex> lock(mumps_mutex(), std::defer_lock);
+  if (!band_) lock.lock();
   app_ = nullptr;
 }
 
@@ -232,7 +246,8 @@ IpoptOutcome IpoptSolver::solve(HermiteSimpson& tr, const Bounds& bounds, const 
   const auto t_ip = std::chrono::steady_clock::now();
   Ipopt::ApplicationReturnStatus s;
   {
-    const std::lock_guard<std::mutex> lock(mumps_mutex());
+    std::unique_lock<std::mutex> lock(mumps_mutex(), std::defer_lock);
+    if (!band_) lock.lock();  // "band" never reaches MUMPS
     s = optimized_once_ && sig == fixed_signature_ ? app_->ReOptimizeTNLP(nlp_) : app_->OptimizeTNLP(nlp_);
   }
   IpoptOutcome out;

@@ -31,7 +31,8 @@ class IpoptSolver {
   //! Sets Ipopt's options from `opt` (validated by the caller) and initializes the application.
   //! Throws ConfigError naming an option Ipopt rejects.
   explicit IpoptSolver(const PlanOptions& opt);
-  //! The application owns a MUMPS instance once it has solved: freed under mumps_mutex().
+  //! The application owns a MUMPS instance once it has solved: freed under mumps_mutex() (not taken
+  //! with linear_solver "band", which never reaches MUMPS).
   ~IpoptSolver();
   IpoptSolver(const IpoptSolver&) = delete;
   IpoptSolver& operator=(const IpoptSolver&) = delete;
@@ -45,6 +46,7 @@ class IpoptSolver {
 
  private:
   bool derivative_test_;
+  bool band_;     // linear_solver "band": our banded LDLᵀ behind Ipopt's MA27 hook, no MUMPS lock
   int max_iter_;  // the effective max_iter: PlanOptions::max_iter or ipopt_int_options["max_iter"]
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   Ipopt::SmartPtr<PtpNlp> nlp_;

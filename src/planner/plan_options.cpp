@@ -23,10 +23,11 @@ void PlanOptions::validate() const {
   if (!(max_cpu_time > 0.0)) fail("max_cpu_time", max_cpu_time, "> 0 s");
   if (print_level < 0 || print_level > 12) fail("print_level", print_level, "in [0, 12]");
   // Ipopt compares option values case-insensitively ("MA97" selects ma97, which aborts the process):
-  // compare the same way, against the one solver this build has.
-  if (lower(linear_solver) != "mumps")
+  // compare the same way, against the solvers this build has: MUMPS and our banded LDLᵀ ("band", behind
+  // Ipopt's MA27 hook; "ma27" itself is rejected: it needs linear_system_scaling none, which "band" sets).
+  if (lower(linear_solver) != "mumps" && lower(linear_solver) != "band")
     throw ConfigError("planner: linear_solver = \"" + linear_solver +
-                      "\" is invalid: must be \"mumps\" (the only linear solver in this Ipopt build)");
+                      "\" is invalid: must be \"mumps\" or \"band\" (the linear solvers of this Ipopt build)");
   if (hessian_approximation != "exact" && hessian_approximation != "limited-memory")
     throw ConfigError("planner: hessian_approximation = \"" + hessian_approximation +
                       "\" is invalid: must be \"exact\" or \"limited-memory\"");
@@ -48,7 +49,8 @@ void PlanOptions::validate() const {
   for (const auto& [k, v] : ipopt_string_options) {
     if (lower(k) == "linear_solver" && lower(v) != "mumps")
       throw ConfigError("planner: ipopt_string_options[linear_solver] = \"" + v +
-                        "\" is invalid: must be \"mumps\" (the only linear solver in this Ipopt build)");
+                        "\" is invalid: must be \"mumps\" (select the banded LDLᵀ with PlanOptions::linear_solver = "
+                        "\"band\")");
   }
   for (const auto& [k, v] : ipopt_num_options)
     if (!std::isfinite(v)) fail("ipopt_num_options[" + k + "]", v, "finite");

@@ -7,3 +7,7 @@ ddscara_add_gtest(planner_loss_time_front_test loss_time_front_test.cpp LIBS dds
 # The interior-point iteration itself (a private header of src/planner).
 ddscara_add_gtest(planner_interior_point_test interior_point_test.cpp LIBS ddscara_planner)
 target_include_directories(planner_interior_point_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
+
+# The banded LDLᵀ and its MA27 protocol (private headers of src/planner).
+ddscara_add_gtest(planner_band_ldlt_test band_ldlt_test.cpp LIBS ddscara_planner)
+target_include_directories(planner_band_ldlt_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
