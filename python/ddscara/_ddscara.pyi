@@ -1972,7 +1972,7 @@ class PlanOptions:
     @property
     def linear_solver(self) -> str:
         """
-        Ipopt linear_solver (mumps)
+        Ipopt's linear solver: "mumps" (default) or "band" (the banded LDLᵀ of src/planner/band_ldlt.hpp behind Ipopt's MA27 interface)
         """
     @linear_solver.setter
     def linear_solver(self, arg0: str) -> None:

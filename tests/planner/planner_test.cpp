@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <thread>
@@ -591,4 +592,74 @@ TEST(Planner, EveryPathIsCertifiedTheSameWay) {
   const PlanResult inf = plan_ptp(m, JointVec<>(-0.8014, -1.3017), JointVec<>(0.118, 0.6653), 0.2, one);
   EXPECT_FALSE(inf.inertia_certified);
   EXPECT_TRUE(std::isnan(inf.kkt_residual));
+}
+
+namespace {
+PlanOptions ipopt_only(int segments, const char* solver) {
+  PlanOptions o = with_segments(segments);
+  o.tol = o.constr_viol_tol = 1e-9;
+  o.cold_newton = false;
+  o.second_start = false;
+  o.linear_solver = solver;
+  return o;
+}
+}  // namespace
+
+TEST(PlannerBandSolver, Table2MoveMatchesMumpsOnBothPresets) {
+  // linear_solver "band" (our banded LDLᵀ behind Ipopt's MA27 interface) against MUMPS, Ipopt path only:
+  // the same KKT systems solved by another factorization, so the same iterates up to rounding.
+  for (int robot = 0; robot < 2; ++robot) {
+    const ScaraModel m(robot == 0 ? paper_ddscara() : paper_reducer(100.0));
+    const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+    const PlanResult rm = plan_ptp(m, a, b, 0.4, ipopt_only(50, "mumps"));
+    const PlanResult rb = plan_ptp(m, a, b, 0.4, ipopt_only(50, "BAND"));  // case-insensitive, as Ipopt
+    ASSERT_EQ(rm.status, PlanStatus::Solved) << rm.message;
+    EXPECT_EQ(rb.status, rm.status) << rb.message;
+    EXPECT_EQ(rb.path, "ipopt");
+    EXPECT_NEAR(rb.objective, rm.objective, 1e-9 * rm.objective);
+    EXPECT_EQ(rb.iterations, rm.iterations);
+    EXPECT_TRUE(rb.inertia_certified);  // the independent check (MUMPS LDLᵀ of the final KKT matrix)
+    std::printf("[ band ] robot %d: iterations band %d, mumps %d; objective rel. diff %.2e\n", robot, rb.iterations,
+                rm.iterations, std::abs(rb.objective - rm.objective) / rm.objective);
+  }
+}
+
+TEST(PlannerBandSolver, RandomMovesMatchMumps) {
+  // Ten random moves (N = 30, both presets): same status, objective within 1e-9 relative, same iterations.
+  // (Ill-conditioned moves that need 150+ iterations can part ways: docs/planner.md, "band".)
+  int moves = 0;
+  for (int robot = 0; robot < 2; ++robot) {
+    const ScaraModel m(robot == 0 ? paper_ddscara() : paper_reducer(100.0));
+    for (const Move& mv : random_moves(m, 5, 21 + robot)) {
+      const PlanResult rm = plan_ptp(m, mv.a, mv.b, mv.tm, ipopt_only(30, "mumps"));
+      const PlanResult rb = plan_ptp(m, mv.a, mv.b, mv.tm, ipopt_only(30, "band"));
+      EXPECT_EQ(rb.status, rm.status) << rm.message << " / " << rb.message;
+      if (succeeded(rm.status)) EXPECT_NEAR(rb.objective, rm.objective, 1e-9 * rm.objective) << moves;
+      std::printf("[ band ] robot %d move %d: %s, iterations band %d, mumps %d\n", robot, moves,
+                  std::string(to_string(rm.status)).c_str(), rb.iterations, rm.iterations);
+      EXPECT_EQ(rb.iterations, rm.iterations) << moves;  // measured equal on all ten
+      ++moves;
+    }
+  }
+}
+
+TEST(PlannerBandSolver, TwoThreadsGiveTheSingleThreadResults) {
+  // "band" solves take no MUMPS lock (their Ipopt never reaches MUMPS; all solver state is in Ipopt's
+  // arrays): two threads solving at once must reproduce the serial results bit for bit.
+  const ScaraModel m(paper_ddscara());
+  const std::vector<Move> moves = random_moves(m, 6, 5);
+  const PlanOptions o = ipopt_only(30, "band");
+  std::vector<PlanResult> serial, parallel(moves.size());
+  for (const Move& mv : moves) serial.push_back(plan_ptp(m, mv.a, mv.b, mv.tm, o));
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < 2; ++t)
+    threads.emplace_back([&, t] {
+      for (std::size_t k = t; k < moves.size(); k += 2) parallel[k] = plan_ptp(m, moves[k].a, moves[k].b, moves[k].tm, o);
+    });
+  for (auto& th : threads) th.join();
+  for (std::size_t k = 0; k < moves.size(); ++k) {
+    EXPECT_EQ(parallel[k].status, serial[k].status) << k;
+    EXPECT_EQ(parallel[k].iterations, serial[k].iterations) << k;
+    EXPECT_EQ(parallel[k].z, serial[k].z) << k;
+  }
 }

@@ -9,7 +9,8 @@ default warm path is Newton on the KKT conditions (no Ipopt call when no inequal
 Medians of repeated runs; ddscara "cold" includes building the planner (plan_ptp does it per call);
 "dd cold" is the default path (certified Newton-KKT from eq. 33 when it applies, else Ipopt) and
 "dd cold ipopt" Ipopt only (cold_newton = second_start = False: one Ipopt solve from eq. 33, as CasADi's),
-the like-for-like comparison with CasADi.
+the like-for-like comparison with CasADi; "dd cold band" / "dd warm ipopt band" the same two Ipopt
+solves with linear_solver = "band" (our banded LDLᵀ behind Ipopt's MA27 interface) instead of MUMPS.
 Run as a ctest test (label bench); prints a table and writes JSON (--out).
 """
 from __future__ import annotations
@@ -95,6 +96,15 @@ def main():
             oc.cold_newton = False
             oc.second_start = False  # else best_of_two_starts solves Ipopt twice (the reported iterations are one solve's)
             d_cold_ip, dci = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=oc), reps)
+            ob = dd_options(n, tuned, tol)
+            ob.cold_newton = False
+            ob.second_start = False
+            ob.linear_solver = "band"
+            d_cold_band, dcb = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=ob), reps)
+            obw = dd_options(n, tuned, tol)
+            obw.warm_newton = False
+            obw.linear_solver = "band"
+            d_warm_band, dwb = median_time(lambda: dd.plan_ptp(robot, qa, qb2, 0.4, options=obw, warm_start=d), reps)
             d_warm, dw = median_time(lambda: dd.plan_ptp(robot, qa, qb2, 0.4, options=o, warm_start=d), reps)
             oi = dd_options(n, tuned, tol)
             oi.warm_newton = False
@@ -113,26 +123,37 @@ def main():
                    "objective_rel_diff": abs(c["objective"] - d.loss) / c["objective"],
                    "ratio_cold_vs_casadi_solve": d_cold / c_solve,
                    "ratio_cold_vs_casadi_build_plus_solve": d_cold / (t_build + c_solve),
-                   "ratio_warm_vs_casadi_warm": d_warm / c_warm}
-            if not (d.ok and dw.ok and dwi.ok and dci.ok and c["status"] == "Solve_Succeeded"
+                   "ratio_warm_vs_casadi_warm": d_warm / c_warm,
+                   "ddscara_cold_band_s": d_cold_band, "ddscara_cold_band_iterations": dcb.iterations,
+                   "ratio_cold_band_vs_casadi_solve": d_cold_band / c_solve,
+                   "ratio_cold_band_vs_cold_ipopt": d_cold_band / d_cold_ip,
+                   "band_objective_rel_diff": abs(dcb.loss - dci.loss) / dci.loss,
+                   "ddscara_warm_band_s": d_warm_band, "ddscara_warm_band_iterations": dwb.iterations,
+                   "ratio_warm_band_vs_warm_ipopt": d_warm_band / d_warm_ip,
+                   "ratio_warm_band_vs_casadi_warm": d_warm_band / c_warm}
+            if not (d.ok and dw.ok and dwi.ok and dci.ok and dcb.ok and dwb.ok and c["status"] == "Solve_Succeeded"
                     and abs(dw.loss - cw["objective"]) <= 1e-7 * cw["objective"]):
                 print("FAILED solve", row, file=sys.stderr)
                 return 1
             rows.append(row)
     hdr = ("N", "opts", "cas build", "cas solve", "it", "cas warm", "it", "dd cold", "it", "dd warm", "it",
            "cold/cas solve", "cold/(build+solve)", "warm/cas warm", "rel dJ", "dd warm ipopt", "it",
-           "dd cold ipopt", "it", "ipopt/cas")
-    print(("{:>4} {:>7} " + "{:>10} " * 18).format(*hdr))
+           "dd cold ipopt", "it", "ipopt/cas", "dd cold band", "it", "band/cas", "band/ipopt", "warm band",
+           "band/warm ip")
+    print(("{:>4} {:>7} " + "{:>10} " * 24).format(*hdr))
     for r in rows:
         print("{:>4} {:>7} {:>8.1f}ms {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} "
-              "{:>10.2f} {:>10.3f} {:>10.2f} {:>10.1e} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>10.2f}".format(
+              "{:>10.2f} {:>10.3f} {:>10.2f} {:>10.1e} {:>8.2f}ms {:>10} {:>8.2f}ms {:>10} {:>10.2f} "
+              "{:>8.2f}ms {:>10} {:>10.2f} {:>10.2f} {:>8.2f}ms {:>10.2f}".format(
                   r["segments"], "tuned" if r["tuned"] else "default", 1e3 * r["casadi_build_s"],
                   1e3 * r["casadi_solve_s"], r["casadi_iterations"], 1e3 * r["casadi_warm_s"],
                   r["casadi_warm_iterations"], 1e3 * r["ddscara_cold_s"], r["ddscara_cold_iterations"],
                   1e3 * r["ddscara_warm_s"], r["ddscara_warm_iterations"], r["ratio_cold_vs_casadi_solve"],
                   r["ratio_cold_vs_casadi_build_plus_solve"], r["ratio_warm_vs_casadi_warm"], r["objective_rel_diff"],
                   1e3 * r["ddscara_warm_ipopt_s"], r["ddscara_warm_ipopt_iterations"],
-                  1e3 * r["ddscara_cold_ipopt_s"], r["ddscara_cold_ipopt_iterations"], r["ratio_cold_ipopt_vs_casadi_solve"]))
+                  1e3 * r["ddscara_cold_ipopt_s"], r["ddscara_cold_ipopt_iterations"], r["ratio_cold_ipopt_vs_casadi_solve"],
+                  1e3 * r["ddscara_cold_band_s"], r["ddscara_cold_band_iterations"], r["ratio_cold_band_vs_casadi_solve"],
+                  r["ratio_cold_band_vs_cold_ipopt"], 1e3 * r["ddscara_warm_band_s"], r["ratio_warm_band_vs_warm_ipopt"]))
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(args.out)), suffix=".tmp")

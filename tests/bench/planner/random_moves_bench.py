@@ -5,7 +5,9 @@ in [0.25, 0.6] s, N = 50, tol 1e-9. Per move, in the same process:
 - CasADi 3.8 + its Ipopt 3.14 (tests/python/casadi_hs_reference.py) from eq. (33): solve time only
   (its graph construction is reported apart), objective, status;
 - ddscara default (`plan_ptp`, planner construction included): path taken, time, objective;
-- ddscara Ipopt only (cold_newton = False, second_start = False): the like-for-like Ipopt comparison.
+- ddscara Ipopt only (cold_newton = False, second_start = False): the like-for-like Ipopt comparison;
+- both ddscara runs again with linear_solver = "band" (our banded LDLᵀ behind Ipopt's MA27 interface)
+  instead of "mumps" (keys band_* for the default planner, ipband_* for Ipopt only).
 Times are process CPU time (time.process_time; OPENBLAS_NUM_THREADS=1), as in the issue, with wall
 time beside them. Prints a table and a summary (fast-path share, time ratios, objective gaps vs
 CasADi) and writes JSON (--out). Exit 77 without casadi.
@@ -48,18 +50,26 @@ def run_moves(robot, moves, segments=50, tol=1e-9, default_options=None):
     for k, (a, b, tm) in enumerate(moves):
         prob = ref.build(robot, a, b, tm, segments, width=0.1, tol=tol)
         c, c_cpu, c_wall = timed(lambda: ref.run(prob))
-        o = dd.PlanOptions()
-        o.segments = segments
-        o.tol = o.constr_viol_tol = tol
-        for name, value in (default_options or {}).items():
-            setattr(o, name, value)
+
+        def options(solver, ipopt_only):
+            o = dd.PlanOptions()
+            o.segments = segments
+            o.tol = o.constr_viol_tol = tol
+            o.linear_solver = solver
+            if ipopt_only:
+                o.cold_newton = False
+                o.second_start = False
+            else:
+                for name, value in (default_options or {}).items():
+                    setattr(o, name, value)
+            return o
+
+        o, oi = options("mumps", False), options("mumps", True)
         d, d_cpu, d_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=o))
-        oi = dd.PlanOptions()
-        oi.segments = segments
-        oi.tol = oi.constr_viol_tol = tol
-        oi.cold_newton = False
-        oi.second_start = False
         di, di_cpu, di_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=oi))
+        ob, obi = options("band", False), options("band", True)
+        db, db_cpu, db_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=ob))
+        dbi, dbi_cpu, dbi_wall = timed(lambda: dd.plan_ptp(robot, a, b, tm, options=obi))
         c_ok = c["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         gap = (d.loss - c["objective"]) / c["objective"] if (c_ok and d.ok) else float("nan")
         gap_i = (di.loss - c["objective"]) / c["objective"] if (c_ok and di.ok) else float("nan")
@@ -70,7 +80,11 @@ def run_moves(robot, moves, segments=50, tol=1e-9, default_options=None):
                      "dd_status": str(d.status), "dd_path": d.path, "dd_message": d.message, "dd_iterations": d.iterations,
                      "dd_objective": d.loss, "dd_cpu_s": d_cpu, "dd_wall_s": d_wall, "dd_gap": gap,
                      "ipopt_status": str(di.status), "ipopt_iterations": di.iterations, "ipopt_objective": di.loss,
-                     "ipopt_cpu_s": di_cpu, "ipopt_wall_s": di_wall, "ipopt_gap": gap_i})
+                     "ipopt_cpu_s": di_cpu, "ipopt_wall_s": di_wall, "ipopt_gap": gap_i,
+                     "band_status": str(db.status), "band_path": db.path, "band_iterations": db.iterations,
+                     "band_objective": db.loss, "band_cpu_s": db_cpu, "band_wall_s": db_wall,
+                     "ipband_status": str(dbi.status), "ipband_iterations": dbi.iterations,
+                     "ipband_objective": dbi.loss, "ipband_cpu_s": dbi_cpu, "ipband_wall_s": dbi_wall})
     return rows
 
 
@@ -98,6 +112,22 @@ def summary(rows):
         if ip:
             s[f"ipopt_path_moves_ratio_dd_vs_casadi_{key}"] = (sum(r[f"dd_{key}_s"] for r in ip) /
                                                                sum(r[f"casadi_{key}_s"] for r in ip))
+        for pre, base in (("band", "dd"), ("ipband", "ipopt")):
+            s[f"{pre}_total_{key}_s"] = sum(r[f"{pre}_{key}_s"] for r in rows)
+            s[f"ratio_{pre}_vs_{base}_{key}"] = s[f"{pre}_total_{key}_s"] / s[f"{base}_total_{key}_s"]
+            s[f"ratio_{pre}_total_vs_casadi_{key}"] = s[f"{pre}_total_{key}_s"] / cas
+            s[f"solved_ratio_{pre}_total_vs_casadi_{key}"] = sum(r[f"{pre}_{key}_s"] for r in both) / cas_b
+    # "band" against "mumps": same status, objective difference, same iteration count (per planner).
+    for pre, base in (("band", "dd"), ("ipband", "ipopt")):
+        st = [r for r in rows if r[f"{pre}_status"] == r[f"{base}_status"]]
+        s[f"{pre}_same_status"] = len(st)
+        s[f"{pre}_same_iterations"] = sum(r[f"{pre}_iterations"] == r[f"{base}_iterations"] for r in rows)
+        ok = [r for r in st if r[f"{base}_status"].startswith("solved")]
+        rel = [(r[f"{pre}_objective"] - r[f"{base}_objective"]) / r[f"{base}_objective"] for r in ok]
+        s[f"{pre}_max_rel_objective_diff"] = max(map(abs, rel)) if rel else float("nan")
+        s[f"{pre}_moves_objective_within_1e9"] = sum(abs(x) <= 1e-9 for x in rel)
+        s[f"{pre}_moves_lower_by_1e6"] = sum(x < -1e-6 for x in rel)
+        s[f"{pre}_moves_higher_by_1e6"] = sum(x > 1e-6 for x in rel)
     gaps = [r["dd_gap"] for r in both]
     s["max_gap_default"] = max(gaps) if gaps else float("nan")
     s["min_gap_default"] = min(gaps) if gaps else float("nan")
@@ -113,22 +143,25 @@ def main():
     ap.add_argument("--moves", type=int, default=30)
     ap.add_argument("--seed", type=int, default=14)
     ap.add_argument("--segments", type=int, default=50)
+    ap.add_argument("--robot", choices=("ddscara", "reducer"), default="ddscara",
+                    help="paper_ddscara() (default) or paper_reducer(100)")
     ap.add_argument("--no-interior-point", action="store_true",
                     help="ddscara default with cold_interior_point = False (the fast path before issue 14's interior point)")
     args = ap.parse_args()
-    robot = dd.Robot.paper_ddscara()
+    robot = dd.Robot.paper_ddscara() if args.robot == "ddscara" else dd.Robot.paper_reducer(100.0)
     extra = {"cold_interior_point": False} if args.no_interior_point else None
     rows = run_moves(robot, random_moves(robot, args.moves, args.seed), args.segments, default_options=extra)
-    print("{:>3} {:>6} {:>6} {:>5} {:>18} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9}".format(
+    print("{:>3} {:>6} {:>6} {:>5} {:>18} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}".format(
         "k", "dq0", "dq1", "tm", "dd path", "J cas", "J dd", "gap", "cas ms", "dd ms", "ipopt ms", "cas it",
-        "ipopt it"))
+        "ipopt it", "band ms", "ipband ms", "ipband it"))
     for r in rows:
         print("{:>3} {:>6.2f} {:>6.2f} {:>5.2f} {:>18} {:>9.4g} {:>9.4g} {:>8.1e} {:>9.1f} {:>9.1f} {:>9.1f} "
-              "{:>9} {:>9}".format(r["move"], r["dq"][0], r["dq"][1], r["tm"],
+              "{:>9} {:>9} {:>9.1f} {:>9.1f} {:>9}".format(r["move"], r["dq"][0], r["dq"][1], r["tm"],
                                    r["dd_path"] if r["dd_status"].startswith("solved") else r["dd_status"],
                                    r["casadi_objective"], r["dd_objective"], r["dd_gap"], 1e3 * r["casadi_cpu_s"],
                                    1e3 * r["dd_cpu_s"], 1e3 * r["ipopt_cpu_s"], r["casadi_iterations"],
-                                   r["ipopt_iterations"]))
+                                   r["ipopt_iterations"], 1e3 * r["band_cpu_s"], 1e3 * r["ipband_cpu_s"],
+                                   r["ipband_iterations"]))
     s = summary(rows)
     print(json.dumps(s, indent=1))
     if args.out:
