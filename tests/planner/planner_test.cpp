@@ -654,7 +654,8 @@ TEST(PlannerBandSolver, TwoThreadsGiveTheSingleThreadResults) {
   std::vector<std::thread> threads;
   for (std::size_t t = 0; t < 2; ++t)
     threads.emplace_back([&, t] {
-      for (std::size_t k = t; k < moves.size(); k += 2) parallel[k] = plan_ptp(m, moves[k].a, moves[k].b, moves[k].tm, o);
+      for (std::size_t k = t; k < moves.size(); k += 2)
+        parallel[k] = plan_ptp(m, moves[k].a, moves[k].b, moves[k].tm, o);
     });
   for (auto& th : threads) th.join();
   for (std::size_t k = 0; k < moves.size(); ++k) {

@@ -357,3 +357,47 @@ def test_mumps_workspace_default_changes_memory_not_the_solution(preset):
         if c["status"] == "Solve_Succeeded":
             assert fast.loss <= c["objective"] * (1 + 1e-6)
     assert checked >= 3
+
+
+@pytest.mark.parametrize("preset", ["paper_ddscara", "paper_reducer"])
+def test_band_linear_solver_matches_mumps_and_casadi(preset):
+    # linear_solver = "band": our banded LDLᵀ behind Ipopt's MA27 interface (docs/planner.md). Ipopt-only
+    # solves end with the same status; on well-conditioned moves (MUMPS needs <= 60 iterations) they take
+    # the same iterations to the same optimum. Ill-conditioned ones can part ways through round-off (seed 15
+    # move 3 here, 90 iterations: Ipopt only with band ends in a local minimum 0.66 % higher); the default
+    # planner with band must still be no worse than the default planner with MUMPS or than CasADi's optimum
+    # (its own Ipopt 3.14 + MUMPS; on move 1 both default planners keep a certified Newton optimum 0.3 % above it).
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "bench", "planner"))
+    import random_moves_bench as rmb
+    robot = getattr(dd.Robot, preset)()
+    checked = 0
+    for a, b, tm in rmb.random_moves(robot, 4, 15):
+        plans = []
+        for solver in ("mumps", "Band"):
+            o = dd.PlanOptions()
+            o.segments = 30
+            o.tol = o.constr_viol_tol = 1e-9
+            o.cold_newton = False
+            o.second_start = False
+            o.linear_solver = solver
+            plans.append(dd.plan_ptp(robot, a, b, tm, options=o))
+        mumps, band = plans
+        assert band.status == mumps.status
+        if not mumps.ok:
+            continue
+        assert band.inertia_certified
+        if mumps.iterations <= 60:
+            checked += 1
+            assert band.iterations == mumps.iterations
+            assert abs(band.loss - mumps.loss) <= 1e-9 * abs(mumps.loss)
+        o = dd.PlanOptions()
+        o.segments = 30
+        o.tol = o.constr_viol_tol = 1e-9
+        default_mumps = dd.plan_ptp(robot, a, b, tm, options=o)
+        o.linear_solver = "band"
+        default = dd.plan_ptp(robot, a, b, tm, options=o)
+        assert default.ok and default.inertia_certified
+        c = ref.solve(robot, a, b, tm, segments=30, width=0.1, tol=1e-9)
+        refs = [default_mumps.loss] + ([c["objective"]] if c["status"] == "Solve_Succeeded" else [])
+        assert default.loss <= max(refs) * (1 + 1e-8)
+    assert checked >= 3
