@@ -200,6 +200,11 @@ IpoptSolver::IpoptSolver(const PlanOptions& opt)
   const Ipopt::ApplicationReturnStatus s = app_->Initialize();
   if (s != Ipopt::Solve_Succeeded)
     throw ConfigError(std::string("planner: Ipopt rejected the options (") + ipopt_name(s) + ")");
+  // The effective solver (ipopt_string_options["linear_solver"] = "mumps" wins over "band"): only MA27 (ours)
+  // runs without the MUMPS lock.
+  std::string solver;
+  O.GetStringValue("linear_solver", solver, "");
+  band_ = lower(solver) == "ma27";
   // The effective limit (ipopt_int_options["max_iter"] wins over PlanOptions::max_iter): solve()
   // restores it after a capped solve.
   O.GetIntegerValue("max_iter", max_iter_, "");

@@ -46,7 +46,7 @@ class IpoptSolver {
 
  private:
   bool derivative_test_;
-  bool band_;     // linear_solver "band": our banded LDLᵀ behind Ipopt's MA27 hook, no MUMPS lock
+  bool band_{false};  // Ipopt runs our MA27 (linear_solver "band", not overridden): no MUMPS lock
   int max_iter_;  // the effective max_iter: PlanOptions::max_iter or ipopt_int_options["max_iter"]
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   Ipopt::SmartPtr<PtpNlp> nlp_;

@@ -663,4 +663,15 @@ TEST(PlannerBandSolver, TwoThreadsGiveTheSingleThreadResults) {
     EXPECT_EQ(parallel[k].iterations, serial[k].iterations) << k;
     EXPECT_EQ(parallel[k].z, serial[k].z) << k;
   }
+  // "band" overridden by ipopt_string_options["linear_solver"] = "mumps": MUMPS runs, so it must take the
+  // lock again (two threads, the same results as MUMPS alone).
+  PlanOptions om = ipopt_only(30, "band");
+  om.ipopt_string_options["linear_solver"] = "mumps";
+  const PlanResult ref = plan_ptp(m, moves[0].a, moves[0].b, moves[0].tm, ipopt_only(30, "mumps"));
+  std::vector<PlanResult> both(2);
+  std::vector<std::thread> th2;
+  for (int t = 0; t < 2; ++t)
+    th2.emplace_back([&, t] { both[t] = plan_ptp(m, moves[0].a, moves[0].b, moves[0].tm, om); });
+  for (auto& th : th2) th.join();
+  for (const PlanResult& r : both) EXPECT_EQ(r.z, ref.z);
 }
