@@ -1,5 +1,7 @@
-// Banded LU of the KKT matrix and its inertia by MUMPS (see kkt_linear_algebra.hpp).
+// Banded LU of the KKT matrix and its inertia by the banded LDLᵀ or MUMPS (see kkt_linear_algebra.hpp).
 #include "kkt_linear_algebra.hpp"
+
+#include "band_ldlt.hpp"
 
 #include <dmumps_c.h>
 
@@ -63,36 +65,53 @@ void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ip
   }
 }
 
-bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<double>& z,
-                        const std::vector<double>& lam, const std::vector<int>& pos_var,
-                        const std::vector<int>& pos_con, int dim) {
-  const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz(), m = tr.num_constraints();
-  tr.jacobian_values(z.data(), buf.jv.data());
-  tr.hessian_values(z.data(), 1.0, lam.data(), buf.hv.data());
-  std::vector<int> irn, jcn;
-  std::vector<double> a;
-  irn.reserve(static_cast<std::size_t>(nnzh + nnzj + dim));
-  jcn.reserve(irn.capacity());
-  a.reserve(irn.capacity());
-  auto push = [&](int i, int j, double v) {  // 1-based, any triangle (MUMPS sums duplicates)
-    irn.push_back(i + 1);
-    jcn.push_back(j + 1);
-    a.push_back(v);
-  };
-  for (int k = 0; k < nnzh; ++k) {
-    const auto sk = static_cast<std::size_t>(k);
-    const int i = pos_var[static_cast<std::size_t>(buf.hr[sk])], j = pos_var[static_cast<std::size_t>(buf.hc[sk])];
-    if (i >= 0 && j >= 0) push(i, j, buf.hv[sk]);
+namespace {
+
+// The certificate's inertia by the banded LDLᵀ of band_ldlt.hpp after a reverse Cuthill-McKee ordering of
+// the pattern. Undecided (MUMPS decides) when the ordered matrix is wider than kMaxCertificateBand (an
+// active limit row couples every point: the band would be dense), when a Bunch-Kaufman interchange had to
+// fall back (no growth bound), or when a pivot block eigenvalue is within kZeroPivot of the largest entry
+// (its sign is not trustworthy).
+constexpr int kMaxCertificateBand = 64;
+constexpr double kZeroPivot = 1e-10;
+constexpr double kBunchKaufmanAlpha = 0.6403882032022076;  // (1 + sqrt(17)) / 8: bounded growth
+
+InertiaVerdict band_verdict(int dim, const std::vector<int>& rows, const std::vector<int>& cols,
+                            const std::vector<double>& a, int rows_in) {
+  if (dim == 0) return rows_in == 0 ? InertiaVerdict::Minimum : InertiaVerdict::NotMinimum;
+  const long nnz = static_cast<long>(a.size());
+  const std::vector<int> perm = rcm_order(dim, rows.data(), cols.data(), nnz);
+  std::vector<int> iperm(static_cast<std::size_t>(dim));
+  for (int k = 0; k < dim; ++k) iperm[static_cast<std::size_t>(perm[static_cast<std::size_t>(k)])] = k;
+  const int m = band_width(rows.data(), cols.data(), nnz, iperm.data());
+  if (m > kMaxCertificateBand) return InertiaVerdict::Undecided;
+  const int wide = std::min(dim - 1, 2 * m);
+  const auto ld = static_cast<std::size_t>(wide + 1);
+  std::vector<double> ab(ld * static_cast<std::size_t>(dim), 0.0);
+  double scale = 0.0;
+  for (std::size_t t = 0; t < a.size(); ++t) {
+    const int p = iperm[static_cast<std::size_t>(rows[t])], q = iperm[static_cast<std::size_t>(cols[t])];
+    const int r = std::max(p, q), c = std::min(p, q);
+    ab[static_cast<std::size_t>(c) * ld + static_cast<std::size_t>(r - c)] += a[t];
   }
-  int rows_in = 0;  // constraint rows in the system (limit rows left out have pos_con < 0)
-  for (int i = 0; i < m; ++i) rows_in += pos_con[static_cast<std::size_t>(i)] >= 0 ? 1 : 0;
-  for (int k = 0; k < nnzj; ++k) {
-    const auto sk = static_cast<std::size_t>(k);
-    const int c = pos_var[static_cast<std::size_t>(buf.jc[sk])];
-    const int row = pos_con[static_cast<std::size_t>(buf.jr[sk])];
-    if (c >= 0 && row >= 0) push(row, c, buf.jv[sk]);
+  for (double v : ab) scale = std::max(scale, std::abs(v));
+  if (!std::isfinite(scale)) return InertiaVerdict::Undecided;
+  std::vector<int> swap(static_cast<std::size_t>(dim)), kind(swap.size()), extent(swap.size());
+  const BandLdltInfo info = band_ldlt_factor(dim, wide, ab.data(), swap.data(), kind.data(), extent.data(),
+                                             kBunchKaufmanAlpha, kZeroPivot * scale);
+  if (info.fallbacks > 0 || info.zero > 0) return InertiaVerdict::Undecided;
+  return info.negative == rows_in && info.positive == dim - rows_in ? InertiaVerdict::Minimum
+                                                                    : InertiaVerdict::NotMinimum;
+}
+
+// MUMPS' symmetric indefinite LDLᵀ (INFOG(12) negative pivots), under mumps_mutex(); 0-based triplets.
+bool mumps_verdict(int dim, const std::vector<int>& rows, const std::vector<int>& cols, std::vector<double> a,
+                   int rows_in) {
+  std::vector<int> irn(rows.size()), jcn(cols.size());
+  for (std::size_t t = 0; t < rows.size(); ++t) {
+    irn[t] = rows[t] + 1;
+    jcn[t] = cols[t] + 1;
   }
-  for (int i = 0; i < dim; ++i) push(i, i, 0.0);
   const std::lock_guard<std::mutex> lock(mumps_mutex());
   DMUMPS_STRUC_C id{};
   id.comm_fortran = -987654;  // USE_COMM_WORLD (sequential MUMPS)
@@ -116,6 +135,49 @@ bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<d
   id.job = -2;
   dmumps_c(&id);
   return ok;
+}
+
+}  // namespace
+
+bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<double>& z,
+                        const std::vector<double>& lam, const std::vector<int>& pos_var,
+                        const std::vector<int>& pos_con, int dim, InertiaMethod method, InertiaMethod* decided_by) {
+  const int nnzj = tr.jacobian_nnz(), nnzh = tr.hessian_nnz(), m = tr.num_constraints();
+  tr.jacobian_values(z.data(), buf.jv.data());
+  tr.hessian_values(z.data(), 1.0, lam.data(), buf.hv.data());
+  std::vector<int> rows, cols;
+  std::vector<double> a;
+  rows.reserve(static_cast<std::size_t>(nnzh + nnzj + dim));
+  cols.reserve(rows.capacity());
+  a.reserve(rows.capacity());
+  auto push = [&](int i, int j, double v) {  // 0-based, any triangle, duplicates summed
+    rows.push_back(i);
+    cols.push_back(j);
+    a.push_back(v);
+  };
+  for (int k = 0; k < nnzh; ++k) {
+    const auto sk = static_cast<std::size_t>(k);
+    const int i = pos_var[static_cast<std::size_t>(buf.hr[sk])], j = pos_var[static_cast<std::size_t>(buf.hc[sk])];
+    if (i >= 0 && j >= 0) push(i, j, buf.hv[sk]);
+  }
+  int rows_in = 0;  // constraint rows in the system (limit rows left out have pos_con < 0)
+  for (int i = 0; i < m; ++i) rows_in += pos_con[static_cast<std::size_t>(i)] >= 0 ? 1 : 0;
+  for (int k = 0; k < nnzj; ++k) {
+    const auto sk = static_cast<std::size_t>(k);
+    const int c = pos_var[static_cast<std::size_t>(buf.jc[sk])];
+    const int row = pos_con[static_cast<std::size_t>(buf.jr[sk])];
+    if (c >= 0 && row >= 0) push(row, c, buf.jv[sk]);
+  }
+  for (int i = 0; i < dim; ++i) push(i, i, 0.0);
+  if (method != InertiaMethod::Mumps) {
+    const InertiaVerdict v = band_verdict(dim, rows, cols, a, rows_in);
+    if (v != InertiaVerdict::Undecided || method == InertiaMethod::Band) {
+      if (decided_by != nullptr) *decided_by = v == InertiaVerdict::Undecided ? InertiaMethod::Auto : InertiaMethod::Band;
+      return v == InertiaVerdict::Minimum;
+    }
+  }
+  if (decided_by != nullptr) *decided_by = InertiaMethod::Mumps;
+  return mumps_verdict(dim, rows, cols, std::move(a), rows_in);
 }
 
 int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<int>& pos_var,

@@ -1,7 +1,7 @@
 #pragma once
 // Private to src/planner: the linear algebra of the Newton-KKT path and the certificate - a banded
 // LU with partial pivoting for the time-ordered KKT matrix, and the inertia of the KKT matrix from
-// MUMPS' symmetric indefinite LDLᵀ.
+// a banded symmetric indefinite LDLᵀ (band_ldlt.hpp), MUMPS' where that one is undecided.
 
 #include "planner_detail.hpp"
 
@@ -30,14 +30,22 @@ int place_banded(const HermiteSimpson& tr, const Bounds& bounds, std::vector<dou
 int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<int>& pos_var,
                   const std::vector<int>& pos_con) noexcept;
 
+//! How the certificate's inertia is computed. Auto: the banded LDLᵀ of band_ldlt.hpp (Bunch-Kaufman, after a
+//! reverse Cuthill-McKee ordering; no lock), and MUMPS when it is undecided (band wider than 64 after the
+//! ordering, e.g. an active limit row; an interchange fallback; a pivot within 1e-10 of the largest entry).
+//! Band / Mumps: only that one (tests; Band reports an undecided case as not a minimum).
+enum class InertiaMethod { Auto, Band, Mumps };
+enum class InertiaVerdict { Minimum, NotMinimum, Undecided };
+
 //! Second-order sufficiency at a KKT point: the KKT matrix [H Jᵀ; J 0] (H the Hessian of the
 //! Lagrangian at (z, λ)) over the variables with pos_var[j] >= 0 and the rows at pos_con must have
 //! exactly as many negative eigenvalues as rows in the system (those with pos_con >= 0: the defects; the limit
 //! rows are not in it) and positive ones for the rest (reduced Hessian positive definite, J full
-//! rank). Inertia from MUMPS's symmetric indefinite LDLᵀ (INFOG(12)), under mumps_mutex(). `buf` must
-//! hold tr's sparsity (KktBuffers::load); its values are overwritten.
+//! rank). Inertia as `method` says (MUMPS: INFOG(12), under mumps_mutex()); decided_by (if not null) says which
+//! one decided (Auto: Band undecided). `buf` must hold tr's sparsity (KktBuffers::load); its values are overwritten.
 bool inertia_is_minimum(HermiteSimpson& tr, KktBuffers& buf, const std::vector<double>& z,
                         const std::vector<double>& lam, const std::vector<int>& pos_var,
-                        const std::vector<int>& pos_con, int dim);
+                        const std::vector<int>& pos_con, int dim, InertiaMethod method = InertiaMethod::Auto,
+                        InertiaMethod* decided_by = nullptr);
 
 }  // namespace ddscara::planner::detail

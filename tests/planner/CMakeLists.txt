@@ -11,3 +11,7 @@ target_include_directories(planner_interior_point_test PRIVATE ${PROJECT_SOURCE_
 # The banded LDLᵀ and its MA27 protocol (private headers of src/planner).
 ddscara_add_gtest(planner_band_ldlt_test band_ldlt_test.cpp LIBS ddscara_planner)
 target_include_directories(planner_band_ldlt_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
+
+# The plan's inertia certificate: banded LDLᵀ verdict against MUMPS (a private header of src/planner).
+ddscara_add_gtest(planner_kkt_certificate_test kkt_certificate_test.cpp LIBS ddscara_planner)
+target_include_directories(planner_kkt_certificate_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
