@@ -152,8 +152,8 @@ void define_planner(py::module_& m) {
       .def_readwrite("max_iter", &PlanOptions::max_iter, "Ipopt max_iter")
       .def_readwrite("max_cpu_time", &PlanOptions::max_cpu_time, "Ipopt max_cpu_time [s]")
       .def_readwrite("linear_solver", &PlanOptions::linear_solver,
-                     "Ipopt's linear solver: \"mumps\" (default) or \"band\" (the banded LDLᵀ of "
-                     "src/planner/band_ldlt.hpp behind Ipopt's MA27 interface)")
+                     "Ipopt's linear solver: \"band\" (default: the banded LDLᵀ of src/planner/band_ldlt.hpp "
+                     "behind Ipopt's MA27 interface, no lock) or \"mumps\" (MUMPS 5.5, the reference; serialized)")
       .def_readwrite("print_level", &PlanOptions::print_level, "Ipopt print_level")
       .def_readwrite("hessian_approximation", &PlanOptions::hessian_approximation, "exact or limited-memory")
       .def_readwrite("derivative_test", &PlanOptions::derivative_test, "none, first-order, second-order")

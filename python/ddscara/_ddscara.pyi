@@ -1972,7 +1972,7 @@ class PlanOptions:
     @property
     def linear_solver(self) -> str:
         """
-        Ipopt's linear solver: "mumps" (default) or "band" (the banded LDLᵀ of src/planner/band_ldlt.hpp behind Ipopt's MA27 interface)
+        Ipopt's linear solver: "band" (default: the banded LDLᵀ of src/planner/band_ldlt.hpp behind Ipopt's MA27 interface, no lock) or "mumps" (MUMPS 5.5, the reference; serialized)
         """
     @linear_solver.setter
     def linear_solver(self, arg0: str) -> None:

@@ -397,11 +397,14 @@ std::vector<Move> random_moves(const ScaraModel& m, int count, unsigned seed) {
 }
 }  // namespace
 
-TEST(PlannerThreads, ConcurrentPlansEqualSerialPlans) {
+class PlannerThreads : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(PlannerThreads, ConcurrentPlansEqualSerialPlans) {
   // Debian's sequential MUMPS keeps global state: before the process-wide lock two solves in two
   // threads crashed. Four threads, each planning its own moves on both presets (the DDSCARA moves
-  // take the Newton-KKT path with its MUMPS inertia check, the reducer moves Ipopt), plus
-  // plan_sequence; every result must equal the serial one.
+  // take the Newton-KKT path with its inertia certificate, the reducer moves Ipopt), plus
+  // plan_sequence; every result must equal the serial one. With "mumps" every Ipopt solve takes the
+  // lock; with "band" (the default) none does.
   // Without the lock, sequential MUMPS' fake MPI layer also ends the process from a second thread with
   // exit status 0 ("MPI_PACK_SIZE should not be called", a Fortran STOP), which ctest would count as a
   // pass: make any exit while this test runs a failure.
@@ -413,6 +416,7 @@ TEST(PlannerThreads, ConcurrentPlansEqualSerialPlans) {
   const ScaraModel dds(paper_ddscara()), red(paper_reducer(100.0));
   const std::vector<Move> moves = random_moves(dds, 24, 11);
   PlanOptions o = with_segments(20);
+  o.linear_solver = GetParam();
   auto plan_one = [&](std::size_t k) {
     const ScaraModel& m = k % 2 == 0 ? dds : red;
     return plan_ptp(m, moves[k].a, moves[k].b, moves[k].tm, o);
@@ -447,6 +451,7 @@ TEST(PlannerThreads, ConcurrentPlansEqualSerialPlans) {
   }
   running = false;
 }
+INSTANTIATE_TEST_SUITE_P(LinearSolvers, PlannerThreads, ::testing::Values("band", "mumps"));
 
 TEST(Planner, LinearSolverIsCheckedCaseInsensitively) {
   // Ipopt reads option values case-insensitively: "MA97" selected ma97, which aborts the process.

@@ -147,20 +147,24 @@ def _random_moves(robot, count, seed):
     return [(rng.uniform(lo, hi), rng.uniform(lo, hi), float(rng.uniform(0.3, 0.6))) for _ in range(count)]
 
 
-def test_plans_from_four_threads_equal_serial_plans():
+@pytest.mark.parametrize("solver", ["band", "mumps"])
+def test_plans_from_four_threads_equal_serial_plans(solver):
     # Debian's sequential MUMPS is not thread-safe; the planner serializes its MUMPS calls behind a
-    # process-wide lock and releases the GIL. Before that, this crashed the interpreter.
+    # process-wide lock and releases the GIL. Before that, this crashed the interpreter. With "band"
+    # (the default) the Ipopt solves take no lock.
     import threading
     robots = [dd.Robot.paper_ddscara(), dd.Robot.paper_reducer(100.0)]
     moves = _random_moves(robots[0], 24, 5)
+    o = dd.PlanOptions()
+    o.linear_solver = solver
 
     def one(k):
         a, b, tm = moves[k]
-        return dd.plan_ptp(robots[k % 2], a, b, tm, segments=20)
+        return dd.plan_ptp(robots[k % 2], a, b, tm, segments=20, options=o)
 
     serial = [one(k) for k in range(len(moves))]
     wq = [moves[0][0], moves[0][1], moves[1][1]]
-    seq_serial = dd.plan_sequence(robots[0], wq, 0.4, segments=20)
+    seq_serial = dd.plan_sequence(robots[0], wq, 0.4, segments=20, options=o)
     out = [None] * len(moves)
     seqs = [None] * 4
     errors = []
@@ -169,7 +173,7 @@ def test_plans_from_four_threads_equal_serial_plans():
         try:
             for k in range(t, len(moves), 4):
                 out[k] = one(k)
-            seqs[t] = dd.plan_sequence(robots[0], wq, 0.4, segments=20)
+            seqs[t] = dd.plan_sequence(robots[0], wq, 0.4, segments=20, options=o)
         except Exception as e:  # pragma: no cover - reported below
             errors.append(e)
 
@@ -296,10 +300,12 @@ def test_random_moves_never_worse_than_casadi():
     ((1.6754309748990823, 2.3461764807337335), (-0.22712846667258724, -1.4103613948056415), 0.34038075863882344),
 ])
 def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enough(move):
-    # Two random moves (seed 15 of random_moves_bench.py) where Ipopt 3.11 from eq. (33) ends in a
+    # Two random moves (seed 15 of random_moves_bench.py) where Ipopt 3.11 + MUMPS from eq. (33) ends in a
     # slightly worse local optimum than CasADi's Ipopt 3.14 from the same start (measured 7e-5 and
     # 3e-4 relative). The second start from the S-curve reaches the reference's: on the Ipopt path
-    # (cold_newton off) Ipopt's own (best_of_two_starts), by default the interior point's.
+    # (cold_newton off) Ipopt's own (best_of_two_starts), by default the interior point's. With the
+    # default linear solver ("band") the single start may already reach it; the default planner must
+    # reach it with either solver.
     robot = dd.Robot.paper_ddscara()
     a, b, tm = move
     c = ref.solve(robot, a, b, tm, segments=50, width=0.1, tol=1e-9)
@@ -312,17 +318,22 @@ def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enou
             setattr(o, k, v)
         return o
 
-    first = dd.plan_ptp(robot, a, b, tm, segments=50, options=options(cold_newton=False, best_of_two_starts=False))
+    mumps = {"linear_solver": "mumps"}
+    first = dd.plan_ptp(robot, a, b, tm, segments=50,
+                        options=options(cold_newton=False, best_of_two_starts=False, **mumps))
     assert first.ok and first.loss > c["objective"] * (1 + 1e-5)  # the single start is worse
-    two = dd.plan_ptp(robot, a, b, tm, segments=50, options=options(cold_newton=False))
+    two = dd.plan_ptp(robot, a, b, tm, segments=50, options=options(cold_newton=False, **mumps))
     assert two.ok and two.path == "ipopt_scurve_start" and two.inertia_certified
     assert two.loss <= c["objective"] * (1 + 1e-9)
-    plan = dd.plan_ptp(robot, a, b, tm, segments=50, options=options())
+    plan = dd.plan_ptp(robot, a, b, tm, segments=50, options=options(**mumps))
     assert plan.ok and plan.inertia_certified, plan.message
     assert plan.loss <= c["objective"] * (1 + 1e-9), plan.message
-    # By default: the interior point from the S-curve is the second start, and its optimum is kept over
+    # With MUMPS: the interior point from the S-curve is the second start, and its optimum is kept over
     # Ipopt's worse one from eq. (33).
     assert plan.path == "newton_interior_point" and "the interior-point result is kept" in plan.message, plan.message
+    default = dd.plan_ptp(robot, a, b, tm, segments=50, options=options())
+    assert default.ok and default.inertia_certified, default.message
+    assert default.loss <= c["objective"] * (1 + 1e-9), default.message
 
 
 @pytest.mark.parametrize("preset", ["paper_ddscara", "paper_reducer"])
@@ -344,6 +355,7 @@ def test_mumps_workspace_default_changes_memory_not_the_solution(preset):
             o.tol = o.constr_viol_tol = 1e-9
             o.cold_newton = False
             o.second_start = False
+            o.linear_solver = "mumps"  # the option is MUMPS' (the default "band" never calls it)
             o.ipopt_int_options = extra
             plans.append(dd.plan_ptp(robot, a, b, tm, options=o))
         fast, ipopt_default = plans

@@ -44,11 +44,11 @@ struct PlanOptions {
   double constr_viol_tol{1e-9};     ///< Ipopt `constr_viol_tol`: max absolute defect accepted [rad, rad/s].
   int max_iter{300};                ///< Ipopt `max_iter`.
   double max_cpu_time{60.0};        ///< Ipopt `max_cpu_time` [s].
-  //! Ipopt's linear solver: "mumps" (MUMPS 5.5) or "band" (our banded Bunch-Kaufman LDLᵀ with reverse
-  //! Cuthill-McKee ordering, src/planner/band_ldlt.hpp, through Ipopt's MA27 interface: Ipopt `linear_solver
-  //! ma27`, `linear_system_scaling none`; its solves take no MUMPS lock). Case-insensitive; anything else
-  //! ("ma27", "ma97", ...) is rejected.
-  std::string linear_solver{"mumps"};
+  //! Ipopt's linear solver: "band" (default: our banded Bunch-Kaufman LDLᵀ with reverse Cuthill-McKee
+  //! ordering, src/planner/band_ldlt.hpp, through Ipopt's MA27 interface: Ipopt `linear_solver ma27`,
+  //! `linear_system_scaling none`; its solves take no lock) or "mumps" (MUMPS 5.5, the reference; its solves
+  //! are serialized by one process-wide lock). Case-insensitive; anything else ("ma27", "ma97", ...) is rejected.
+  std::string linear_solver{"band"};
   int print_level{0};               ///< Ipopt `print_level` (0 = silent, 5 = Ipopt's default log).
   std::string hessian_approximation{"exact"};  ///< "exact" (default) or "limited-memory".
   //! "none" (default), "first-order" or "second-order": run Ipopt's derivative checker at the
