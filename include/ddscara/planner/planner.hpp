@@ -72,8 +72,8 @@ struct PlanOptions {
   //! bounds; the result is accepted only if it lies strictly inside every bound (so no inequality is
   //! active and it is a KKT point of the bounded problem), the KKT residuals meet tol /
   //! constr_viol_tol, and the KKT matrix has the inertia of a strict local minimum (exactly m
-  //! negative eigenvalues: reduced Hessian positive definite), computed by a MUMPS symmetric
-  //! indefinite factorization. Otherwise Ipopt solves from eq. (33) as usual.
+  //! negative eigenvalues: reduced Hessian positive definite), computed by a symmetric indefinite
+  //! factorization (see PlanResult::inertia_certified). Otherwise Ipopt solves from eq. (33) as usual.
   bool cold_newton{true};
   int cold_newton_max_iter{10};  ///< Newton steps before falling back to Ipopt.
   //! With cold_newton: when the Newton-KKT attempts (both starts, the active-set continuation) are
@@ -167,7 +167,8 @@ struct PlanResult {
   //! residual max_j |∂J/∂z_j + (Jᵀλ)_j - z_L,j + z_U,j| over the variables that are not fixed (NaN on
   //! failure) [units of the objective gradient], and whether the KKT matrix over the free variables
   //! (fixed ones and bounds with a multiplier > 1e-6 removed) has the inertia of a strict local minimum
-  //! (exactly m negative eigenvalues; MUMPS LDLᵀ). The inertia is not computed for a warm Newton-KKT
+  //! (exactly m negative eigenvalues; the banded Bunch-Kaufman LDLᵀ of src/planner/band_ldlt.hpp after a
+  //! reverse Cuthill-McKee ordering, MUMPS' LDLᵀ where that one is undecided). The inertia is not computed for a warm Newton-KKT
   //! plan unless warm_newton_certify (false then).
   double kkt_residual{std::numeric_limits<double>::quiet_NaN()};
   bool inertia_certified{false};
