@@ -128,13 +128,14 @@ BandLdltInfo band_ldlt_factor(int n, int wide, double* ab, int* swap, int* kind,
       continue;
     }
     enum class Choice { kDiag, kSwap1, kTwo } choice = Choice::kDiag;
-    if (akk < alpha * lambda) {
+    if (akk < alpha * lambda || akk == 0.0) {  // a zero diagonal is never a pivot (also with alpha = 0)
       double sigma = 0.0;
       for (int c = k; c < r; ++c) sigma = std::max(sigma, std::abs(el(ab, ld, r, c)));
       for (int i = r + 1; i <= extent[r]; ++i) sigma = std::max(sigma, std::abs(el(ab, ld, i, r)));
-      if (akk * sigma >= alpha * lambda * lambda)
+      const double arr = std::abs(el(ab, ld, r, r));
+      if (akk > 0.0 && akk * sigma >= alpha * lambda * lambda)
         choice = Choice::kDiag;
-      else if (std::abs(el(ab, ld, r, r)) >= alpha * sigma)
+      else if (arr > 0.0 && arr >= alpha * sigma)
         choice = Choice::kSwap1;
       else
         choice = Choice::kTwo;
@@ -175,10 +176,13 @@ BandLdltInfo band_ldlt_factor(int n, int wide, double* ab, int* swap, int* kind,
       kind[k + 1] = 0;
       const double a = el(ab, ld, k, k), b = el(ab, ld, k + 1, k), c = el(ab, ld, k + 1, k + 1);
       const auto [l1, l2] = eig2(a, b, c);
-      count(l1, zero_tol, info);
-      count(l2, zero_tol, info);
       ++info.two_by_two;
       if (a * c - b * b == 0.0) {  // exactly singular block (fallback only): eliminate nothing
+        // Rank <= 1: one eigenvalue is 0 whatever eig2's rounding gives (the step eliminates nothing, so
+        // the rest of the inertia is not exact either: reported as singular, as MA27 would).
+        const double big = std::abs(l1) >= std::abs(l2) ? l1 : l2;
+        count(big, zero_tol, info);
+        ++info.zero;
         for (int i = 0; i <= 1; ++i) {
           double* col = &el(ab, ld, k + i, k + i);
           for (int t = 0; t <= extent[k + i] - k - i; ++t) col[t] = 0.0;
@@ -189,6 +193,8 @@ BandLdltInfo band_ldlt_factor(int n, int wide, double* ab, int* swap, int* kind,
         el(ab, ld, k + 1, k + 1) = c;
         extent[k] = k + 1;
       } else {
+        count(l1, zero_tol, info);
+        count(l2, zero_tol, info);
         eliminate_2x2(ab, ld, k, extent);
       }
       info.max_extent = std::max(info.max_extent, extent[k] - k);

@@ -23,7 +23,9 @@ struct BandLdltInfo {
   //! (the candidate's column reaches below row k + wide). The fallback: among the candidates r whose
   //! interchange fits, the one with the largest |a_rk| (λ_e); the diagonal a_kk as a 1x1 pivot if
   //! |a_kk| >= alpha λ_e, else the 2x2 pivot (k, r) if λ_e > zero_tol, else a_kk if nonzero, else a zero
-  //! pivot. No growth bound holds for these steps (the inertia stays exact: Sylvester); the count lets a
+  //! pivot. No growth bound holds for these steps; the inertia is exact (Sylvester) unless a zero pivot is
+  //! taken: that step discards its column (and a singular 2x2 block its two), so the rest of the inertia is
+  //! not exact either - the factorization is then reported singular (zero > 0), as MA27 does. The count lets a
   //! caller widen the band. A 2x2 pivot needs wide >= m + 1 (room for column k+1's fill in column k).
   int fallbacks{0};
   int max_extent{0};  //!< largest row distance below the diagonal the factor L reached (<= wide)

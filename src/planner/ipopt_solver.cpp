@@ -148,7 +148,11 @@ const char* ipopt_name(Ipopt::ApplicationReturnStatus s) {
 
 // ---- options ---------------------------------------------------------------------------------
 IpoptSolver::IpoptSolver(const PlanOptions& opt)
-    : derivative_test_(opt.derivative_test != "none"), band_(lower(opt.linear_solver) == "band"),
+    : derivative_test_(opt.derivative_test != "none"),
+      // The RMS rows (rms_current_limit) couple every point: Ipopt keeps them in its KKT matrix whether
+      // active or not, so no ordering makes it banded (RCM leaves m ~ n: a dense n² band, 7x MUMPS' time at
+      // N = 50, 90x at N = 150). MUMPS solves those transcriptions.
+      band_(lower(opt.linear_solver) == "band" && !opt.rms_current_limit),
       max_iter_(opt.max_iter) {
   app_ = IpoptApplicationFactory();
   auto& O = *app_->Options();
@@ -166,8 +170,12 @@ IpoptSolver::IpoptSolver(const PlanOptions& opt)
                         "library was loaded before the planner), which is not overridden");
     O.SetStringValue("linear_solver", "ma27");
     O.SetStringValue("linear_system_scaling", "none");
+    // MA27's workspace factors (5 by default) would only reserve memory band_ldlt never touches: its
+    // INFO(5) / INFO(6) are exact.
+    O.SetNumericValue("ma27_la_init_factor", 1.0);
+    O.SetNumericValue("ma27_liw_init_factor", 1.0);
   } else {
-    O.SetStringValue("linear_solver", opt.linear_solver);
+    O.SetStringValue("linear_solver", "mumps");
   }
   O.SetStringValue("hessian_approximation", opt.hessian_approximation);
   // MUMPS workspace relaxation: Ipopt's default 1000 % makes MUMPS allocate (and the kernel fault in)

@@ -51,6 +51,12 @@ void PlanOptions::validate() const {
       throw ConfigError("planner: ipopt_string_options[linear_solver] = \"" + v +
                         "\" is invalid: must be \"mumps\" (select the banded LDLᵀ with PlanOptions::linear_solver = "
                         "\"band\")");
+    // Any other scaling makes Ipopt load an HSL library (MC19), whose MA27 would then replace ours
+    // process-wide.
+    if (lower(k) == "linear_system_scaling" && lower(v) != "none")
+      throw ConfigError("planner: ipopt_string_options[linear_system_scaling] = \"" + v +
+                        "\" is invalid: must be \"none\" (this Ipopt build has no MC19; an HSL library loaded for it "
+                        "would replace the band solver's MA27 interface)");
   }
   for (const auto& [k, v] : ipopt_num_options)
     if (!std::isfinite(v)) fail("ipopt_num_options[" + k + "]", v, "finite");

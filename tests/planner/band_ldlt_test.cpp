@@ -212,6 +212,21 @@ TEST(BandLdlt, SingularMatricesReportZeroEigenvalues) {
   }
 }
 
+TEST(BandLdlt, ZeroDiagonalIsNeverAPivotWhateverTheThreshold) {
+  // [0 1; 1 0] has eigenvalues +1 and -1. With alpha = 0 the threshold test alone (|a_kk| < alpha λ) would
+  // accept the zero diagonal: it must take the 2x2 pivot instead (and so for tiny alphas).
+  Eigen::MatrixXd A(2, 2);
+  A << 0.0, 1.0, 1.0, 0.0;
+  for (const double alpha : {0.0, 1e-300, 1e-8, 0.64}) {
+    const Factored f = factor(A, 1, alpha, 0.0);
+    EXPECT_EQ(f.info.positive, 1) << alpha;
+    EXPECT_EQ(f.info.negative, 1) << alpha;
+    EXPECT_EQ(f.info.zero, 0) << alpha;
+    const Eigen::VectorXd b = Eigen::Vector2d(1.0, 2.0);
+    EXPECT_LT((A * solve(f, b) - b).norm(), 1e-15) << alpha;
+  }
+}
+
 TEST(BandLdlt, ReverseCuthillMcKeeRecoversABand) {
   // A banded pattern under a random symmetric permutation: RCM must bring the bandwidth back near m.
   std::mt19937 rng(13);

@@ -28,7 +28,8 @@ constexpr int kN = 50;
 constexpr int kV = HermiteSimpson::kVarsPerPoint;
 
 // The certificate's system of plan_result.cpp for PlanOptions' defaults: the boundary states (eq. 30) are
-// fixed, variables with an active bound (multiplier > 1e-6) removed, every defect row kept.
+// fixed, variables with an active bound (multiplier > 1e-6) removed, every defect row kept, a limit row
+// only when active (multiplier > 1e-6).
 int certificate_layout(const HermiteSimpson& tr, const PlanResult& r, std::vector<int>& pos_var,
                        std::vector<int>& pos_con) {
   const auto un = static_cast<std::size_t>(tr.num_vars());
@@ -42,7 +43,9 @@ int certificate_layout(const HermiteSimpson& tr, const PlanResult& r, std::vecto
     const bool active = r.z_lower[j] > 1e-6 || r.z_upper[j] > 1e-6;
     if (!boundary && !active) pos_var[j] = dim++;
   }
-  for (int i = 0; i < tr.num_defects(); ++i) pos_con[static_cast<std::size_t>(i)] = dim++;
+  for (int i = 0; i < tr.num_constraints(); ++i)
+    if (i < tr.num_defects() || std::abs(r.lambda[static_cast<std::size_t>(i)]) > 1e-6)
+      pos_con[static_cast<std::size_t>(i)] = dim++;
   return dim;
 }
 
@@ -103,4 +106,45 @@ TEST(PlannerKktCertificate, BandVerdictMatchesMumpsAtOptimaAndAtIndefiniteMatric
   EXPECT_GT(minimum, solved / 2);
   EXPECT_GT(not_minimum, 0);
   EXPECT_GE(by_band, 4 * solved - 2);
+}
+
+TEST(PlannerKktCertificate, AnActiveRmsRowLeavesTheDecisionToMumps) {
+  // An active RMS row (issue 14 item 5) couples every point: after the ordering the band is wider than the
+  // banded LDLᵀ takes (64), so the automatic certificate asks MUMPS - and agrees with it.
+  ddscara::RobotParams p = ddscara::paper_ddscara();
+  const ScaraModel free_model(p);
+  const JointVec<> a(0.2, 1.2), b(1.0, 0.6);
+  const double tm = 0.4, rest = 0.1;
+  PlanOptions opt;
+  opt.segments = 30;
+  const PlanResult unlimited = ddscara::planner::plan_ptp(free_model, a, b, tm, opt);
+  ASSERT_TRUE(unlimited.ok()) << unlimited.message;
+  const double isq0 = unlimited.loss_per_axis(0) / free_model.resistance()(0) / p.copper_loss_phase_factor;
+  p.joints[0].continuous_current = std::sqrt(0.8 * isq0 / (tm + rest));  // the move needs more: active
+  const ScaraModel model(p);
+  opt.rms_current_limit = true;
+  opt.duty_cycle_rest = rest;
+  const PlanResult r = ddscara::planner::plan_ptp(model, a, b, tm, opt);
+  ASSERT_TRUE(r.ok()) << r.message;
+  ddscara::planner::TranscriptionLimits lim;
+  lim.rms_rows = true;
+  for (int i = 0; i < 2; ++i) lim.rms_current(i) = p.joints[static_cast<std::size_t>(i)].continuous_current;
+  lim.rms_rest = rest;
+  HermiteSimpson tr(model, opt.segments, tm, opt.coulomb_width, lim);
+  pd::KktBuffers buf;
+  buf.load(tr);
+  std::vector<int> pos_var, pos_con;
+  const int dim = certificate_layout(tr, r, pos_var, pos_con);
+  ASSERT_GT(std::abs(r.lambda[static_cast<std::size_t>(tr.num_defects())]), 1e-6) << "the axis-0 RMS row is active";
+  pd::InertiaMethod decided = pd::InertiaMethod::Band;
+  const bool automatic = pd::inertia_is_minimum(tr, buf, r.z, r.lambda, pos_var, pos_con, dim,
+                                                pd::InertiaMethod::Auto, &decided);
+  EXPECT_EQ(decided, pd::InertiaMethod::Mumps);
+  const bool mumps = pd::inertia_is_minimum(tr, buf, r.z, r.lambda, pos_var, pos_con, dim, pd::InertiaMethod::Mumps);
+  EXPECT_TRUE(mumps);
+  EXPECT_EQ(automatic, mumps);
+  EXPECT_EQ(r.inertia_certified, mumps);
+  pd::InertiaMethod band_only = pd::InertiaMethod::Auto;
+  pd::inertia_is_minimum(tr, buf, r.z, r.lambda, pos_var, pos_con, dim, pd::InertiaMethod::Band, &band_only);
+  EXPECT_EQ(band_only, pd::InertiaMethod::Auto);  // undecided
 }

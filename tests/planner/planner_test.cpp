@@ -623,10 +623,27 @@ TEST(PlannerBandSolver, Table2MoveMatchesMumpsOnBothPresets) {
     EXPECT_EQ(rb.path, "ipopt");
     EXPECT_NEAR(rb.objective, rm.objective, 1e-9 * rm.objective);
     EXPECT_EQ(rb.iterations, rm.iterations);
-    EXPECT_TRUE(rb.inertia_certified);  // the independent check (MUMPS LDLᵀ of the final KKT matrix)
+    EXPECT_TRUE(rb.inertia_certified);  // the certificate of the final KKT matrix (kkt_linear_algebra.hpp)
     std::printf("[ band ] robot %d: iterations band %d, mumps %d; objective rel. diff %.2e\n", robot, rb.iterations,
                 rm.iterations, std::abs(rb.objective - rm.objective) / rm.objective);
   }
+}
+
+TEST(PlannerBandSolver, RmsRowsAreSolvedByMumps) {
+  // The RMS rows couple every point (Ipopt keeps them in its KKT matrix, active or not): no ordering makes
+  // that matrix banded, so with rms_current_limit the planner hands Ipopt to MUMPS whatever linear_solver
+  // says - the same iterates bit for bit.
+  const ScaraModel m(paper_ddscara());
+  const JointVec<> a = ik(m, 0.18, 0.10), b = ik(m, 0.275, 0.27);
+  PlanOptions ob = ipopt_only(30, "band"), om = ipopt_only(30, "mumps");
+  for (PlanOptions* o : {&ob, &om}) {
+    o->rms_current_limit = true;
+    o->duty_cycle_rest = 0.1;
+  }
+  const PlanResult rb = plan_ptp(m, a, b, 0.4, ob), rm = plan_ptp(m, a, b, 0.4, om);
+  ASSERT_TRUE(rm.ok()) << rm.message;
+  EXPECT_EQ(rb.iterations, rm.iterations);
+  EXPECT_EQ(rb.z, rm.z);
 }
 
 TEST(PlannerBandSolver, RandomMovesMatchMumps) {

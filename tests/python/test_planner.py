@@ -199,6 +199,11 @@ def test_bad_options_and_estimate_are_errors():
         o.linear_solver = name
         with pytest.raises(dd.ConfigError, match=f'linear_solver = "{name}"'):
             dd.plan_ptp(robot, qa, qb, 0.4, options=o)
+    # Another scaling would make Ipopt load an HSL library whose MA27 replaces the band solver's.
+    o = dd.PlanOptions()
+    o.ipopt_string_options = {"linear_system_scaling": "mc19"}
+    with pytest.raises(dd.ConfigError, match=r'linear_system_scaling\] = "mc19"'):
+        dd.plan_ptp(robot, qa, qb, 0.4, options=o)
     o = dd.PlanOptions()
     o.tol = float("nan")
     with pytest.raises(dd.ConfigError, match="tol = nan"):
@@ -405,6 +410,7 @@ def test_band_linear_solver_matches_mumps_and_casadi(preset):
         o = dd.PlanOptions()
         o.segments = 30
         o.tol = o.constr_viol_tol = 1e-9
+        o.linear_solver = "mumps"
         default_mumps = dd.plan_ptp(robot, a, b, tm, options=o)
         o.linear_solver = "band"
         default = dd.plan_ptp(robot, a, b, tm, options=o)
