@@ -43,6 +43,9 @@ class IpoptSolver {
   //! the effective max_iter (PlanOptions::max_iter, or ipopt_int_options["max_iter"]) for this solve only.
   IpoptOutcome solve(HermiteSimpson& tr, const Bounds& bounds, const std::vector<double>& z0, bool warm,
                      const PlanResult* previous, int max_iter = -1);
+  //! Ipopt's linear systems go to our banded LDLᵀ (linear_solver "band", not overridden, no RMS rows):
+  //! an Ipopt solve then costs about what the interior point's does (docs/planner.md).
+  bool uses_band() const noexcept { return band_; }
 
  private:
   bool derivative_test_;

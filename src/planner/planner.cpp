@@ -444,15 +444,21 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
     if (on_bound) why += std::string("; active set: ") + detail::to_string(impl_->last_newton.stop);
     // A globalized iteration on the same banded KKT system: the interior-point method from the S-curve.
-    // Accepted at once only when the starts from the S-curve and from eq. (33) reach the same objective
-    // (to 1e-6 relative; the lower kept): from one start alone it ended in a worse local minimum than
-    // Ipopt's on 4 of 60 random moves (up to +26 %), and on each of those the other start did not
-    // converge. Otherwise Ipopt from eq. (33) is the second start (below).
+    // Never accepted from that one start alone: it ended in a worse local minimum than Ipopt's on 4 of
+    // 60 random moves (up to +26 %). With MUMPS it is accepted when its start from eq. (33) reaches the
+    // same objective (to 1e-6 relative; the lower kept); otherwise, and always with the band solver,
+    // Ipopt from eq. (33) is the second start (below).
     if (o.cold_interior_point) {
       PlanResult ri = impl_->new_result(q_start, q_end, tm);
       if (impl_->interior_point(impl_->scurve_guess(q_start, q_end), "the S-curve guess", Impl::kInteriorIter, r, t0)) {
-        if (impl_->interior_point(impl_->default_guess(q_start, q_end), "eq. (33)", Impl::kInteriorCheckIter, ri,
-                                  t0) &&
+        // With the band solver Ipopt from eq. (33) costs about what this check does when it converges, and
+        // far less than its failures (23-122 iterations on 71 of 126 such moves, seeds 16-23): Ipopt is the
+        // second start at once (below), which also keeps the lower of the two optima where the check
+        // would have accepted the interior point's (measured over 240 random moves: 19 % less time, no
+        // objective higher, 30 lower by 3e-8 to 5e-8 relative).
+        const bool check = !(impl_->ipopt.uses_band() && o.second_start);
+        if (check &&
+            impl_->interior_point(impl_->default_guess(q_start, q_end), "eq. (33)", Impl::kInteriorCheckIter, ri, t0) &&
             std::abs(ri.objective - r.objective) <= 1e-6 * std::abs(r.objective)) {
           if (ri.objective < r.objective) r = std::move(ri);
           r.message += "; both starts (S-curve, eq. (33)) reached this objective";
@@ -460,9 +466,10 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
           return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
         }
         why += std::string("; interior point: from eq. (33) ") +
-               (ri.ok() ? "J = " + fmt(ri.objective) + " J against " + fmt(r.objective) + " J from the S-curve"
-                        : std::string(detail::to_string(impl_->last_newton.stop)) + " after " +
-                              std::to_string(impl_->last_newton.iterations) + " iterations");
+               (!check ? std::string("not run (with the band solver Ipopt from eq. (33) is the second start)")
+                : ri.ok() ? "J = " + fmt(ri.objective) + " J against " + fmt(r.objective) + " J from the S-curve"
+                          : std::string(detail::to_string(impl_->last_newton.stop)) + " after " +
+                                std::to_string(impl_->last_newton.iterations) + " iterations");
         if (o.second_start) {
           // The S-curve start is solved and certified, but the start from eq. (33) did not confirm it.
           // Ipopt from eq. (33) is the second start (the damped Newton and Ipopt's own S-curve start

@@ -27,6 +27,10 @@ def robot():
 
 
 def plan(robot, move, **kw):
+    # With MUMPS: there the interior point's own start from eq. (33) confirms its S-curve start and the path
+    # is accepted (with the default band solver Ipopt from eq. (33) is always the second start, and keeps
+    # the plan on a tie: test_band_solver_makes_ipopt_the_second_start).
+    kw.setdefault("linear_solver", "mumps")
     o = dd.PlanOptions()
     o.segments = 50
     for k, v in kw.items():
@@ -83,3 +87,15 @@ def test_interior_point_can_be_switched_off(robot):
     d = plan(robot, MOVE_12, cold_interior_point=False)
     assert d.ok and d.path != "newton_interior_point"
     assert "interior point" not in d.message
+
+
+def test_band_solver_makes_ipopt_the_second_start(robot):
+    # The default linear solver ("band"): the interior point from the S-curve converges, Ipopt from eq. (33)
+    # runs at once as the second start (no interior-point start from eq. (33)), and the lower optimum is
+    # kept - here the same one, so Ipopt's (the tie rule).
+    d = plan(robot, MOVE_6, linear_solver="band")
+    assert d.ok and d.inertia_certified, d.message
+    assert d.path == "ipopt" and "from eq. (33) not run" in d.message, d.message
+    m = plan(robot, MOVE_6)
+    assert m.path == "newton_interior_point", m.message
+    assert abs(d.loss - m.loss) <= 1e-7 * abs(m.loss)

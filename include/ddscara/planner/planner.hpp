@@ -80,11 +80,13 @@ struct PlanOptions {
   //! refused, a primal-dual interior-point iteration on the same banded KKT system runs from the
   //! S-curve guess and then from eq. (33) (log barrier on the bounds of eqs. 31-32, filter line search,
   //! curvature regularization; docs/planner.md), with the certificate of every path (KKT residual, KKT
-  //! inertia with the active bounds removed); path "newton_interior_point". When both starts reach the
-  //! same objective (1e-6 relative) the plan is accepted at once. When the S-curve start converges and
-  //! the start from eq. (33) does not reach its objective, Ipopt from eq. (33) is the second start (with
-  //! second_start): the lowest objective is kept, Ipopt's on a tie (1e-9 relative; path "ipopt"), and
-  //! neither the damped Newton nor Ipopt's own S-curve start runs. When the S-curve start does not
+  //! inertia with the active bounds removed); path "newton_interior_point". With the band linear
+  //! solver (the default) and second_start, Ipopt from eq. (33) is then the second start at once (it costs
+  //! about what the interior point's own start from eq. (33) costs): the lowest objective is kept, Ipopt's
+  //! on a tie (1e-9 relative; path "ipopt"). With "mumps", when both interior-point starts reach the
+  //! same objective (1e-6 relative) the plan is accepted at once; when the S-curve start converges and
+  //! the start from eq. (33) does not reach its objective, Ipopt from eq. (33) is the second start as above.
+  //! Either way neither the damped Newton nor Ipopt's own S-curve start runs then. When the S-curve start does not
   //! converge, the damped Newton, then Ipopt, run as before.
   bool cold_interior_point{true};
   //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local

@@ -4,10 +4,10 @@ Moves: paper_ddscara(), start and end angles uniform in 0.9 x the joint limits (
 in [0.25, 0.6] s, N = 50, tol 1e-9. Per move, in the same process:
 - CasADi 3.8 + its Ipopt 3.14 (tests/python/casadi_hs_reference.py) from eq. (33): solve time only
   (its graph construction is reported apart), objective, status;
-- ddscara default (`plan_ptp`, planner construction included): path taken, time, objective;
+- ddscara's default planner (`plan_ptp`, planner construction included): path taken, time, objective;
 - ddscara Ipopt only (cold_newton = False, second_start = False): the like-for-like Ipopt comparison;
-- both ddscara runs again with linear_solver = "band" (our banded LDLᵀ behind Ipopt's MA27 interface)
-  instead of "mumps" (keys band_* for the default planner, ipband_* for Ipopt only).
+- each with linear_solver = "mumps" (keys dd_*, ipopt_*; the summary's "default" gaps) and with "band" (our
+  banded LDLᵀ behind Ipopt's MA27 interface, PlanOptions' default; keys band_*, ipband_*, *_band).
 Times are process CPU time (time.process_time; OPENBLAS_NUM_THREADS=1), as in the issue, with wall
 time beside them. Prints a table and a summary (fast-path share, time ratios, objective gaps vs
 CasADi) and writes JSON (--out). Exit 77 without casadi.
@@ -129,8 +129,16 @@ def summary(rows):
         s[f"{pre}_moves_lower_by_1e6"] = sum(x < -1e-6 for x in rel)
         s[f"{pre}_moves_higher_by_1e6"] = sum(x > 1e-6 for x in rel)
     gaps = [r["dd_gap"] for r in both]
-    s["max_gap_default"] = max(gaps) if gaps else float("nan")
+    s["max_gap_default"] = max(gaps) if gaps else float("nan")  # the default planner with "mumps"
     s["min_gap_default"] = min(gaps) if gaps else float("nan")
+    # The default planner with "band" (PlanOptions' default linear solver): its paths and gaps to CasADi.
+    s["band_paths"] = {p: sum(r["band_path"] == p for r in rows) for p in sorted({r["band_path"] for r in rows})}
+    s["band_fast_path_share"] = sum(r["band_path"].startswith("newton") for r in rows) / max(1, len(rows))
+    gb = [(r["band_objective"] - r["casadi_objective"]) / r["casadi_objective"] for r in rows
+          if r["casadi_status"] == "Solve_Succeeded" and r["band_status"].startswith("solved")]
+    s["max_gap_band"] = max(gb) if gb else float("nan")
+    s["min_gap_band"] = min(gb) if gb else float("nan")
+    s["band_worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gb)
     gi = [r["ipopt_gap"] for r in rows if np.isfinite(r["ipopt_gap"])]
     s["max_gap_ipopt_only"] = max(gi) if gi else float("nan")
     s["worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gaps)
