@@ -8,9 +8,10 @@ default warm path is Newton on the KKT conditions (no Ipopt call when no inequal
 "dd warm ipopt" is ddscara's Ipopt warm start (warm_newton = False) for comparison.
 Medians of repeated runs; ddscara "cold" includes building the planner (plan_ptp does it per call);
 "dd cold" is the default path (certified Newton-KKT from eq. 33 when it applies, else Ipopt) and
-"dd cold ipopt" Ipopt only (cold_newton = second_start = False: one Ipopt solve from eq. 33, as CasADi's),
-the like-for-like comparison with CasADi; "dd cold band" / "dd warm ipopt band" the same two Ipopt
-solves with linear_solver = "band" (our banded LDLᵀ behind Ipopt's MA27 interface) instead of MUMPS.
+"dd cold ipopt" Ipopt only (cold_newton = second_start = False: one Ipopt solve from eq. 33, as CasADi's)
+with linear_solver = "mumps", the like-for-like comparison with CasADi; "dd cold band" / "dd warm ipopt band"
+the same two Ipopt solves with linear_solver = "band" (our banded LDLᵀ behind Ipopt's MA27 interface,
+PlanOptions' default, also of "dd cold" / "dd warm") instead of MUMPS.
 Run as a ctest test (label bench); prints a table and writes JSON (--out).
 """
 from __future__ import annotations
@@ -95,6 +96,7 @@ def main():
             oc = dd_options(n, tuned, tol)
             oc.cold_newton = False
             oc.second_start = False  # else best_of_two_starts solves Ipopt twice (the reported iterations are one solve's)
+            oc.linear_solver = "mumps"  # the *_ipopt columns: Ipopt with MUMPS (the *_band ones: PlanOptions' default)
             d_cold_ip, dci = median_time(lambda: dd.plan_ptp(robot, qa, qb, 0.4, options=oc), reps)
             ob = dd_options(n, tuned, tol)
             ob.cold_newton = False
@@ -108,6 +110,7 @@ def main():
             d_warm, dw = median_time(lambda: dd.plan_ptp(robot, qa, qb2, 0.4, options=o, warm_start=d), reps)
             oi = dd_options(n, tuned, tol)
             oi.warm_newton = False
+            oi.linear_solver = "mumps"
             d_warm_ip, dwi = median_time(lambda: dd.plan_ptp(robot, qa, qb2, 0.4, options=oi, warm_start=d), reps)
             row = {"segments": n, "tuned": tuned,
                    "casadi_build_s": t_build, "casadi_solve_s": c_solve, "casadi_iterations": c["iterations"],
