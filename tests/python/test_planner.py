@@ -341,6 +341,19 @@ def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enou
     assert default.loss <= c["objective"] * (1 + 1e-9), default.message
 
 
+def _ipopt_only(solver, segments=30, **fields):
+    """Options of one Ipopt solve from eq. (33) (no Newton path, no second start), tol 1e-9."""
+    o = dd.PlanOptions()
+    o.segments = segments
+    o.tol = o.constr_viol_tol = 1e-9
+    o.cold_newton = False
+    o.second_start = False
+    o.linear_solver = solver
+    for k, v in fields.items():
+        setattr(o, k, v)
+    return o
+
+
 @pytest.mark.parametrize("preset", ["paper_ddscara", "paper_reducer"])
 def test_mumps_workspace_default_changes_memory_not_the_solution(preset):
     # The Ipopt path sets mumps_mem_percent = 10 instead of Ipopt's 1000 (speed: MUMPS allocates
@@ -353,17 +366,9 @@ def test_mumps_workspace_default_changes_memory_not_the_solution(preset):
     robot = getattr(dd.Robot, preset)()
     checked = 0
     for a, b, tm in rmb.random_moves(robot, 4, 14):
-        plans = []
-        for extra in ({}, {"mumps_mem_percent": 1000}):
-            o = dd.PlanOptions()
-            o.segments = 30
-            o.tol = o.constr_viol_tol = 1e-9
-            o.cold_newton = False
-            o.second_start = False
-            o.linear_solver = "mumps"  # the option is MUMPS' (the default "band" never calls it)
-            o.ipopt_int_options = extra
-            plans.append(dd.plan_ptp(robot, a, b, tm, options=o))
-        fast, ipopt_default = plans
+        # linear_solver "mumps": the option is MUMPS' (the default "band" never calls it).
+        fast, ipopt_default = (dd.plan_ptp(robot, a, b, tm, options=_ipopt_only("mumps", ipopt_int_options=extra))
+                               for extra in ({}, {"mumps_mem_percent": 1000}))
         assert fast.ok == ipopt_default.ok
         if not fast.ok:
             continue
@@ -389,16 +394,7 @@ def test_band_linear_solver_matches_mumps_and_casadi(preset):
     robot = getattr(dd.Robot, preset)()
     checked = 0
     for a, b, tm in rmb.random_moves(robot, 4, 15):
-        plans = []
-        for solver in ("mumps", "Band"):
-            o = dd.PlanOptions()
-            o.segments = 30
-            o.tol = o.constr_viol_tol = 1e-9
-            o.cold_newton = False
-            o.second_start = False
-            o.linear_solver = solver
-            plans.append(dd.plan_ptp(robot, a, b, tm, options=o))
-        mumps, band = plans
+        mumps, band = (dd.plan_ptp(robot, a, b, tm, options=_ipopt_only(solver)) for solver in ("mumps", "Band"))
         assert band.status == mumps.status
         if not mumps.ok:
             continue
