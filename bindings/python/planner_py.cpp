@@ -37,7 +37,8 @@ PyPlan make_plan(const Robot& r, PlanResult res) { return make_plan(r.model(), s
 
 //! A reusable planner (one Ipopt application, one transcription) for Python. A Planner is one
 //! object with state: calls on the same object from several threads take turns (this mutex);
-//! different objects run in parallel (with linear_solver "mumps", up to the planner's process-wide MUMPS lock).
+//! different objects run in parallel (with linear_solver "mumps" or rms_current_limit, up to the planner's
+//! process-wide MUMPS lock).
 struct PyPlanner {
   PyPlanner(const Robot& r, const PlanOptions& o) : planner(r.model(), o) {}
   Planner planner;

@@ -21,8 +21,8 @@ results come back by pickling (``Robot``, ``Plan``, ``PlanOptions``, ``ServoConf
 Workers run as separate **processes with one thread each**: ``LocalCluster(processes=True,
 threads_per_worker=1)``; :func:`local_client` builds one. (Plans with ``linear_solver = "mumps"`` are
 serialized inside one process by a lock - Debian's sequential MUMPS under Ipopt keeps global state; with the
-default ``"band"`` solver plans run in parallel threads too, but one process per core keeps every case
-independent of the others.)
+default ``"band"`` solver plans run in parallel threads too, except with ``rms_current_limit`` (MUMPS), but
+one process per core keeps every case independent of the others.)
 
 A case that fails (bad input, a solver exception, a worker that died) never aborts the batch: it
 comes back as a :class:`CaseError` entry (``plan_many``), a summary with ``status == "Error"``

@@ -69,7 +69,7 @@ namespace {
 
 // The certificate's inertia by the banded LDLᵀ of band_ldlt.hpp after a reverse Cuthill-McKee ordering of
 // the pattern. Undecided (MUMPS decides) when the ordered matrix is wider than kMaxCertificateBand (an
-// active limit row couples every point: the band would be dense), when a Bunch-Kaufman interchange had to
+// active RMS row couples every point: the band would be dense), when a Bunch-Kaufman interchange had to
 // fall back (no growth bound), or when a pivot block eigenvalue is within kZeroPivot of the largest entry
 // (its sign is not trustworthy).
 constexpr int kMaxCertificateBand = 64;

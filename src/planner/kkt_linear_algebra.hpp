@@ -32,7 +32,7 @@ int kkt_bandwidth(const KktBuffers& buf, int nnzj, int nnzh, const std::vector<i
 
 //! How the certificate's inertia is computed. Auto: the banded LDLᵀ of band_ldlt.hpp (Bunch-Kaufman, after a
 //! reverse Cuthill-McKee ordering; no lock), and MUMPS when it is undecided (band wider than 64 after the
-//! ordering, e.g. an active limit row; an interchange fallback; a pivot within 1e-10 of the largest entry).
+//! ordering, e.g. an active RMS row; an interchange fallback; a pivot within 1e-10 of the largest entry).
 //! Band / Mumps: only that one (tests; Band reports an undecided case as not a minimum).
 enum class InertiaMethod { Auto, Band, Mumps };
 enum class InertiaVerdict { Minimum, NotMinimum, Undecided };

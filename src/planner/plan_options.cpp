@@ -53,10 +53,10 @@ void PlanOptions::validate() const {
                         "\"band\")");
     // Any other scaling makes Ipopt load an HSL library (MC19), whose MA27 would then replace ours
     // process-wide.
-    if (lower(k) == "linear_system_scaling" && lower(v) != "none")
+    if (lower(k) == "linear_system_scaling" && lower(v) != "none" && lower(v) != "slack-based")
       throw ConfigError("planner: ipopt_string_options[linear_system_scaling] = \"" + v +
-                        "\" is invalid: must be \"none\" (this Ipopt build has no MC19; an HSL library loaded for it "
-                        "would replace the band solver's MA27 interface)");
+                        "\" is invalid: must be \"none\" or \"slack-based\" (mc19 is an HSL routine this Ipopt build "
+                        "does not have; an HSL library loaded for it would replace the band solver's MA27 interface)");
   }
   for (const auto& [k, v] : ipopt_num_options)
     if (!std::isfinite(v)) fail("ipopt_num_options[" + k + "]", v, "finite");

@@ -444,10 +444,11 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
       return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
     if (on_bound) why += std::string("; active set: ") + detail::to_string(impl_->last_newton.stop);
     // A globalized iteration on the same banded KKT system: the interior-point method from the S-curve.
-    // Never accepted from that one start alone: it ended in a worse local minimum than Ipopt's on 4 of
-    // 60 random moves (up to +26 %). With MUMPS it is accepted when its start from eq. (33) reaches the
-    // same objective (to 1e-6 relative; the lower kept); otherwise, and always with the band solver,
-    // Ipopt from eq. (33) is the second start (below).
+    // Not accepted from that one start alone while a second start can run: it ended in a worse local
+    // minimum than Ipopt's on 4 of 60 random moves (up to +26 %). With MUMPS it is accepted when its start
+    // from eq. (33) reaches the same objective (to 1e-6 relative; the lower kept); otherwise, and always
+    // with the band solver, Ipopt from eq. (33) is the second start (below); only if that one fails is the
+    // (certified) S-curve result returned alone.
     if (o.cold_interior_point) {
       PlanResult ri = impl_->new_result(q_start, q_end, tm);
       if (impl_->interior_point(impl_->scurve_guess(q_start, q_end), "the S-curve guess", Impl::kInteriorIter, r, t0)) {
@@ -471,7 +472,8 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
                           : std::string(detail::to_string(impl_->last_newton.stop)) + " after " +
                                 std::to_string(impl_->last_newton.iterations) + " iterations");
         if (o.second_start) {
-          // The S-curve start is solved and certified, but the start from eq. (33) did not confirm it.
+          // The S-curve start is solved and certified, but the start from eq. (33) did not confirm it (or,
+          // with the band solver, did not run).
           // Ipopt from eq. (33) is the second start (the damped Newton and Ipopt's own S-curve start
           // would repeat the S-curve's); the lowest objective is kept, Ipopt's on a tie (1e-9 relative),
           // each result with the certificate of its path (Ipopt's as on the Ipopt path).

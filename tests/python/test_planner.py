@@ -204,6 +204,9 @@ def test_bad_options_and_estimate_are_errors():
     o.ipopt_string_options = {"linear_system_scaling": "mc19"}
     with pytest.raises(dd.ConfigError, match=r'linear_system_scaling\] = "mc19"'):
         dd.plan_ptp(robot, qa, qb, 0.4, options=o)
+    o.ipopt_string_options = {"linear_system_scaling": "slack-based"}  # needs no HSL: accepted
+    o.cold_newton = False
+    assert dd.plan_ptp(robot, qa, qb, 0.4, segments=20, options=o).ok
     o = dd.PlanOptions()
     o.tol = float("nan")
     with pytest.raises(dd.ConfigError, match="tol = nan"):

@@ -47,7 +47,8 @@ struct PlanOptions {
   //! Ipopt's linear solver: "band" (default: our banded Bunch-Kaufman LDLᵀ with reverse Cuthill-McKee
   //! ordering, src/planner/band_ldlt.hpp, through Ipopt's MA27 interface: Ipopt `linear_solver ma27`,
   //! `linear_system_scaling none`; its solves take no lock) or "mumps" (MUMPS 5.5, the reference; its solves
-  //! are serialized by one process-wide lock). Case-insensitive; anything else ("ma27", "ma97", ...) is rejected.
+  //! are serialized by one process-wide lock). With rms_current_limit Ipopt always uses MUMPS (the RMS rows
+  //! couple every point: no ordering makes that KKT matrix banded). Case-insensitive; anything else ("ma27", "ma97", ...) is rejected.
   std::string linear_solver{"band"};
   int print_level{0};               ///< Ipopt `print_level` (0 = silent, 5 = Ipopt's default log).
   std::string hessian_approximation{"exact"};  ///< "exact" (default) or "limited-memory".
@@ -80,8 +81,8 @@ struct PlanOptions {
   //! refused, a primal-dual interior-point iteration on the same banded KKT system runs from the
   //! S-curve guess and then from eq. (33) (log barrier on the bounds of eqs. 31-32, filter line search,
   //! curvature regularization; docs/planner.md), with the certificate of every path (KKT residual, KKT
-  //! inertia with the active bounds removed); path "newton_interior_point". With the band linear
-  //! solver (the default) and second_start, Ipopt from eq. (33) is then the second start at once (it costs
+  //! inertia with the active bounds removed); path "newton_interior_point". When Ipopt runs the band
+  //! linear solver (the default, not with rms_current_limit) and with second_start, Ipopt from eq. (33) is then the second start at once (it costs
   //! about what the interior point's own start from eq. (33) costs): the lowest objective is kept, Ipopt's
   //! on a tie (1e-9 relative; path "ipopt"). With "mumps", when both interior-point starts reach the
   //! same objective (1e-6 relative) the plan is accepted at once; when the S-curve start converges and
@@ -117,7 +118,9 @@ struct PlanOptions {
   double duty_cycle_rest{0.0};  ///< Rest [s] after each move in the RMS duty cycle (0 .. 3600).
   //! Peak-current limit: |τ_i| <= min(torque_limit_i (eq. 32), Kt_i · joints[i].peak_current).
   bool peak_current_limit{false};
-  std::map<std::string, std::string> ipopt_string_options;  ///< Extra Ipopt options (passed as is).
+  //! Extra Ipopt options (passed as is; refused: a linear_solver other than mumps, a linear_system_scaling
+  //! other than none / slack-based).
+  std::map<std::string, std::string> ipopt_string_options;
   std::map<std::string, int> ipopt_int_options;
   std::map<std::string, double> ipopt_num_options;
 
