@@ -574,7 +574,7 @@ def write_table(df: "pd.DataFrame", path: "os.PathLike[str] | str") -> str:
 # ----------------------------------------------------------------------------- clusters
 def local_client(n_workers: int = 2, **kwargs: Any) -> Any:
     """A ``dask.distributed.Client`` on a new LocalCluster of ``n_workers`` worker **processes** with one
-    thread each (planning is not thread-safe within a process). Dask's nannies start the workers with
+    thread each (every case independent of the others; see the module docstring). Dask's nannies start the workers with
     one BLAS thread (OMP/MKL/OPENBLAS_NUM_THREADS = 1, its ``distributed.nanny.pre-spawn-environ``
     default). Close it with ``client.close()`` and ``client.cluster.close()``."""
     distributed = _require("dask.distributed", "batch.local_client")
