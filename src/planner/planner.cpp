@@ -319,7 +319,12 @@ struct Planner::Impl {
     // random move of seed 15: 0.35 % above the reference's): its second start is Ipopt from eq. (33).
     const bool damped = first.ok() && opt.best_of_two_starts && first.path == "newton_damped";
     if (first.ok() && !poor && !always && !damped) return first;
-    PlanResult second = run(q0, q1, tm, damped ? default_guess(q0, q1) : zs, false, nullptr, t0);
+    // After a failed first start the S-curve start is not tried; the continuation below runs at once.
+    // Measured (session 7): on 45 failing moves (tm 1-1.8x the bang-bang estimate, N = 50) it rescued none
+    // and cost a third of their time; at the feasibility edge (tm = min_motion_time, N = 20, 120 random
+    // moves) it rescued 4 of 11 failing first starts, and the continuation rescues the same 4 without it.
+    PlanResult second = first.ok() ? run(q0, q1, tm, damped ? default_guess(q0, q1) : zs, false, nullptr, t0)
+                                   : PlanResult{};
     // Kept only if clearly better (the same optimum reached from both starts differs by round-off).
     if (second.ok() && (!first.ok() || second.objective < first.objective - 1e-9 * std::abs(first.objective))) {
       second.path = damped ? "ipopt" : "ipopt_scurve_start";
@@ -374,12 +379,12 @@ struct Planner::Impl {
     }
     if (cur.ok() && cur.tm == tm) {
       cur.path = "ipopt_continuation";
-      cur.message += " (continuation in tm from " + fmt(tm_hi) + " s; eq. (33) and the S-curve starts ended " +
+      cur.message += " (continuation in tm from " + fmt(tm_hi) + " s; the first start ended " +
                      std::string(to_string(first.status)) + ")";
       return cur;
     }
     prepare(q0, q1, tm);
-    first.message += "; also from the S-curve guess and by continuation from tm = " + fmt(tm_hi) + " s" + stopped;
+    first.message += "; also by continuation from tm = " + fmt(tm_hi) + " s" + stopped;
     first.solve_time = elapsed(t0);
     return first;
   }

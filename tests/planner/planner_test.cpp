@@ -516,7 +516,8 @@ TEST(Planner, EstimateRejectsNonFiniteEndPoints) {
 TEST(Planner, InfeasibleIsClaimedOnlyAfterASecondStartAndContinuation) {
   // A random move (found by a search over 40 moves: the first start from eq. (33) ends
   // Infeasible_Problem_Detected at tm = 0.2 s, and so does the S-curve start) that continuation in tm
-  // solves. Before the second start the planner reported Infeasible here.
+  // solves (since session 7 a failed first start goes to the continuation directly). Before the second
+  // start the planner reported Infeasible here.
   const ScaraModel m(paper_ddscara());
   const JointVec<> a(-0.8014, -1.3017), b(0.118, 0.6653);
   const double tm = 0.2;

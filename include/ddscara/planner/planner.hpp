@@ -90,13 +90,14 @@ struct PlanOptions {
   //! Either way neither the damped Newton nor Ipopt's own S-curve start runs then. When the S-curve start does not
   //! converge, the damped Newton, then Ipopt, run as before.
   bool cold_interior_point{true};
-  //! Cold solves that fail, or whose objective is above that of the S-curve guess (a poor local
-  //! optimum: the minimum-loss move should be well below the S-curve), are re-solved from a second
-  //! guess, the S-curve of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is
-  //! kept. If that fails too, continuation in tm (solve at 1.5^k tm, k <= 3, until a plan is found,
-  //! then step back down to tm in 3 geometric steps, each started from the previous solution stretched
-  //! in time, the steps above tm at most 60 Ipopt iterations) runs before a failure such as Infeasible
-  //! is reported. False: one start from eq. (33) only.
+  //! Cold solves whose objective is above that of the S-curve guess (a poor local optimum: the
+  //! minimum-loss move should be well below the S-curve) are re-solved from a second guess, the S-curve
+  //! of Table 5 (α = β = 0.2) with inverse-dynamics torques; the better result is kept. Cold solves that
+  //! fail go to continuation in tm (solve at 1.5^k tm, k <= 3, until a plan is found, then step back down
+  //! to tm in 3 geometric steps, each started from the previous solution stretched in time, the steps
+  //! above tm at most 60 Ipopt iterations) before a failure such as Infeasible is reported (the S-curve
+  //! start is not tried after a failure: the continuation rescued every move it did; docs/planner.md).
+  //! False: one start from eq. (33) only.
   bool second_start{true};
   //! With second_start: a cold solve that Ipopt produced (not the certified Newton path) is always
   //! solved again from the S-curve guess and the lower objective kept (Ipopt 3.11 from eq. 33 ends in a
