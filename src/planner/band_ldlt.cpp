@@ -10,7 +10,6 @@ namespace ddscara::planner::detail {
 
 namespace {
 
-constexpr double kBunchKaufman = 0.6403882032022076;  // (1 + sqrt(17)) / 8
 
 // Element (i, j), j <= i <= j + wide, of the lower band.
 inline double& el(double* ab, long ld, int i, int j) noexcept { return ab[j * ld + (i - j)]; }
@@ -102,7 +101,7 @@ BandLdltInfo band_ldlt_factor(int n, int wide, double* ab, int* swap, int* kind,
                               double zero_tol) noexcept {
   BandLdltInfo info;
   const long ld = wide + 1L;
-  alpha = std::clamp(std::isnan(alpha) ? kBunchKaufman : alpha, 0.0, kBunchKaufman);
+  alpha = std::clamp(std::isnan(alpha) ? kBunchKaufmanAlpha : alpha, 0.0, kBunchKaufmanAlpha);
   for (int j = 0; j < n; ++j) {
     int e = std::min(n - 1, j + wide);
     while (e > j && el(ab, ld, e, j) == 0.0) --e;

@@ -31,6 +31,14 @@ struct BandLdltInfo {
   int max_extent{0};  //!< largest row distance below the diagonal the factor L reached (<= wide)
 };
 
+//! Bunch-Kaufman's threshold (1 + √17) / 8: the largest alpha band_ldlt_factor takes, the one with bounded
+//! element growth.
+inline constexpr double kBunchKaufmanAlpha = 0.6403882032022076;
+
+//! The storage band for a matrix of half-bandwidth m (n x n): 2 m sub-diagonals, room for the fill of
+//! the symmetric interchanges, at most n - 1.
+inline int band_storage_width(int n, int m) noexcept { return 2L * m < n - 1 ? 2 * m : n - 1; }
+
 //! Factorizes in place. alpha: the Bunch-Kaufman threshold in (0, 0.6404] (BK's optimum (1 + √17) / 8;
 //! smaller accepts smaller diagonal pivots: fewer interchanges, larger growth; MA27's CNTL(1)); values
 //! outside are clamped. zero_tol >= 0: a pivot block eigenvalue of modulus <= zero_tol counts as zero

@@ -74,7 +74,6 @@ namespace {
 // (its sign is not trustworthy).
 constexpr int kMaxCertificateBand = 64;
 constexpr double kZeroPivot = 1e-10;
-constexpr double kBunchKaufmanAlpha = 0.6403882032022076;  // (1 + sqrt(17)) / 8: bounded growth
 
 InertiaVerdict band_verdict(int dim, const std::vector<int>& rows, const std::vector<int>& cols,
                             const std::vector<double>& a, int rows_in) {
@@ -85,7 +84,7 @@ InertiaVerdict band_verdict(int dim, const std::vector<int>& rows, const std::ve
   for (int k = 0; k < dim; ++k) iperm[static_cast<std::size_t>(perm[static_cast<std::size_t>(k)])] = k;
   const int m = band_width(rows.data(), cols.data(), nnz, iperm.data());
   if (m > kMaxCertificateBand) return InertiaVerdict::Undecided;
-  const int wide = std::min(dim - 1, 2 * m);
+  const int wide = band_storage_width(dim, m);
   const auto ld = static_cast<std::size_t>(wide + 1);
   std::vector<double> ab(ld * static_cast<std::size_t>(dim), 0.0);
   double scale = 0.0;

@@ -26,7 +26,7 @@ extern "C" {
 void ddscara_ma27id(int* icntl, double* cntl) {
   for (int i = 0; i < 30; ++i) icntl[i] = 0;
   icntl[0] = icntl[1] = 6;
-  cntl[0] = 0.6403882032022076;
+  cntl[0] = kBunchKaufmanAlpha;
   cntl[1] = 1.0;
   cntl[2] = cntl[3] = cntl[4] = 0.0;
 }
@@ -65,7 +65,7 @@ void ddscara_ma27ad(int* n, int* nz, const int* irn, const int* icn, int* /*iw*/
     iperm[perm[k]] = k;
   }
   const int m = band_width(r.data(), c.data(), static_cast<long>(r.size()), iperm);
-  const int wide = std::min(N - 1, 2 * m);
+  const int wide = band_storage_width(N, m);
   ikeep[2 * N] = wide;
   if (N > 1) ikeep[2 * N + 1] = m;
   *nsteps = 1;
