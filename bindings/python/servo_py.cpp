@@ -513,6 +513,8 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
       .def_readonly("electrical_angle", &ServoOutput::electrical_angle, "[rad]")
       .def_readonly("velocity_gain_scale", &ServoOutput::velocity_gain_scale, "J(θ2)/J_ref applied to Kvp, Kvi")
       .def_readonly("velocity_integral", &ServoOutput::velocity_integral, "velocity-PI integrator [A]")
+      .def_readonly("payload_mass", &ServoOutput::payload_mass,
+                    "payload mass the DFF uses [kg]: the online estimate with payload_estimation, else the model's")
       .def_readonly("faults", &ServoOutput::faults, "OR of ServoFault bits")
       .def_property_readonly("fault_names", [](const ServoOutput& o) { return fault_names(o.faults); })
       .def_readonly("axis_faults", &ServoOutput::axis_faults)
@@ -566,6 +568,10 @@ references: cfg.axes[0].velocity_gain = 20 changes the configuration.)doc")
            "i2t_reset_level; the i²t estimate itself is kept). q_link [rad]: the expected position, checked "
            "against the next encoder reading (EncoderFault if further than the jump limit); NaN = unknown.")
       .def_property_readonly("i2t_level", &Servo::i2t_level, "i²t energy / trip level per axis [-]")
+      .def_property_readonly("payload_mass", &Servo::payload_mass,
+                             "payload mass the DFF uses [kg]: the estimate with payload_estimation, else the model's")
+      .def("reset_payload_estimate", &Servo::reset_payload_estimate,
+           "The payload estimate back to the model's payload mass, without data (reset() keeps it).")
       .def("encoder_jump_limit", &Servo::encoder_jump_limit, py::arg("axis"), "per-tick jump limit in use [counts]")
       .def_property_readonly("dt", &Servo::dt, "[s]")
       .def_property_readonly("outer_dt", &Servo::outer_dt, "[s]")

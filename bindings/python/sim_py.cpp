@@ -120,7 +120,7 @@ constexpr auto kMetricsFields = std::make_tuple(
     &SimMetrics::mae_deg, &SimMetrics::max_error_deg, &SimMetrics::mae_link_deg, &SimMetrics::copper_loss,
     &SimMetrics::rms_current, &SimMetrics::peak_current, &SimMetrics::peak_voltage, &SimMetrics::settling_time,
     &SimMetrics::final_error_deg, &SimMetrics::trajectory_duration, &SimMetrics::wall_time,
-    &SimMetrics::real_time_factor);
+    &SimMetrics::real_time_factor, &SimMetrics::payload_mass);
 
 constexpr auto kPlantStatsFields = std::make_tuple(&PlantStats::steps, &PlantStats::rhs_evals, &PlantStats::jac_evals,
                                                    &PlantStats::ticks, &PlantStats::failures);
@@ -339,6 +339,9 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_property_readonly("peak_voltage", [](const SimLog& l) { return l.metrics.peak_voltage; }, "(2,) [V]")
       .def_property_readonly("settling_time", [](const SimLog& l) { return l.metrics.settling_time; }, "(2,) [s]")
       .def_property_readonly("final_error_deg", [](const SimLog& l) { return l.metrics.final_error_deg; }, "(2,) [deg]")
+      .def_property_readonly("payload_mass", [](const SimLog& l) { return l.metrics.payload_mass; },
+                             "payload mass the DFF used at the end [kg]: the online estimate with "
+                             "ServoConfig.payload_estimation, else the model's")
       .def_property_readonly("real_time_factor", [](const SimLog& l) { return l.metrics.real_time_factor; })
       .def_property_readonly("wall_time", [](const SimLog& l) { return l.metrics.wall_time; }, "[s]")
       .def_property_readonly("plant_steps", [](const SimLog& l) { return l.plant_stats.steps; })

@@ -1593,6 +1593,38 @@ class ServoConfig:
     def outer_loop_divider(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def payload_estimation(self) -> bool:
+        """
+        estimate the payload mass online for the DFF [bool]
+        """
+    @payload_estimation.setter
+    def payload_estimation(self, arg0: bool) -> None:
+        ...
+    @property
+    def payload_estimation_max_mass(self) -> float:
+        """
+        clamp of the estimate [kg]
+        """
+    @payload_estimation_max_mass.setter
+    def payload_estimation_max_mass(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def payload_estimation_memory(self) -> float:
+        """
+        excitation the estimate remembers [A²·s/kg²]
+        """
+    @payload_estimation_memory.setter
+    def payload_estimation_memory(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def payload_estimation_prior_weight(self) -> float:
+        """
+        weight of the model's payload mass [A²·s/kg²]
+        """
+    @payload_estimation_prior_weight.setter
+    def payload_estimation_prior_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def state_feedback_enabled(self) -> bool:
         """
         observer-based vibration-damping state feedback (paper arm's table, 20 kHz, divider 1)
@@ -1677,6 +1709,11 @@ class ServoOutput:
         trips at 1
         """
     @property
+    def payload_mass(self) -> float:
+        """
+        payload mass the DFF uses [kg]: the online estimate with payload_estimation, else the model's
+        """
+    @property
     def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         link, from the encoder [rad]
@@ -1755,6 +1792,10 @@ class Servo:
         """
         Clears integrators, filters and latched faults (a latched I2t fault only once the i²t level is below i2t_reset_level; the i²t estimate itself is kept). q_link [rad]: the expected position, checked against the next encoder reading (EncoderFault if further than the jump limit); NaN = unknown.
         """
+    def reset_payload_estimate(self) -> None:
+        """
+        The payload estimate back to the model's payload mass, without data (reset() keeps it).
+        """
     def step(self, q_ref: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], v_ref: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], a_ref: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], encoder_counts: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], current_q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], bus_voltage: typing.SupportsFloat | typing.SupportsIndex = 310.0, encoder_ok: collections.abc.Sequence[bool] = [True, True], phase_currents: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None) -> ServoOutput:
         """
         One tick: setpoint (rad, rad/s, rad/s²), motor encoder counts, q-axis currents [A], bus [V].
@@ -1779,6 +1820,11 @@ class Servo:
     def outer_dt(self) -> float:
         """
         [s]
+        """
+    @property
+    def payload_mass(self) -> float:
+        """
+        payload mass the DFF uses [kg]: the estimate with payload_estimation, else the model's
         """
 class PlanStatus:
     """
@@ -2931,6 +2977,11 @@ class SimLog:
     def max_error_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         (2,) [deg]
+        """
+    @property
+    def payload_mass(self) -> float:
+        """
+        payload mass the DFF used at the end [kg]: the online estimate with ServoConfig.payload_estimation, else the model's
         """
     @property
     def peak_current(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:

@@ -162,6 +162,52 @@ def paper_plant(dd: ModuleType, robot: Robot) -> PlantConfig:
     require(dd, "PlantConfig.paper_default")
     return dd.PlantConfig.paper_default(robot)
 
+
+#: The feedforward variants of :func:`model_error_runs`: (name, dff_model, payload_estimation).
+FEEDFORWARD_VARIANTS = (("rigid", "Rigid", False), ("elastic", "Elastic", False),
+                        ("rigid_est", "Rigid", True), ("elastic_est", "Elastic", True))
+
+#: The model errors of issue 13 (servo stiffness scale, plant payload scale), nominal first.
+MODEL_ERRORS = ((1.0, 1.0), (0.8, 1.0), (1.2, 1.0), (1.0, 0.5), (1.0, 1.5),
+                (0.8, 0.5), (0.8, 1.5), (1.2, 0.5), (1.2, 1.5))
+
+
+def model_error_case(stiffness_scale: float, payload_scale: float) -> str:
+    """The name of a model-error case, e.g. "K x0.8, payload x1.5" ("nominal" for 1, 1)."""
+    parts = [f"K x{stiffness_scale:g}"] if stiffness_scale != 1.0 else []
+    parts += [f"payload x{payload_scale:g}"] if payload_scale != 1.0 else []
+    return ", ".join(parts) or "nominal"
+
+
+def model_error_runs(dd: ModuleType, robot: Robot, traj: AnyTrajectory,
+                     cases: Sequence[tuple[float, float]] = MODEL_ERRORS) -> dict[str, dict[str, dict]]:
+    """The feedforward variants (:data:`FEEDFORWARD_VARIANTS`: Rigid, Elastic, each without and with
+    ``ServoConfig.payload_estimation``) of the paper servo on the paper plant along ``traj`` (a C4 reference), with
+    the servo's joint stiffness (``dff_elastic``) scaled by K and the plant's payload by the payload scale, for
+    each (K, payload) in ``cases``. Returns {case name: {variant: {"mae_link_deg", "mae_deg" (per axis, deg),
+    "payload_mass" (kg: what the DFF used at the end)}}}; the plant's payload is in each case's "plant_payload_kg".
+    Raises RuntimeError if a run faults."""
+    require(dd, "simulate", "ServoConfig.payload_estimation")
+    out: dict[str, dict[str, dict]] = {}
+    for ks, ps in cases:
+        case: dict[str, dict] = {}
+        plant = dd.PlantConfig.paper_default(robot)
+        plant.payload_mass_scale = ps
+        for name, model, estimate in FEEDFORWARD_VARIANTS:
+            servo = paper_servo(dd, robot, dff_model=model)
+            servo.dff_elastic.reference_filter_cutoff = 0.0  # the C4 reference's own jerk and snap
+            servo.payload_estimation = estimate
+            for j in servo.dff_elastic.joints:
+                j.stiffness = j.stiffness * ks
+            log = dd.simulate(robot, traj, servo=servo, plant=plant)
+            if int(log.faults) != 0:
+                raise RuntimeError(f"servo faulted ({model_error_case(ks, ps)}, {name}): {faults_text(log.faults)}")
+            case[name] = {"mae_link_deg": [float(x) for x in log.mae_link_deg],
+                          "mae_deg": [float(x) for x in log.mae_deg], "payload_mass": float(log.payload_mass)}
+        case["plant_payload_kg"] = {"mass": float(robot.params.payload.mass) * ps}
+        out[model_error_case(ks, ps)] = case
+    return out
+
 # ----------------------------------------------------------------------------- frequency response
 @dataclass
 class Margins:

@@ -271,6 +271,7 @@ SimLog simulate(const ScaraModel& robot, const AnyTrajectory& trajectory, const 
   m.copper_loss = k_loss * i2_sum.cwiseProduct(R);
   m.rms_current = (i2_sum / T).cwiseSqrt();
   m.final_error_deg = e_last * kRadToDeg;
+  m.payload_mass = servo.payload_mass();
   for (int j = 0; j < kNumJoints; ++j) {
     if (log.status != SimStatus::Ok || k < n_total) {
       m.settling_time(j) = std::numeric_limits<double>::quiet_NaN();

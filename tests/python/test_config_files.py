@@ -34,7 +34,9 @@ def kinds() -> list[tuple[str, Any, Any]]:
 
 #: Fields added after the recording (issue 13's elastic feedforward): not in the reference files; the data
 #: files must hold the preset's values of them.
-LATER_FIELDS = {"servo": ("dff_model", "dff_elastic", "state_feedback_enabled"), "plant": ()}
+LATER_FIELDS = {"servo": ("dff_model", "dff_elastic", "state_feedback_enabled", "payload_estimation",
+                          "payload_estimation_prior_weight", "payload_estimation_memory",
+                          "payload_estimation_max_mass"), "plant": ()}
 
 
 def _paper_default(kind: str, robot: "dd.Robot") -> Any:
@@ -66,9 +68,12 @@ def test_defaults_command_writes_the_old_bytes(kind: str, tmp_path: Path, capsys
         line = re.search(r"^dff_model = .*\n", text, flags=re.M)
         assert line is not None and "[dff_elastic]" in text
         text = text[:line.start()] + text[line.end():]
-        line = re.search(r"^state_feedback_enabled = .*\n", text, flags=re.M)  # issue 13, item 4
-        assert line is not None
-        text = text[:line.start()] + text[line.end():]
+        for key in ("state_feedback_enabled",  # issue 13, item 4
+                    "payload_estimation", "payload_estimation_max_mass", "payload_estimation_memory",
+                    "payload_estimation_prior_weight"):  # issue 13, item 1
+            line = re.search(rf"^{key} = .*\n", text, flags=re.M)
+            assert line is not None, key
+            text = text[:line.start()] + text[line.end():]
         text = text[:text.index("\n[dff_elastic]")]
     assert text.encode("utf-8") == (REFERENCE / f"defaults_{kind}.toml").read_bytes()
 

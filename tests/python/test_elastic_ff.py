@@ -187,3 +187,46 @@ def test_paper_default_feedforward_is_elastic_and_meets_the_link_target(robot):
     assert np.all(link_rigid >= 3.0), link_rigid
     # Encoder side (against each run's own position reference) the default is also the best.
     assert np.all(np.asarray(default.mae_deg) < np.asarray(rigid.mae_deg))
+
+
+def test_payload_estimation_meets_the_model_error_target(table):
+    # ServoConfig.payload_estimation (issue 13, item 1: Elastic >= 2x Rigid with the stiffness off by +-20 % and the
+    # payload by +-50 %). Measured: rigid / (elastic + estimate) >= x3.3 and (rigid + estimate) / (elastic + estimate)
+    # >= x3.4 on both axes in all 8 cases. The estimate with Elastic within 0.023 kg of the plant's payload
+    # (0.775 / 1.55 / 2.325 kg); with Rigid 3-5 % high (0.80 / 1.63 / 2.45 kg): the compliance the rigid model leaves
+    # out (on PlantConfig.rigid the Rigid estimate is within 1 %: 0.783 / 1.550 / 2.321 kg; without the plant's base
+    # 1.587 kg at the nominal payload).
+    for key, v in table["mismatch"].items():
+        rigid, rigid_est, el_est = (np.asarray(v[k]["mae_link_deg"]) for k in ("rigid", "rigid_est", "elastic_est"))
+        if key != "nominal":
+            assert np.all(rigid / el_est >= 2.0), (key, rigid / el_est)
+            assert np.all(rigid_est / el_est >= 2.0), (key, rigid_est / el_est)
+        truth = v["plant_payload_kg"]["mass"]
+        assert abs(v["elastic_est"]["payload_mass"] - truth) <= 0.05, (key, v["elastic_est"]["payload_mass"], truth)
+        assert abs(v["rigid_est"]["payload_mass"] - truth) <= 0.08 * truth, (key, v["rigid_est"]["payload_mass"], truth)
+        assert v["elastic"]["payload_mass"] == pytest.approx(1.55)  # without the option: the model's
+
+
+def test_payload_estimation_costs_nothing_on_the_nominal_plant(table):
+    # Measured: 0.00051 / 0.00074 deg with the estimate, 0.00050 / 0.00073 without.
+    v = table["mismatch"]["nominal"]
+    with_est, without = (np.asarray(v[k]["mae_link_deg"]) for k in ("elastic_est", "elastic"))
+    assert np.all(with_est <= 1.1 * without), (with_est, without)
+
+
+def test_payload_estimation_in_the_servo_api(robot):
+    c = dd.ServoConfig.paper_default(robot)
+    assert c.payload_estimation is False
+    c.payload_estimation = True
+    servo = dd.Servo(robot, c)
+    assert servo.payload_mass == pytest.approx(robot.params.payload.mass)
+    servo.reset_payload_estimate()
+    c.dff_enabled = False
+    with pytest.raises(dd.ConfigError, match=r"ServoConfig.payload_estimation = 1 is invalid: must be 0 unless dff_enabled"):
+        dd.Servo(robot, c)
+    c.dff_enabled = True
+    c.payload_estimation_max_mass = 1.0
+    with pytest.raises(dd.ConfigError, match=r"payload_estimation_max_mass = 1 is invalid: must be >= the model's payload"):
+        dd.Servo(robot, c)
+    back = dd.ServoConfig.from_toml(c.to_toml())
+    assert back.payload_estimation is True and back.payload_estimation_max_mass == 1.0

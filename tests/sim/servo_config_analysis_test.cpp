@@ -44,13 +44,15 @@ constexpr double kTheta2 = 2.2;  // analysed posture [rad] (126°), far from the
                                 back_emf_decoupling, dq_decoupling, filters_enabled, filter_update,
                                 filter_update_threshold, dff_coulomb_width, current_input,
                                 velocity_gain_scheduling, velocity_gain_reference_theta2, dff_model, dff_elastic,
-                                state_feedback_enabled] = c;
+                                state_feedback_enabled, payload_estimation, payload_estimation_prior_weight,
+                                payload_estimation_memory, payload_estimation_max_mass] = c;
 }
 const std::vector<std::string> kServoConfigFields{
     "current_loop_rate", "outer_loop_divider", "axes", "bus_voltage_nominal", "bus_voltage_min", "bus_voltage_max",
     "voltage_limit_factor", "dff_enabled", "velocity_ff_enabled", "back_emf_decoupling", "dq_decoupling",
     "filters_enabled", "filter_update", "filter_update_threshold", "dff_coulomb_width", "current_input", "velocity_gain_scheduling",
-    "velocity_gain_reference_theta2", "dff_model", "dff_elastic", "state_feedback_enabled"};
+    "velocity_gain_reference_theta2", "dff_model", "dff_elastic", "state_feedback_enabled", "payload_estimation",
+    "payload_estimation_prior_weight", "payload_estimation_memory", "payload_estimation_max_mass"};
 [[maybe_unused]] void axis_servo_config_fields(const AxisServoConfig& a) {
   [[maybe_unused]] const auto& [position_gain, velocity_command_limit, velocity_gain, velocity_integral_gain,
                                 velocity_filter_cutoff, filters, current_limit, current_gain, current_integral_gain,
@@ -140,6 +142,15 @@ std::vector<Field> servo_fields() {
       {"state_feedback_enabled", Role::StateSpaceOnly,
        "observer and current-reference correction of both axes (multivariable: not in the z-domain view)",
        [](ServoConfig& s) { s.state_feedback_enabled = !s.state_feedback_enabled; }},
+      // The estimate acts through the feedforward, and its regressor is zero at a resting reference (no data).
+      {"payload_estimation", Role::Irrelevant, "feedforward's payload estimate: frozen at a resting reference",
+       [](ServoConfig& s) { s.payload_estimation = !s.payload_estimation; }},
+      {"payload_estimation_prior_weight", Role::Irrelevant, "the same estimate's prior",
+       [](ServoConfig& s) { s.payload_estimation_prior_weight = 0.04; }},
+      {"payload_estimation_memory", Role::Irrelevant, "the same estimate's memory",
+       [](ServoConfig& s) { s.payload_estimation_memory = 3.0; }},
+      {"payload_estimation_max_mass", Role::Irrelevant, "the same estimate's clamp",
+       [](ServoConfig& s) { s.payload_estimation_max_mass = 5.0; }},
   };
 }
 

@@ -304,6 +304,9 @@ class ElasticFeedforward {
     }
     const ElasticReference<double> r =
         elastic_feedforward<double>(m, cfg_, sp.q, sp.v, sp.a, jerk, snap, base, coulomb_width);
+    last_base_ = base;
+    last_jerk_ = jerk;
+    last_snap_ = snap;
     last_deflection_acc0_ = std::isfinite(r.deflection_acceleration(0)) ? r.deflection_acceleration(0) : 0.0;
     if (cfg_.base.enabled) {  // semi-implicit Euler over one outer period
       phi_d_ += dt_ * phi_dd;
@@ -313,9 +316,18 @@ class ElasticFeedforward {
     return r;
   }
 
+  //! The references of the last step()'s setpoint sp for another model m2, with that step's base motion, jerk and
+  //! snap (the servo's payload regressor, servo/payload_estimator.hpp). Changes no state.
+  ElasticReference<double> reevaluate(const ScaraModel& m2, const TrajectorySample& sp,
+                                      double coulomb_width) const noexcept {
+    return elastic_feedforward<double>(m2, cfg_, sp.q, sp.v, sp.a, last_jerk_, last_snap_, last_base_, coulomb_width);
+  }
+
  private:
   ElasticFeedforwardConfig cfg_{};
   double dt_{5e-5};
+  BaseMotion<double> last_base_{};
+  JointVec<> last_jerk_{JointVec<>::Zero()}, last_snap_{JointVec<>::Zero()};
   double wf_{0.0};
   double phi_{0.0}, phi_d_{0.0};
   double last_deflection_acc0_{0.0};  // δ̈0 of the previous step [rad/s²]

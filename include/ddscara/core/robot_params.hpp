@@ -96,7 +96,7 @@ struct InertiaCoefficients {
 };
 
 //! The coefficients a, b, c of `p` (elbow body folded into link 0, payload into link 1).
-inline InertiaCoefficients inertia_coefficients(const RobotParams& p) {
+inline InertiaCoefficients inertia_coefficients(const RobotParams& p) noexcept {
   const EffectiveLink e0 = effective_link(p, 0);
   const EffectiveLink e1 = effective_link(p, 1);
   const double L1 = p.joints[0].link_length;

@@ -170,7 +170,12 @@ struct ConfigFields<ServoConfig> {
       field("velocity_gain_scheduling", &S::velocity_gain_scheduling, "scale Kvp, Kvi by J(θ2)/J(reference θ2)"),
       field("velocity_gain_reference_theta2", &S::velocity_gain_reference_theta2, "[rad]"),
       field("state_feedback_enabled", &S::state_feedback_enabled,
-            "observer-based vibration-damping state feedback (paper arm's table, 20 kHz, divider 1)"));
+            "observer-based vibration-damping state feedback (paper arm's table, 20 kHz, divider 1)"),
+      field("payload_estimation", &S::payload_estimation, "estimate the payload mass online for the DFF [bool]"),
+      field("payload_estimation_prior_weight", &S::payload_estimation_prior_weight,
+            "weight of the model's payload mass [A²·s/kg²]"),
+      field("payload_estimation_memory", &S::payload_estimation_memory, "excitation the estimate remembers [A²·s/kg²]"),
+      field("payload_estimation_max_mass", &S::payload_estimation_max_mass, "clamp of the estimate [kg]"));
 };
 
 }  // namespace ddscara

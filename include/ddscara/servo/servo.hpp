@@ -18,6 +18,10 @@
 //! With ServoConfig::dff_model = DffModel::Elastic the DFF is the inverse compliant model of
 //! core/elastic_feedforward.hpp: I_FF from it, and q_ref, v_ref above are its motor-side references θL + δ,
 //! θ̇L + δ̇ (ServoOutput::position_reference), also for the following-error trip.
+//! With ServoConfig::payload_estimation either feedforward runs on the model with the payload mass replaced by
+//! an online estimate m̂ (payload_estimator.hpp; ScaraModel::with_payload_mass each outer tick). Its regressor
+//! y = I_FF(1 kg) − I_FF(0) comes from two more evaluations (for Elastic with the base motion of the m̂ one),
+//! and the estimator regresses the measured current minus I_FF(m̂) − m̂ y on y (not while saturated or faulted).
 //!
 //! The blocks, each with its own comment and tests:
 //!   encoder.hpp                 AxisEncoder (counts, unwrapping, jump check), VelocityEstimator
@@ -49,6 +53,7 @@
 #include <ddscara/servo/servo_config.hpp>
 #include <ddscara/servo/servo_signals.hpp>
 #include <ddscara/servo/paper_state_feedback_table.hpp>
+#include <ddscara/servo/payload_estimator.hpp>
 #include <ddscara/servo/state_feedback.hpp>
 #include <ddscara/servo/velocity_gain_schedule.hpp>
 #include <ddscara/servo/velocity_loop.hpp>
@@ -59,6 +64,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <sstream>
 
 namespace ddscara {
 
@@ -80,8 +86,15 @@ class Servo {
   //!    to the reading (mod modulus) nearest q_link, with the same jump check.
   //! A non-finite q_link(i) (e.g. NaN) means "unknown": the first reading of axis i is taken as is, unchecked
   //! (what the constructor does). The first step() after reset takes its counts as the velocity reference
-  //! (velocity 0, no spike).
+  //! (velocity 0, no spike). The payload estimate (payload_estimation) is kept, like the thermal estimate:
+  //! it describes the arm, not the motion; reset_payload_estimate() starts it again from the model.
   void reset(const JointVec<>& q_link) noexcept;
+  //! The payload estimator back to the model's payload mass, without data.
+  void reset_payload_estimate() noexcept { payload_.reset(); }
+  //! The payload mass the feedforward uses [kg]: the estimate with payload_estimation, else the model's.
+  double payload_mass() const noexcept {
+    return config_.payload_estimation ? payload_.mass() : model_.params().payload.mass;
+  }
   double dt() const noexcept { return dt_; }  ///< 1 / current_loop_rate [s]
   double outer_dt() const noexcept { return dt_ * config_.outer_loop_divider; }  ///< [s]
   const ServoConfig& config() const noexcept { return config_; }
@@ -133,13 +146,27 @@ class Servo {
   void outer_loops(const TrajectorySample& sp, bool sp_finite, const JointVec<>& q, const JointVec<>& e_q) noexcept;
   void safe_state(ServoOutput* out) noexcept;
 
+  //! The regressor y = I_FF(1 kg) − I_FF(0) and I_FF(m̂) − m̂ y of payload_estimation, from I_FF(m̂) (the
+  //! feedforward applied) and the 0 kg and 1 kg evaluations.
+  void set_payload_regression(const JointVec<>& i_applied, const JointVec<>& i_zero, const JointVec<>& i_unit) noexcept {
+    ff_regressor_ = i_unit - i_zero;
+    ff_zero_current_ = i_applied - payload_.mass() * ff_regressor_;
+    if (!ff_zero_current_.allFinite() || !ff_regressor_.allFinite()) ff_zero_current_ = ff_regressor_ = JointVec<>::Zero();
+  }
+
   ScaraModel model_;
   ServoConfig config_;
+  ScaraModel model_ff_;            // the model the DFF uses: model_, or with payload_estimation its payload at m̂
+  ScaraModel model_zero_payload_;  // payload_estimation: the model with 0 kg and with 1 kg of payload
+  ScaraModel model_unit_payload_;
   double dt_{5e-5};
   JointVec<> reference_inertia_{JointVec<>::Ones()};  // J(θ2_ref) per axis [kg·m²]
   JointVec<> gain_scale_{JointVec<>::Ones()};
   std::array<AxisState, kNumJoints> axes_;
   ElasticFeedforward elastic_{};                        // DffModel::Elastic state (base model, filter)
+  PayloadEstimator payload_{};                          // payload_estimation: m̂
+  JointVec<> ff_zero_current_{JointVec<>::Zero()};      // I_FF(0) of the last outer tick [A]
+  JointVec<> ff_regressor_{JointVec<>::Zero()};         // y = I_FF(1 kg) − I_FF(0) [A/kg]
   JointVec<> elastic_offset_{JointVec<>::Zero()};       // δ of the last outer tick [rad]
   JointVec<> elastic_rate_offset_{JointVec<>::Zero()};  // δ̇ of the last outer tick [rad/s]
   JointVec<> elastic_current_{JointVec<>::Zero()};      // its feedforward current [A]
@@ -159,9 +186,17 @@ inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ScaraMode
 }
 
 inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
-    : model_(model), config_(config), dt_(1.0 / config.current_loop_rate), axes_(make_axes(model, config)),
-      elastic_(config.dff_elastic, dt_ * config.outer_loop_divider),
+    : model_(model), config_(config), model_ff_(model), model_zero_payload_(model.with_payload_mass(0.0)),
+      model_unit_payload_(model.with_payload_mass(1.0)), dt_(1.0 / config.current_loop_rate),
+      axes_(make_axes(model, config)), elastic_(config.dff_elastic, dt_ * config.outer_loop_divider),
+      payload_(model.params().payload.mass, config.payload_estimation_prior_weight, config.payload_estimation_memory,
+               config.payload_estimation_max_mass),
       state_feedback_(config.state_feedback_enabled ? &paper_state_feedback_table() : nullptr) {
+  std::ostringstream payload;
+  payload << ">= the model's payload mass (" << model.params().payload.mass << " kg) with payload_estimation";
+  detail::FieldChecker<true>(nullptr).require(
+      !config.payload_estimation || config.payload_estimation_max_mass >= model.params().payload.mass,
+      "ServoConfig.payload_estimation_max_mass", config.payload_estimation_max_mass, payload.str());
   for (int i = 0; i < kNumJoints; ++i)
     reference_inertia_(i) = detail::axis_inertia(model_, i, config_.velocity_gain_reference_theta2);
   reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));  // position unknown until the first reading
@@ -184,6 +219,8 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   faults_.clear(keep_i2t);
   gain_scale_.setOnes();
   elastic_.reset();
+  ff_zero_current_.setZero();
+  ff_regressor_.setZero();
   elastic_offset_.setZero();
   elastic_rate_offset_.setZero();
   elastic_current_.setZero();
@@ -213,8 +250,11 @@ inline void Servo::safe_state(ServoOutput* out) noexcept {
   if (c.dff_enabled && sp_finite && c.dff_model == DffModel::Elastic) {
     i_ff = elastic_current_;  // elastic_feedforward.hpp, evaluated by step() for this outer tick
   } else if (c.dff_enabled && sp_finite) {
-    i_ff = feedforward_current<double>(model_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
+    i_ff = feedforward_current<double>(model_ff_, sp.q, sp.v, sp.a, c.dff_coulomb_width);  // eq. (25)
     if (!i_ff.allFinite()) i_ff.setZero();
+    if (c.payload_estimation)
+      set_payload_regression(i_ff, feedforward_current<double>(model_zero_payload_, sp.q, sp.v, sp.a, c.dff_coulomb_width),
+                             feedforward_current<double>(model_unit_payload_, sp.q, sp.v, sp.a, c.dff_coulomb_width));
   }
   if (c.velocity_gain_scheduling) {
     for (int i = 0; i < kNumJoints; ++i) {
@@ -274,8 +314,12 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
 
   // --- outer loops (velocity estimate, position P, velocity PI, filter bank, DFF) every k-th tick
   const bool outer = tick_ == 0;
+  if (outer && c.payload_estimation) model_ff_ = model_.with_payload_mass(payload_.mass());
   if (outer && elastic && sp_finite) {  // motor-side references and current of the elastic model
-    const ElasticReference<double> r = elastic_.step(model_, sp, c.dff_coulomb_width);
+    const ElasticReference<double> r = elastic_.step(model_ff_, sp, c.dff_coulomb_width);
+    if (c.payload_estimation)
+      set_payload_regression(r.current, elastic_.reevaluate(model_zero_payload_, sp, c.dff_coulomb_width).current,
+                             elastic_.reevaluate(model_unit_payload_, sp, c.dff_coulomb_width).current);
     const bool ok = r.current.allFinite() && r.deflection.allFinite() && r.velocity.allFinite();
     elastic_current_ = ok ? r.current : JointVec<>::Zero();
     elastic_offset_ = ok ? r.deflection : JointVec<>::Zero();
@@ -336,6 +380,10 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     out.voltage_q(i) = v.q;
     out.voltage_d(i) = v.d;
   }
+  // The payload estimate from this outer tick's currents (not while a clamp acts or a fault is latched).
+  if (c.payload_estimation && outer && sp_finite && !out.saturated && faults_.faults() == 0u)
+    payload_.update(ff_regressor_, out.current_q_measured - ff_zero_current_, outer_dt());
+  out.payload_mass = payload_mass();
   // x̂ for the next tick; the reference predictor on the position references and the feedforward current.
   if (c.state_feedback_enabled) {
     const JointVec<> y_ref = sp_finite ? out.position_reference : q;

@@ -110,6 +110,19 @@ struct ServoConfig {
   //! (another arm needs its own table). Needs
   //! current_loop_rate = 20 kHz and outer_loop_divider = 1. Off by default.
   bool state_feedback_enabled{false};
+  //! Estimate the payload mass online and use the estimate in the DFF, Rigid or Elastic (payload_estimator.hpp,
+  //! docs/servo.md "Payload estimation"): recursive least squares of the measured q-axis currents on the
+  //! feedforward's payload regressor, starting from the model's payload. Needs dff_enabled. Off by default.
+  bool payload_estimation{false};
+  //! How strongly the model's payload mass holds the estimate before the moves excite it: w of
+  //! payload_estimator.hpp [A²·s/kg²], > 0. The default is 1 % of the Table-2 move's excitation on the paper arm
+  //! (0.38 A²·s/kg²), so the data outweigh the prior within the first tenth of such a move.
+  double payload_estimation_prior_weight{0.004};
+  //! The excitation the estimate remembers [A²·s/kg²], > 0: older data are forgotten as new moves bring this
+  //! much |y|² dt (about 2.6 Table-2 moves by default); nothing is forgotten at rest.
+  double payload_estimation_memory{1.0};
+  //! Clamp of the estimate [kg], > 0 and >= the model's payload mass.
+  double payload_estimation_max_mass{20.0};
 
   //! Checks every field. Throw = true: throws ConfigError naming field, value and limit.
   template <bool Throw>
@@ -168,6 +181,14 @@ bool ServoConfig::validate(std::string* why) const {
             "ServoConfig.state_feedback_enabled", state_feedback_enabled ? 1.0 : 0.0,
             "0 unless current_loop_rate = 20000 Hz and outer_loop_divider = 1 (the table's rate; current_loop_rate = " +
                 std::to_string(current_loop_rate) + " Hz, outer_loop_divider = " + std::to_string(outer_loop_divider) + ")");
+  c.require(!payload_estimation || dff_enabled, "ServoConfig.payload_estimation", payload_estimation ? 1.0 : 0.0,
+            "0 unless dff_enabled (the estimate acts through the dynamics feedforward)");
+  c.require(fin(payload_estimation_prior_weight) && payload_estimation_prior_weight > 0.0,
+            "ServoConfig.payload_estimation_prior_weight", payload_estimation_prior_weight, "> 0 A²·s/kg²");
+  c.require(fin(payload_estimation_memory) && payload_estimation_memory > 0.0, "ServoConfig.payload_estimation_memory",
+            payload_estimation_memory, "> 0 A²·s/kg²");
+  c.require(fin(payload_estimation_max_mass) && payload_estimation_max_mass > 0.0,
+            "ServoConfig.payload_estimation_max_mass", payload_estimation_max_mass, "> 0 kg");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
   if (dff_model == DffModel::Elastic && !dff_elastic.validate<Throw>("ServoConfig.dff_elastic", f_outer, why))

@@ -57,6 +57,7 @@ struct ServoOutput {
   //! applying voltage_q = 0 with the gates on, which shorts the windings (i → −Ke ω_motor / R).
   bool pwm_enabled{false};
   double posture{0.0};                               ///< θ2 used for the filter schedule [rad]
+  double payload_mass{0.0};  ///< payload mass the DFF uses [kg]: the estimate with payload_estimation, else the model's
 };
 
 }  // namespace ddscara

@@ -193,11 +193,15 @@ BENCHMARK(BM_ServoStep_NoDffNoFilters);
 
 // paper_default (Elastic DFF, its filter banks) without and with the observer-based state feedback
 // (state_feedback.hpp, issue 13 item 4) on the same inputs, and the block alone (interpolation at θ2,
-// correction, observer update: what it adds per tick with outer_loop_divider 1).
-void servo_step_paper(benchmark::State& state, bool state_feedback) {
+// correction, observer update: what it adds per tick with outer_loop_divider 1); with the online payload
+// estimate (payload_estimator.hpp, issue 13 item 1), Elastic and Rigid.
+void servo_step_paper(benchmark::State& state, bool state_feedback, bool payload_estimation = false,
+                      DffModel dff_model = DffModel::Elastic) {
   const ScaraModel m(paper_ddscara());
   ServoConfig c = ServoConfig::paper_default(m);
   c.state_feedback_enabled = state_feedback;
+  c.payload_estimation = payload_estimation;
+  c.dff_model = dff_model;
   c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;  // replay must not trip
   Servo servo(m, c);
   const auto& rec = inputs();
@@ -214,6 +218,16 @@ void BM_ServoStep_PaperDefault(benchmark::State& state) { servo_step_paper(state
 BENCHMARK(BM_ServoStep_PaperDefault);
 void BM_ServoStep_PaperDefaultStateFeedback(benchmark::State& state) { servo_step_paper(state, true); }
 BENCHMARK(BM_ServoStep_PaperDefaultStateFeedback);
+void BM_ServoStep_PaperDefaultPayloadEstimation(benchmark::State& state) { servo_step_paper(state, false, true); }
+BENCHMARK(BM_ServoStep_PaperDefaultPayloadEstimation);
+void BM_ServoStep_PaperDefaultRigid(benchmark::State& state) {
+  servo_step_paper(state, false, false, DffModel::Rigid);
+}
+BENCHMARK(BM_ServoStep_PaperDefaultRigid);
+void BM_ServoStep_PaperDefaultRigidPayloadEstimation(benchmark::State& state) {
+  servo_step_paper(state, false, true, DffModel::Rigid);
+}
+BENCHMARK(BM_ServoStep_PaperDefaultRigidPayloadEstimation);
 
 void BM_StateFeedbackBlock(benchmark::State& state) {
   StateFeedback sf(&paper_state_feedback_table());

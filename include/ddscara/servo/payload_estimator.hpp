@@ -1,0 +1,65 @@
+#pragma once
+//! Online estimate of the payload mass for the dynamics feedforward (ServoConfig::payload_estimation).
+//!
+//! Why: the feedforward of eq. (25), and the elastic one even more (it also leads the motor by the
+//! deflection the spring torque needs, eq. 23), is only as good as the model's payload. On the paper arm the
+//! 1.55 kg load is 87 % of the elbow's link-side inertia, so a payload off by 50 % leaves a torque error that
+//! the cascade must reject and a deflection that no fixed model can know (docs/servo.md, "Payload estimation").
+//!
+//! The model: with the payload a point body of mass m (and inertia about its own centre of mass
+//! m · I_model / m_model) at the tool point, the coefficients a, b, c of eqs. (12)-(14) are affine in m, so
+//! both feedforwards are too: I_FF(m) = I_FF(0) + m · y, y = I_FF(1 kg) − I_FF(0) [A/kg] (the regressor,
+//! evaluated on the reference). With i the measured q-axis currents, i − I_FF(0) ≈ m y wherever the servo
+//! tracks; recursive least squares on both axes, regularized by the model's mass:
+//!   S_yy ← (1 − κ) S_yy + |y|² dt,   S_yz ← (1 − κ) S_yz + yᵀ(i − I_FF(0)) dt,   κ = |y|² dt / memory,
+//!   m̂ = (S_yz + w m_model) / (S_yy + w),  clamped to [0, max_mass].
+//! The forgetting κ is per unit of excitation, not per second: the estimate holds at rest and through any
+//! pause, and new moves replace old data once they carry about `memory` worth of |y|² dt. Under steady
+//! excitation S_yy tends to `memory`, so the prior keeps the weight w / (memory + w) (0.4 % by default).
+//! At a resting reference y = 0 (no acceleration, no velocity), so the estimate does not change there and
+//! the linearized servo (closed_loop_stability, bode) is the one with the feedforward's mass frozen.
+//!
+//! Real-time: update() and mass() are noexcept, allocate nothing, and ignore non-finite samples.
+
+#include <ddscara/core/types.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace ddscara {
+
+class PayloadEstimator {
+ public:
+  PayloadEstimator() = default;
+  //! prior_mass: the model's payload [kg], >= 0; prior_weight w [A²·s/kg²], > 0; memory [A²·s/kg²], > 0;
+  //! max_mass: the clamp [kg], > 0 (validated by ServoConfig::validate).
+  PayloadEstimator(double prior_mass, double prior_weight, double memory, double max_mass) noexcept
+      : prior_mass_(prior_mass), prior_weight_(prior_weight), memory_(memory), max_mass_(max_mass) {
+    reset();
+  }
+  //! Back to the prior (no data).
+  void reset() noexcept {
+    s_yy_ = s_yz_ = 0.0;
+    mass_ = std::clamp(prior_mass_, 0.0, max_mass_);
+  }
+  //! One sample over dt [s]: y = ∂I_FF/∂m [A/kg] and residual = i_measured − I_FF(0) [A], both axes.
+  void update(const JointVec<>& y, const JointVec<>& residual, double dt) noexcept {
+    const double yy = y.squaredNorm() * dt;
+    const double yz = y.dot(residual) * dt;
+    if (!std::isfinite(yy) || !std::isfinite(yz) || yy <= 0.0) return;
+    const double keep = 1.0 - std::min(yy / memory_, 1.0);
+    s_yy_ = keep * s_yy_ + yy;
+    s_yz_ = keep * s_yz_ + yz;
+    const double m = (s_yz_ + prior_weight_ * prior_mass_) / (s_yy_ + prior_weight_);
+    mass_ = std::isfinite(m) ? std::clamp(m, 0.0, max_mass_) : mass_;
+  }
+  double mass() const noexcept { return mass_; }              ///< m̂ [kg]
+  double excitation() const noexcept { return s_yy_; }         ///< S_yy [A²·s/kg²]
+
+ private:
+  double prior_mass_{0.0}, prior_weight_{1.0}, memory_{1.0}, max_mass_{1.0};
+  double s_yy_{0.0}, s_yz_{0.0};
+  double mass_{0.0};
+};
+
+}  // namespace ddscara

@@ -1,0 +1,265 @@
+// The online payload estimate (servo/payload_estimator.hpp, ServoConfig::payload_estimation):
+//  - the estimator against the closed-form regularized least squares, its forgetting per excitation (a payload
+//    change is followed, nothing moves at rest), its clamp and its handling of non-finite samples;
+//  - the model it feeds: ScaraModel::with_payload_mass equals a model built from the changed parameters, and both
+//    feedforwards are affine in the payload mass (the regressor y = I_FF(1 kg) − I_FF(0) is exact);
+//  - in the servo: before any data the feedforward is the model's; step() never allocates; configuration errors
+//    name the field. The closed-loop figures (the estimate on the compliant plant, the link MAE) are in
+//    tests/python/test_payload_estimation.py (the simulator is a separate library).
+#include <support/alloc_counter.hpp>  // the one TU of payload_estimator_tests with the counting allocator
+
+#include <ddscara/core/elastic_feedforward.hpp>
+#include <ddscara/core/feedforward.hpp>
+#include <ddscara/core/presets.hpp>
+#include <ddscara/core/scurve.hpp>
+#include <ddscara/servo/payload_estimator.hpp>
+#include <ddscara/servo/servo.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace ddscara {
+namespace {
+
+const ScaraModel& model() {
+  static const ScaraModel m(paper_ddscara());
+  return m;
+}
+
+TEST(PayloadEstimator, EqualsTheRegularizedLeastSquaresWithoutForgetting) {
+  // memory far above the data's excitation: the estimate is the closed form (Σ y·z dt + w m0) / (Σ |y|² dt + w).
+  const double m0 = 1.55, w = 0.004, dt = 5e-5;
+  PayloadEstimator est(m0, w, 1e12, 20.0);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  double syy = 0.0, syz = 0.0;
+  for (int k = 0; k < 8000; ++k) {
+    const JointVec<> y(0.5 * std::sin(k * 1e-3), 1.6 * std::cos(k * 7e-4));
+    const JointVec<> z = 0.8 * y + JointVec<>(0.04 * n(rng), 0.04 * n(rng));  // 0.8 kg and 40 mA of noise
+    est.update(y, z, dt);
+    syy += y.squaredNorm() * dt;
+    syz += y.dot(z) * dt;
+  }
+  const double closed_form = (syz + w * m0) / (syy + w);
+  EXPECT_NEAR(est.mass(), closed_form, 1e-9 * closed_form);
+  EXPECT_NEAR(est.mass(), 0.8, 0.01);  // the data outweigh the prior
+  EXPECT_NEAR(est.excitation(), syy, 1e-6 * syy);
+}
+
+TEST(PayloadEstimator, HoldsAtRestAndFollowsAChangeWithinItsMemory) {
+  const double dt = 5e-5, memory = 0.2, w = 0.004, m0 = 1.55;
+  PayloadEstimator est(m0, w, memory, 20.0);
+  EXPECT_EQ(est.mass(), m0);  // the prior before any data
+  // Under steady excitation S_yy tends to `memory` (S = (1 − |y|² dt / memory) S + |y|² dt), so the prior keeps the
+  // weight w / (memory + w): the estimate tends to (memory m + w m0) / (memory + w).
+  const auto steady = [&](double m) { return (memory * m + w * m0) / (memory + w); };
+  const JointVec<> y(0.3, 1.2);
+  for (int k = 0; k < 20000; ++k) est.update(y, 0.8 * y, dt);  // 1.53 A²·s/kg² of excitation at 0.8 kg
+  EXPECT_NEAR(est.mass(), steady(0.8), 1e-3);
+  EXPECT_NEAR(est.excitation(), memory, 1e-3 * memory);
+  const double held = est.mass();
+  for (int k = 0; k < 100000; ++k) est.update(JointVec<>::Zero(), JointVec<>(0.1, -0.2), dt);  // at rest: y = 0
+  EXPECT_EQ(est.mass(), held);
+  // The payload changes to 2.3 kg: after 5 memories of excitation the old data weigh e^-5 (and the prior less).
+  const double per_sample = y.squaredNorm() * dt;
+  const int n = static_cast<int>(5.0 * memory / per_sample);
+  for (int k = 0; k < n; ++k) est.update(y, 2.3 * y, dt);
+  EXPECT_NEAR(est.mass(), steady(2.3), 0.012);  // e^-5 of the 1.5 kg step is 0.010 kg
+  EXPECT_GT(est.mass(), 2.25);
+}
+
+TEST(PayloadEstimator, ClampsAndIgnoresNonFiniteSamples) {
+  PayloadEstimator est(1.0, 1e-3, 1.0, 3.0);
+  const JointVec<> y(1.0, 1.0);
+  for (int k = 0; k < 1000; ++k) est.update(y, 10.0 * y, 1e-3);  // data say 10 kg
+  EXPECT_EQ(est.mass(), 3.0);
+  for (int k = 0; k < 4000; ++k) est.update(y, -5.0 * y, 1e-3);  // then a negative mass
+  EXPECT_EQ(est.mass(), 0.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  est.update(JointVec<>(nan, 1.0), y, 1e-3);
+  est.update(y, JointVec<>(1.0, std::numeric_limits<double>::infinity()), 1e-3);
+  EXPECT_EQ(est.mass(), 0.0);
+  est.reset();
+  EXPECT_EQ(est.mass(), 1.0);
+  EXPECT_EQ(est.excitation(), 0.0);
+}
+
+TEST(PayloadModel, WithPayloadMassEqualsTheModelOfTheChangedParameters) {
+  for (double m : {0.0, 0.4, 1.55, 2.3, 7.0}) {
+    RobotParams p = paper_ddscara();
+    p.payload = LumpedBody{m, p.payload.inertia * m / p.payload.mass};
+    const ScaraModel built(p);
+    const ScaraModel fast = model().with_payload_mass(m);
+    EXPECT_NEAR(fast.a(), built.a(), 1e-15 * built.a()) << m;
+    EXPECT_NEAR(fast.b(), built.b(), 1e-15 * built.b() + 1e-18) << m;
+    EXPECT_NEAR(fast.c(), built.c(), 1e-15 * built.c()) << m;
+    EXPECT_EQ(fast.params().payload.mass, m);
+  }
+  const ScaraModel same = model().with_payload_mass(-1.0);
+  EXPECT_EQ(same.a(), model().a());
+}
+
+TEST(PayloadModel, BothFeedforwardsAreAffineInThePayloadMass) {
+  // I_FF(m) = I_FF(0) + m (I_FF(1) − I_FF(0)), checked at 2.3 kg against the feedforward of a model built with it.
+  const ScaraModel m0 = model().with_payload_mass(0.0), m1 = model().with_payload_mass(1.0);
+  RobotParams p = paper_ddscara();
+  p.payload = LumpedBody{2.3, p.payload.inertia * 2.3 / p.payload.mass};
+  const ScaraModel m23(p);
+  const ElasticFeedforwardConfig ec = ElasticFeedforwardConfig::paper_default(model());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  double worst_rigid = 0.0, worst_elastic = 0.0, scale = 0.0;
+  for (int k = 0; k < 50; ++k) {
+    const JointVec<> q(u(rng), u(rng)), v(u(rng), u(rng)), a(5 * u(rng), 5 * u(rng)), j(50 * u(rng), 50 * u(rng)),
+        s(500 * u(rng), 500 * u(rng));
+    const JointVec<> r0 = feedforward_current<double>(m0, q, v, a), r1 = feedforward_current<double>(m1, q, v, a);
+    const JointVec<> r = feedforward_current<double>(m23, q, v, a);
+    worst_rigid = std::max(worst_rigid, (r0 + 2.3 * (r1 - r0) - r).cwiseAbs().maxCoeff());
+    BaseMotion<double> base;
+    base.d = {1e-4 * u(rng), 1e-3 * u(rng), 0.1 * u(rng), u(rng), 10 * u(rng)};
+    const auto e = [&](const ScaraModel& mm) { return elastic_feedforward<double>(mm, ec, q, v, a, j, s, base, 0.0); };
+    const ElasticReference<double> e0 = e(m0), e1 = e(m1), e23 = e(m23);
+    // Affine except through the friction at the motor-side rate θ̇L + δ̇ (Coulomb exact with width 0: a sign).
+    worst_elastic = std::max(worst_elastic, (e0.current + 2.3 * (e1.current - e0.current) - e23.current).cwiseAbs().maxCoeff());
+    worst_elastic = std::max(worst_elastic, 1e3 * (e0.deflection + 2.3 * (e1.deflection - e0.deflection) - e23.deflection)
+                                                       .cwiseAbs().maxCoeff());
+    scale = std::max(scale, r.cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst_rigid, 1e-12 * scale) << worst_rigid;
+  EXPECT_LT(worst_elastic, 1e-6 * scale) << worst_elastic;
+}
+
+// The setpoint at t, the encoders at the start of the move (or, with at_setpoint, on the setpoint).
+ServoInput input_at(const ScurveTrajectory& tr, double t, const Servo& s, bool at_setpoint = false) {
+  ServoInput in;
+  in.setpoint = tr.sample(t);
+  const JointVec<> q = at_setpoint ? in.setpoint.q : tr.sample(0.0).q;
+  in.encoder_counts = {s.link_to_counts(0, q(0)), s.link_to_counts(1, q(1))};
+  return in;
+}
+
+TEST(PayloadServo, BeforeAnyDataTheFeedforwardIsTheModels) {
+  const ScurveTrajectory tr(JointVec<>(0.2, 1.4), JointVec<>(1.1, 0.3), 0.4, 0.2, 0.2, 0.25);
+  for (DffModel dm : {DffModel::Rigid, DffModel::Elastic}) {
+    ServoConfig a = ServoConfig::paper_default(model());
+    a.dff_model = dm;
+    a.dff_elastic.reference_filter_cutoff = 0.0;
+    ServoConfig b = a;
+    b.payload_estimation = true;
+    Servo sa(model(), a), sb(model(), b);
+    const JointVec<> q0 = tr.sample(0.1).q;
+    sa.reset(q0);
+    sb.reset(q0);
+    EXPECT_EQ(sb.payload_mass(), model().params().payload.mass);
+    // The first tick (t = 0.1 s, mid-acceleration, the arm on the setpoint): the same model, the same
+    // feedforward and references.
+    const ServoInput in = input_at(tr, 0.1, sa, true);
+    const ServoOutput oa = sa.step(in), ob = sb.step(in);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_NEAR(ob.current_ff(i), oa.current_ff(i), 1e-12 * std::abs(oa.current_ff(i))) << static_cast<int>(dm);
+      EXPECT_NEAR(ob.position_reference(i), oa.position_reference(i), 1e-14) << static_cast<int>(dm);
+    }
+    EXPECT_NE(oa.current_ff(1), 0.0);
+    // The measured current was 0 A against a reference of several A: the voltage clamp acts, and a saturated
+    // tick is no data.
+    EXPECT_TRUE(ob.saturated);
+    EXPECT_EQ(sb.payload_mass(), model().params().payload.mass);
+    // The next tick measures the current it asked for: unsaturated, one sample of data. With Rigid the update
+    // is checked against the estimator's formula on the regressor and residual computed here from eq. (25):
+    // y = I_FF(1 kg) − I_FF(0 kg), residual = i_measured − I_FF(0 kg), one outer period.
+    ServoInput next = input_at(tr, 0.1 + 5e-5, sa, true);
+    next.current_q = ob.current_ref;
+    const ServoOutput ob2 = sb.step(next);
+    EXPECT_FALSE(ob2.saturated);
+    EXPECT_EQ(ob2.faults, 0u);
+    EXPECT_NE(sb.payload_mass(), model().params().payload.mass);
+    if (dm == DffModel::Rigid) {
+      const TrajectorySample& s = next.setpoint;
+      const JointVec<> i0 = feedforward_current<double>(model().with_payload_mass(0.0), s.q, s.v, s.a, b.dff_coulomb_width);
+      const JointVec<> y =
+          feedforward_current<double>(model().with_payload_mass(1.0), s.q, s.v, s.a, b.dff_coulomb_width) - i0;
+      const double dt = sb.outer_dt(), w = b.payload_estimation_prior_weight, m0 = model().params().payload.mass;
+      const double expected = (y.dot(next.current_q - i0) * dt + w * m0) / (y.squaredNorm() * dt + w);
+      EXPECT_NEAR(sb.payload_mass(), expected, 1e-9 * expected);
+    }
+    EXPECT_EQ(ob2.payload_mass, sb.payload_mass());
+    EXPECT_EQ(oa.payload_mass, model().params().payload.mass);
+    // reset() keeps the estimate; reset_payload_estimate() returns to the model's.
+    const double m = sb.payload_mass();
+    sb.reset(q0);
+    EXPECT_EQ(sb.payload_mass(), m);
+    sb.reset_payload_estimate();
+    EXPECT_EQ(sb.payload_mass(), model().params().payload.mass);
+  }
+}
+
+TEST(PayloadServo, StepNeverAllocates) {
+  const ScurveTrajectory tr(JointVec<>(0.2, 1.4), JointVec<>(1.1, 0.3), 0.4, 0.2, 0.2, 0.25);
+  for (DffModel dm : {DffModel::Rigid, DffModel::Elastic}) {
+    ServoConfig c = ServoConfig::paper_default(model());
+    c.dff_model = dm;
+    c.payload_estimation = true;
+    c.axes[0].following_error_limit = c.axes[1].following_error_limit = 10.0;  // open loop: must not trip
+    Servo servo(model(), c);
+    std::vector<ServoInput> ins;
+    for (int k = 0; k < 2000; ++k) {
+      ServoInput in = input_at(tr, k * 2e-4, servo);
+      in.current_q = JointVec<>(0.5, -0.3);
+      ins.push_back(in);
+    }
+    servo.reset(tr.sample(0.0).q);
+    double sink = 0.0;
+    long allocs = -1;
+    {
+      test::AllocationGuard guard;
+      for (const ServoInput& in : ins) sink += servo.step(in).current_ff(1);
+      allocs = guard.count();
+    }
+    EXPECT_EQ(allocs, 0) << static_cast<int>(dm);
+    EXPECT_TRUE(std::isfinite(sink));
+    EXPECT_NE(servo.payload_mass(), model().params().payload.mass);  // the estimator ran
+    EXPECT_EQ(servo.faults(), 0u);
+  }
+}
+
+TEST(PayloadServo, ConfigurationErrorsNameTheField) {
+  const auto message = [](const ServoConfig& c) {
+    try {
+      Servo s(model(), c);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  ServoConfig c = ServoConfig::paper_default(model());
+  c.payload_estimation = true;
+  EXPECT_EQ(message(c), "no error");
+  ServoConfig bad = c;
+  bad.dff_enabled = false;
+  EXPECT_EQ(message(bad), "ServoConfig.payload_estimation = 1 is invalid: must be 0 unless dff_enabled (the estimate "
+                          "acts through the dynamics feedforward)");
+  bad = c;
+  bad.payload_estimation_prior_weight = 0.0;
+  EXPECT_EQ(message(bad), "ServoConfig.payload_estimation_prior_weight = 0 is invalid: must be > 0 A²·s/kg²");
+  bad = c;
+  bad.payload_estimation_memory = -1.0;
+  EXPECT_EQ(message(bad), "ServoConfig.payload_estimation_memory = -1 is invalid: must be > 0 A²·s/kg²");
+  bad = c;
+  bad.payload_estimation_max_mass = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(message(bad), "ServoConfig.payload_estimation_max_mass = nan is invalid: must be > 0 kg");
+  bad = c;
+  bad.payload_estimation_max_mass = 1.0;
+  EXPECT_EQ(message(bad), "ServoConfig.payload_estimation_max_mass = 1 is invalid: must be >= the model's payload "
+                          "mass (1.55 kg) with payload_estimation");
+  // Off, the estimator's fields are still checked (they are the configuration), but not against the model.
+  bad.payload_estimation = false;
+  EXPECT_EQ(message(bad), "no error");
+}
+
+}  // namespace
+}  // namespace ddscara
