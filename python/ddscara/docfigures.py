@@ -5,7 +5,7 @@ Each quoted figure sits between markers in the Markdown source (invisible when r
     phase margin <!-- fig:bode.pm_on -->54.2<!-- /fig -->°
 
 ``tools/gen_doc_figures`` runs ``ddscara reproduce`` (plus the DFF runs on other plants that the docs
-quote and the report does not do, :func:`dff_variants`), writes every figure as text into ``docs/figures.json`` and
+quote and the report does not do, :func:`dff_variants`, and the model-error table, :func:`model_error_figures`), writes every figure as text into ``docs/figures.json`` and
 rewrites the marked spans; ``tests/python/test_doc_figures.py`` fails when a marked span differs
 from ``docs/figures.json`` and when ``docs/figures.json`` differs from a fresh computation of the
 cheap figures.
@@ -125,14 +125,16 @@ def figures_from_summary(summary: Mapping[str, Any], dff_extra: Optional[Mapping
     return out
 
 
-def dff_move(dd: Any, robot: Any) -> Any:
-    """The Fig. 14 move: Table 2's A -> B S-curve (0.4 s, α = β = 0.2), then a 0.1 s rest."""
+def dff_move(dd: Any, robot: Any, jerk_smoothing: float = 0.0) -> Any:
+    """The Fig. 14 move: Table 2's A -> B S-curve (0.4 s, α = β = 0.2; jerk-smoothed if ``jerk_smoothing`` > 0),
+    then a 0.1 s rest."""
     from .reproduce import SEED  # noqa: PLC0415
 
     qa = np.asarray(robot.inverse_kinematics(SEED["table2_A"], 1))
     qb = np.asarray(robot.inverse_kinematics(SEED["table2_B"], 1))
     seq = dd.TrajectorySequence()
-    seq.add_move(dd.Trajectory(dd.scurve(qa, qb, SEED["table2_tm"], alpha=SEED["alpha"], beta=SEED["beta"])))
+    seq.add_move(dd.Trajectory(dd.scurve(qa, qb, SEED["table2_tm"], alpha=SEED["alpha"], beta=SEED["beta"],
+                                         jerk_smoothing=jerk_smoothing)))
     seq.add_rest(SEED["square_rest"])
     return dd.Trajectory(seq)
 
@@ -158,6 +160,46 @@ def dff_variants(dd: Any, robot: Any) -> dict[str, float]:
         if name == "paper":
             rl = np.asarray(logs[0].mae_link_deg) / np.asarray(logs[1].mae_link_deg)
             out["link_ratio0"], out["link_ratio1"] = float(rl[0]), float(rl[1])
+    return out
+
+
+#: jerk_smoothing of the model-error runs (the C4 S-curve the Elastic feedforward uses with exact derivatives).
+MODEL_ERROR_SMOOTHING = 0.25
+
+
+def model_error_key(case: str) -> str:
+    """The figure-name part of a model-error case: "K x0.8, payload x1.5" -> "K08_P15", "nominal" -> "nominal"."""
+    return "_".join(p.replace("payload x", "P").replace("K x", "K").replace(".", "") for p in case.split(", "))
+
+
+def model_error_figures(dd: Any, robot: Any) -> dict[str, str]:
+    """The link-MAE table of docs/servo.md ("Payload estimation"): :func:`ddscara.simtools.model_error_runs` on
+    the jerk-smoothed Fig. 14 move. Per case ``me.<case>.<variant><axis>`` (deg), the ratios ``me.<case>.r_e<axis>``
+    (rigid / elastic), ``me.<case>.r_ee<axis>`` (rigid / (elastic + estimate)), ``me.<case>.r_rr<axis>``
+    ((rigid + estimate) / (elastic + estimate)), the estimate ``me.<case>.mass`` and the plant's payload
+    ``me.<case>.plant`` (kg), and the smallest ratios over the cases with an error (``me.min_r_ee``, ``me.min_r_rr``)
+    and the largest |estimate − plant| (``me.max_mass_err``, kg)."""
+    from . import simtools as st  # noqa: PLC0415
+
+    runs = st.model_error_runs(dd, robot, dff_move(dd, robot, MODEL_ERROR_SMOOTHING))
+    out: dict[str, str] = {}
+    min_ee, min_rr, max_err = np.inf, np.inf, 0.0
+    for case, v in runs.items():
+        key = "me." + model_error_key(case)
+        mae = {k: np.asarray(v[k]["mae_link_deg"]) for k in ("rigid", "elastic", "rigid_est", "elastic_est")}
+        for k in (0, 1):
+            for name, m in mae.items():
+                out[f"{key}.{name}{k}"] = f"{m[k]:.5f}"
+            out[f"{key}.r_e{k}"] = _f(mae["rigid"][k] / mae["elastic"][k])
+            out[f"{key}.r_ee{k}"] = _f(mae["rigid"][k] / mae["elastic_est"][k])
+            out[f"{key}.r_rr{k}"] = _f(mae["rigid_est"][k] / mae["elastic_est"][k])
+        m_hat, truth = v["elastic_est"]["payload_mass"], v["plant_payload_kg"]["mass"]
+        out[f"{key}.mass"], out[f"{key}.plant"] = f"{m_hat:.3f}", f"{truth:.3f}"
+        max_err = max(max_err, abs(m_hat - truth))
+        if case != "nominal":
+            min_ee = min(min_ee, float(np.min(mae["rigid"] / mae["elastic_est"])))
+            min_rr = min(min_rr, float(np.min(mae["rigid_est"] / mae["elastic_est"])))
+    out["me.min_r_ee"], out["me.min_r_rr"], out["me.max_mass_err"] = _f(min_ee), _f(min_rr), f"{max_err:.3f}"
     return out
 
 
@@ -206,6 +248,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     old_path = root / FIGURES_JSON
     extra = dff_variants(dd, dd.Robot.paper_ddscara())
     figs = figures_from_summary(summary, extra)
+    figs.update(model_error_figures(dd, dd.Robot.paper_ddscara()))
     atomic_write_text(old_path, json.dumps(figs, indent=1, sort_keys=True, ensure_ascii=False) + "\n")
     changed = []
     for rel in DOC_FILES:

@@ -126,3 +126,11 @@ def test_smooth_dcm_sentence_of_the_report_page_holds() -> None:
     assert len(dec) == 16  # 4 tm x 2 axes x 2 sides
     assert min(dec) > 0.0, dec
     assert min(float(FIGS["dff.link_ratio_on0"]), float(FIGS["dff.link_ratio_on1"])) >= 10.0
+
+
+def test_model_error_table_matches_a_fresh_run() -> None:
+    # docs/servo.md's model-error table (payload estimation, issue 13): 36 short simulations, about a second.
+    fresh = dfig.model_error_figures(dd, dd.Robot.paper_ddscara())
+    assert sorted(fresh) == sorted(k for k in FIGS if k.startswith("me."))
+    for name, text in fresh.items():  # one unit of the last printed digit: a value on a rounding edge may flip
+        near(name, float(text.replace("−", "-")), slack=2.0 * num(name)[1])

@@ -3,7 +3,7 @@
 //!
 //! Why: the feedforward of eq. (25), and the elastic one even more (it also leads the motor by the
 //! deflection the spring torque needs, eq. 23), is only as good as the model's payload. On the paper arm the
-//! 1.55 kg load is 87 % of the elbow's link-side inertia, so a payload off by 50 % leaves a torque error that
+//! 1.55 kg load is 88 % of the elbow's link-side inertia, so a payload off by 50 % leaves a torque error that
 //! the cascade must reject and a deflection that no fixed model can know (docs/servo.md, "Payload estimation").
 //!
 //! The model: with the payload a point body of mass m (and inertia about its own centre of mass
@@ -16,8 +16,9 @@
 //! The forgetting κ is per unit of excitation, not per second: the estimate holds at rest and through any
 //! pause, and new moves replace old data once they carry about `memory` worth of |y|² dt. Under steady
 //! excitation S_yy tends to `memory`, so the prior keeps the weight w / (memory + w) (0.4 % by default).
-//! At a resting reference y = 0 (no acceleration, no velocity), so the estimate does not change there and
-//! the linearized servo (closed_loop_stability, bode) is the one with the feedforward's mass frozen.
+//! At a resting reference y = 0 (no acceleration, no velocity; with the Elastic base model once the modelled
+//! base has settled), so the estimate does not change there and the linearized servo (closed_loop_stability,
+//! bode) is the one with the feedforward's mass frozen.
 //!
 //! Real-time: update() and mass() are noexcept, allocate nothing, and ignore non-finite samples.
 
