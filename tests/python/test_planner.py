@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -342,6 +343,77 @@ def test_no_worse_local_optimum_than_casadi_on_moves_where_one_start_is_not_enou
     default = dd.plan_ptp(robot, a, b, tm, segments=50, options=options())
     assert default.ok and default.inertia_certified, default.message
     assert default.loss <= c["objective"] * (1 + 1e-9), default.message
+
+
+def _tol9(**fields):
+    o = dd.PlanOptions()
+    o.segments = 50
+    o.tol = o.constr_viol_tol = 1e-9
+    for k, v in fields.items():
+        setattr(o, k, v)
+    return o
+
+
+def _reference_stays_at(robot, a, b, tm, plan):
+    """CasADi's transcription (its Ipopt 3.14), started at the plan's z: the objective it converges to."""
+    prob = ref.build(robot, a, b, tm, 50, width=0.1, tol=1e-9)
+    w = ref.run(prob, x0=np.asarray(plan.z).ravel())
+    assert w["status"] == "Solve_Succeeded"
+    return w["objective"]
+
+
+def test_the_scurve_second_start_is_needed_where_the_first_result_does_not_look_poor():
+    # Seed 16, move 28 of random_moves_bench.py (N = 50; docs/planner.md, "When is the second start needed").
+    # Every Newton-path attempt is refused; Ipopt from eq. (33) ends at J1 = 66.97 J, 0.63 x the S-curve guess's
+    # objective (not "poor"), where CasADi's Ipopt from the same start ends too. best_of_two_starts' second
+    # start (Ipopt from the S-curve) reaches 66.43 J (-0.8 %). A rule that skipped the second start on this
+    # move would keep the worse optimum.
+    robot = dd.Robot.paper_ddscara()
+    a, b, tm = (-2.3788179972573755, 0.29266402685180326), (-0.3408395600671237, 0.7140016808981069), 0.348616171349082
+    c = ref.solve(robot, a, b, tm, segments=50, width=0.1, tol=1e-9)
+    assert c["status"] == "Solve_Succeeded"
+    one = dd.plan_ptp(robot, a, b, tm, options=_tol9(best_of_two_starts=False))
+    two = dd.plan_ptp(robot, a, b, tm, options=_tol9())
+    assert one.ok and one.path == "ipopt", one.message
+    assert abs(one.loss - c["objective"]) <= 1e-6 * c["objective"]  # the same local optimum as the reference
+    assert two.ok and two.path == "ipopt_scurve_start" and two.inertia_certified, two.message
+    assert two.loss < one.loss * (1 - 5e-3)
+    # Independent of our solver: the reference started at the second start's point stays at its objective.
+    assert abs(_reference_stays_at(robot, a, b, tm, two) - two.loss) <= 1e-6 * two.loss
+
+
+@pytest.mark.parametrize("move, lower", [
+    # seed 18 move 18: Ipopt from eq. (33) (the second start) is 41 % below the interior point's S-curve start
+    (((0.7933409448238073, -0.7733888206088304), (2.573688687898317, 0.3638398916203438), 0.4837762132830052),
+     "ipopt"),
+    # seed 17 move 19: the interior point's S-curve start is 61 % below Ipopt from eq. (33) and CasADi's
+    (((-1.8291281075638541, 1.008111066925982), (2.3259189677270506, -0.3848802130803082), 0.48161000383940644),
+     "interior_point"),
+])
+def test_interior_point_branch_needs_both_starts(move, lower):
+    # With the band solver a converged interior-point S-curve start is followed by Ipopt from eq. (33) and the
+    # lower objective kept. Neither start dominates (random moves seeds 14-23: each was the lower one by
+    # 1e-3 to 1.6 relative on some moves, at J / J_s-curve from 0.18 to 0.72: docs/planner.md, "When is the
+    # second start needed"), so skipping either one loses an optimum on one of these two moves.
+    robot = dd.Robot.paper_ddscara()
+    a, b, tm = move
+    c = ref.solve(robot, a, b, tm, segments=50, width=0.1, tol=1e-9)
+    assert c["status"] == "Solve_Succeeded"
+    plan = dd.plan_ptp(robot, a, b, tm, options=_tol9())
+    assert plan.ok and plan.inertia_certified, plan.message
+    ipopt = dd.plan_ptp(robot, a, b, tm, options=_tol9(cold_newton=False, second_start=False))  # eq. (33) alone
+    assert ipopt.ok
+    if lower == "ipopt":
+        assert plan.path == "ipopt", plan.message
+        m = re.search(r"the interior point reached J = ([0-9.e+-]+) J", plan.message)
+        assert m, plan.message
+        assert float(m.group(1)) > 1.3 * plan.loss
+        assert abs(plan.loss - ipopt.loss) <= 1e-9 * ipopt.loss
+        assert plan.loss <= c["objective"] * (1 + 1e-9)
+    else:
+        assert plan.path == "newton_interior_point" and "the interior-point result is kept" in plan.message, plan.message
+        assert plan.loss < 0.5 * ipopt.loss and plan.loss < 0.5 * c["objective"]
+        assert abs(_reference_stays_at(robot, a, b, tm, plan) - plan.loss) <= 1e-6 * plan.loss
 
 
 def _ipopt_only(solver, segments=30, **fields):
