@@ -16,7 +16,10 @@ Ipopt's restoration-phase and regularization counts are not in PlanResult and ar
 A move "needs" a second start when the other start (or CasADi) found an objective lower by > 1e-6 relative (1e-5
 where the interior point's objective is read from the message, printed to 6 digits). The summary gives, per robot,
 the needed moves' J1 / J_s against all moves', the time each second start costs, and a hold-out check of the
-loosest threshold on J1 / J_s fitted on half of the seeds. Exit 77 without casadi.
+threshold on J1 / J_s fitted on half of the seeds (the largest that keeps every needed move there). Exit 77
+without casadi. Run (about 3 minutes for 300 moves on the 2-core machine):
+  OPENBLAS_NUM_THREADS=1 PYTHONPATH=$PWD/python:$PWD/tests/python DDSCARA_EXT_DIR=$PWD/build/check/python/ddscara_ext \
+    .venv/bin/python tests/bench/planner/second_start_features.py --robot ddscara --seeds 14 15 --out /tmp/f.json
 """
 from __future__ import annotations
 
