@@ -200,6 +200,42 @@ def model_error_figures(dd: Any, robot: Any) -> dict[str, str]:
             min_ee = min(min_ee, float(np.min(mae["rigid"] / mae["elastic_est"])))
             min_rr = min(min_rr, float(np.min(mae["rigid_est"] / mae["elastic_est"])))
     out["me.min_r_ee"], out["me.min_r_rr"], out["me.max_mass_err"] = _f(min_ee), _f(min_rr), f"{max_err:.3f}"
+    out.update(square_estimation_figures(dd, robot))
+    return out
+
+
+def square_estimation_figures(dd: Any, robot: Any, tm: float = 0.3) -> dict[str, str]:
+    """What ``payload_estimation`` does over the square task's four S-curve moves (tm = 0.3 s, 0.1 s rests), the
+    paper servo (Elastic) on the paper plant: ``me.sq.<ref>.<P10|P05>.off<axis>`` / ``.est<axis>`` link MAE (deg)
+    and ``.ratio<axis>`` (with / without), for ``ref`` = ``seed`` (the seed's C2 S-curve, paper_default's 400 Hz
+    reference filter) and ``c4`` (jerk_smoothing = MODEL_ERROR_SMOOTHING, exact jerk and snap)."""
+    from . import simtools as st  # noqa: PLC0415
+
+    _, wq = st.square_waypoints(dd, robot)
+    out: dict[str, str] = {}
+    for ref, smoothing in (("seed", 0.0), ("c4", MODEL_ERROR_SMOOTHING)):
+        seq = dd.TrajectorySequence()
+        for a, b in zip(wq[:-1], wq[1:]):
+            seq.add_move(dd.Trajectory(dd.scurve(a, b, tm, alpha=0.2, beta=0.2, jerk_smoothing=smoothing)))
+            seq.add_rest(0.1)
+        traj = dd.Trajectory(seq)
+        for ps, pkey in ((1.0, "P10"), (0.5, "P05")):
+            plant = dd.PlantConfig.paper_default(robot)
+            plant.payload_mass_scale = ps
+            mae = {}
+            for est in (False, True):
+                servo = st.paper_servo(dd, robot)
+                servo.payload_estimation = est
+                if smoothing > 0.0:
+                    servo.dff_elastic.reference_filter_cutoff = 0.0
+                log = dd.simulate(robot, traj, servo=servo, plant=plant)
+                if int(log.faults) != 0:
+                    raise RuntimeError(f"servo faulted (square task, {ref}, payload x{ps:g}): {st.faults_text(log.faults)}")
+                mae[est] = np.asarray(log.mae_link_deg)
+            key = f"me.sq.{ref}.{pkey}"
+            for k in (0, 1):
+                out[f"{key}.off{k}"], out[f"{key}.est{k}"] = f"{mae[False][k]:.5f}", f"{mae[True][k]:.5f}"
+                out[f"{key}.ratio{k}"] = f"{mae[True][k] / mae[False][k]:.2f}"
     return out
 
 
