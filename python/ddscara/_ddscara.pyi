@@ -1601,6 +1601,14 @@ class ServoConfig:
     def payload_estimation(self, arg0: bool) -> None:
         ...
     @property
+    def payload_estimation_filter_cutoff(self) -> float:
+        """
+        low-pass on the estimator's regressor and residual [Hz], 0 = none
+        """
+    @payload_estimation_filter_cutoff.setter
+    def payload_estimation_filter_cutoff(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def payload_estimation_max_mass(self) -> float:
         """
         clamp of the estimate [kg]

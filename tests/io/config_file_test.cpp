@@ -160,7 +160,7 @@ TEST(ConfigFields, MemberCountCatchesAFieldMissingFromItsList) {
   static_assert(ddscara::aggregate_member_count<TwoMembers>() == 2);
   static_assert(!ddscara::field_list_is_complete<TwoMembers>());
   // Counted by hand in servo/servo_config.hpp and sim/plant.hpp.
-  static_assert(ddscara::aggregate_member_count<ServoConfig>() == 25);  // 18 + dff_model, dff_elastic, state_feedback_enabled, 4 payload_estimation*
+  static_assert(ddscara::aggregate_member_count<ServoConfig>() == 26);  // 18 + dff_model, dff_elastic, state_feedback_enabled, 5 payload_estimation*
   static_assert(ddscara::aggregate_member_count<ddscara::AxisServoConfig>() == 22);
   static_assert(ddscara::aggregate_member_count<PlantConfig>() == 19);
   SUCCEED();
@@ -211,8 +211,8 @@ TEST(ServoFile, WrittenTextIsTheFormerPythonWritersByteForByte) {
   const auto sf = text.find("\nstate_feedback_enabled = false");  // added later still (issue 13, item 4)
   ASSERT_NE(sf, std::string::npos);
   text.erase(sf, text.find('\n', sf + 1) - sf);
-  for (const char* key : {"payload_estimation", "payload_estimation_max_mass", "payload_estimation_memory",
-                          "payload_estimation_prior_weight"}) {  // and later (issue 13, item 1)
+  for (const char* key : {"payload_estimation", "payload_estimation_filter_cutoff", "payload_estimation_max_mass",
+                          "payload_estimation_memory", "payload_estimation_prior_weight"}) {  // and later (issue 13, item 1)
     const auto at = text.find(std::string("\n") + key + " = ");
     ASSERT_NE(at, std::string::npos) << key;
     text.erase(at, text.find('\n', at + 1) - at);

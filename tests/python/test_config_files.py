@@ -36,7 +36,7 @@ def kinds() -> list[tuple[str, Any, Any]]:
 #: files must hold the preset's values of them.
 LATER_FIELDS = {"servo": ("dff_model", "dff_elastic", "state_feedback_enabled", "payload_estimation",
                           "payload_estimation_prior_weight", "payload_estimation_memory",
-                          "payload_estimation_max_mass"), "plant": ()}
+                          "payload_estimation_max_mass", "payload_estimation_filter_cutoff"), "plant": ()}
 
 
 def _paper_default(kind: str, robot: "dd.Robot") -> Any:
@@ -69,8 +69,8 @@ def test_defaults_command_writes_the_old_bytes(kind: str, tmp_path: Path, capsys
         assert line is not None and "[dff_elastic]" in text
         text = text[:line.start()] + text[line.end():]
         for key in ("state_feedback_enabled",  # issue 13, item 4
-                    "payload_estimation", "payload_estimation_max_mass", "payload_estimation_memory",
-                    "payload_estimation_prior_weight"):  # issue 13, item 1
+                    "payload_estimation", "payload_estimation_filter_cutoff", "payload_estimation_max_mass",
+                    "payload_estimation_memory", "payload_estimation_prior_weight"):  # issue 13, item 1
             line = re.search(rf"^{key} = .*\n", text, flags=re.M)
             assert line is not None, key
             text = text[:line.start()] + text[line.end():]

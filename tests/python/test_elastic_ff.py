@@ -191,11 +191,11 @@ def test_paper_default_feedforward_is_elastic_and_meets_the_link_target(robot):
 
 def test_payload_estimation_meets_the_model_error_target(table):
     # ServoConfig.payload_estimation (issue 13, item 1: Elastic >= 2x Rigid with the stiffness off by +-20 % and the
-    # payload by +-50 %). Measured: rigid / (elastic + estimate) >= x3.3 and (rigid + estimate) / (elastic + estimate)
-    # >= x3.4 on both axes in all 8 cases. The estimate with Elastic within 0.023 kg of the plant's payload
-    # (0.775 / 1.55 / 2.325 kg); with Rigid 3-5 % high (0.80 / 1.63 / 2.45 kg): the compliance the rigid model leaves
-    # out (on PlantConfig.rigid the Rigid estimate is within 1 %: 0.783 / 1.550 / 2.321 kg; without the plant's base
-    # 1.587 kg at the nominal payload).
+    # payload by +-50 %). Measured (10 Hz regressor filter): rigid / (elastic + estimate) >= x2.6 and
+    # (rigid + estimate) / (elastic + estimate) >= x2.8 on both axes in all 8 cases. The estimate with Elastic within
+    # 0.014 kg of the plant's payload (0.775 / 1.55 / 2.325 kg); with Rigid 3-4 % high (0.80 / 1.60 / 2.42 kg): the
+    # compliance the rigid model leaves out (on PlantConfig.rigid the Rigid estimate is within 1 %: 0.785 / 1.550 /
+    # 2.316 kg; without the plant's base 1.581 kg at the nominal payload).
     for key, v in table["mismatch"].items():
         rigid, rigid_est, el_est = (np.asarray(v[k]["mae_link_deg"]) for k in ("rigid", "rigid_est", "elastic_est"))
         if key != "nominal":
@@ -208,7 +208,7 @@ def test_payload_estimation_meets_the_model_error_target(table):
 
 
 def test_payload_estimation_costs_nothing_on_the_nominal_plant(table):
-    # Measured: 0.00051 / 0.00074 deg with the estimate, 0.00050 / 0.00073 without.
+    # Measured: 0.00050 / 0.00074 deg with the estimate, 0.00050 / 0.00073 without.
     v = table["mismatch"]["nominal"]
     with_est, without = (np.asarray(v[k]["mae_link_deg"]) for k in ("elastic_est", "elastic"))
     assert np.all(with_est <= 1.1 * without), (with_est, without)

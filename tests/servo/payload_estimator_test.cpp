@@ -34,14 +34,14 @@ const ScaraModel& model() {
 TEST(PayloadEstimator, EqualsTheRegularizedLeastSquaresWithoutForgetting) {
   // memory far above the data's excitation: the estimate is the closed form (Σ y·z dt + w m0) / (Σ |y|² dt + w).
   const double m0 = 1.55, w = 0.004, dt = 5e-5;
-  PayloadEstimator est(m0, w, 1e12, 20.0);
+  PayloadEstimator est(m0, w, 1e12, 20.0, 0.0, dt);  // no filter
   std::mt19937 rng(7);
   std::normal_distribution<double> n(0.0, 1.0);
   double syy = 0.0, syz = 0.0;
   for (int k = 0; k < 8000; ++k) {
     const JointVec<> y(0.5 * std::sin(k * 1e-3), 1.6 * std::cos(k * 7e-4));
     const JointVec<> z = 0.8 * y + JointVec<>(0.04 * n(rng), 0.04 * n(rng));  // 0.8 kg and 40 mA of noise
-    est.update(y, z, dt);
+    est.update(y, z);
     syy += y.squaredNorm() * dt;
     syz += y.dot(z) * dt;
   }
@@ -53,40 +53,62 @@ TEST(PayloadEstimator, EqualsTheRegularizedLeastSquaresWithoutForgetting) {
 
 TEST(PayloadEstimator, HoldsAtRestAndFollowsAChangeWithinItsMemory) {
   const double dt = 5e-5, memory = 0.2, w = 0.004, m0 = 1.55;
-  PayloadEstimator est(m0, w, memory, 20.0);
+  PayloadEstimator est(m0, w, memory, 20.0, 0.0, dt);
   EXPECT_EQ(est.mass(), m0);  // the prior before any data
   // Under steady excitation S_yy tends to `memory` (S = (1 − |y|² dt / memory) S + |y|² dt), so the prior keeps the
   // weight w / (memory + w): the estimate tends to (memory m + w m0) / (memory + w).
   const auto steady = [&](double m) { return (memory * m + w * m0) / (memory + w); };
   const JointVec<> y(0.3, 1.2);
-  for (int k = 0; k < 20000; ++k) est.update(y, 0.8 * y, dt);  // 1.53 A²·s/kg² of excitation at 0.8 kg
+  for (int k = 0; k < 20000; ++k) est.update(y, 0.8 * y);  // 1.53 A²·s/kg² of excitation at 0.8 kg
   EXPECT_NEAR(est.mass(), steady(0.8), 1e-3);
   EXPECT_NEAR(est.excitation(), memory, 1e-3 * memory);
   const double held = est.mass();
-  for (int k = 0; k < 100000; ++k) est.update(JointVec<>::Zero(), JointVec<>(0.1, -0.2), dt);  // at rest: y = 0
+  for (int k = 0; k < 100000; ++k) est.update(JointVec<>::Zero(), JointVec<>(0.1, -0.2));  // at rest: y = 0
   EXPECT_EQ(est.mass(), held);
   // The payload changes to 2.3 kg: after 5 memories of excitation the old data weigh e^-5 (and the prior less).
   const double per_sample = y.squaredNorm() * dt;
   const int n = static_cast<int>(5.0 * memory / per_sample);
-  for (int k = 0; k < n; ++k) est.update(y, 2.3 * y, dt);
+  for (int k = 0; k < n; ++k) est.update(y, 2.3 * y);
   EXPECT_NEAR(est.mass(), steady(2.3), 0.012);  // e^-5 of the 1.5 kg step is 0.010 kg
   EXPECT_GT(est.mass(), 2.25);
 }
 
 TEST(PayloadEstimator, ClampsAndIgnoresNonFiniteSamples) {
-  PayloadEstimator est(1.0, 1e-3, 1.0, 3.0);
+  PayloadEstimator est(1.0, 1e-3, 1.0, 3.0, 0.0, 1e-3);
   const JointVec<> y(1.0, 1.0);
-  for (int k = 0; k < 1000; ++k) est.update(y, 10.0 * y, 1e-3);  // data say 10 kg
+  for (int k = 0; k < 1000; ++k) est.update(y, 10.0 * y);  // data say 10 kg
   EXPECT_EQ(est.mass(), 3.0);
-  for (int k = 0; k < 4000; ++k) est.update(y, -5.0 * y, 1e-3);  // then a negative mass
+  for (int k = 0; k < 4000; ++k) est.update(y, -5.0 * y);  // then a negative mass
   EXPECT_EQ(est.mass(), 0.0);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  est.update(JointVec<>(nan, 1.0), y, 1e-3);
-  est.update(y, JointVec<>(1.0, std::numeric_limits<double>::infinity()), 1e-3);
+  est.update(JointVec<>(nan, 1.0), y);
+  est.update(y, JointVec<>(1.0, std::numeric_limits<double>::infinity()));
   EXPECT_EQ(est.mass(), 0.0);
   est.reset();
   EXPECT_EQ(est.mass(), 1.0);
   EXPECT_EQ(est.excitation(), 0.0);
+}
+
+TEST(PayloadEstimator, TheRegressorFilterKeepsTheMassAndAttenuatesFastModelErrors) {
+  // y: a 2 Hz part (the moves) and a 150 Hz part; the residual follows the 2 Hz part with 0.8 kg but the 150 Hz part
+  // with 0.3 kg (fast dynamics the feedforward does not model). Unfiltered, the least squares mixes the two; the
+  // 10 Hz filter on both sides leaves the slow relation.
+  const double dt = 5e-5, w = 1e-3, m0 = 1.55;
+  PayloadEstimator raw(m0, w, 1e12, 20.0, 0.0, dt), filtered(m0, w, 1e12, 20.0, 10.0, dt),
+      exact(m0, w, 1e12, 20.0, 10.0, dt);
+  for (int k = 0; k < 40000; ++k) {  // 2 s
+    const double t = k * dt;
+    const JointVec<> slow(0.4 * std::sin(12.566 * t), 1.2 * std::cos(12.566 * t));
+    const JointVec<> fast(0.3 * std::sin(942.5 * t), 0.5 * std::sin(942.5 * t + 0.3));
+    raw.update(slow + fast, 0.8 * slow + 0.3 * fast);
+    filtered.update(slow + fast, 0.8 * slow + 0.3 * fast);
+    exact.update(slow + fast, 0.8 * (slow + fast));
+  }
+  EXPECT_GT(std::abs(raw.mass() - 0.8), 0.05) << raw.mass();  // the fast part pulls the unfiltered estimate
+  EXPECT_LT(std::abs(filtered.mass() - 0.8), 0.2 * std::abs(raw.mass() - 0.8)) << filtered.mass() << " " << raw.mass();
+  // The filter is linear: a residual exactly 0.8 y gives (0.8 S + w m0) / (S + w) on the filtered excitation S.
+  const double s = exact.excitation();
+  EXPECT_NEAR(exact.mass(), (0.8 * s + w * m0) / (s + w), 1e-12);
 }
 
 TEST(PayloadModel, WithPayloadMassEqualsTheModelOfTheChangedParameters) {
@@ -151,6 +173,7 @@ TEST(PayloadServo, BeforeAnyDataTheFeedforwardIsTheModels) {
     a.dff_elastic.reference_filter_cutoff = 0.0;
     ServoConfig b = a;
     b.payload_estimation = true;
+    b.payload_estimation_filter_cutoff = 0.0;  // the update below is checked without the regressor filter
     Servo sa(model(), a), sb(model(), b);
     const JointVec<> q0 = tr.sample(0.1).q;
     sa.reset(q0);

@@ -45,14 +45,16 @@ constexpr double kTheta2 = 2.2;  // analysed posture [rad] (126°), far from the
                                 filter_update_threshold, dff_coulomb_width, current_input,
                                 velocity_gain_scheduling, velocity_gain_reference_theta2, dff_model, dff_elastic,
                                 state_feedback_enabled, payload_estimation, payload_estimation_prior_weight,
-                                payload_estimation_memory, payload_estimation_max_mass] = c;
+                                payload_estimation_memory, payload_estimation_max_mass,
+                                payload_estimation_filter_cutoff] = c;
 }
 const std::vector<std::string> kServoConfigFields{
     "current_loop_rate", "outer_loop_divider", "axes", "bus_voltage_nominal", "bus_voltage_min", "bus_voltage_max",
     "voltage_limit_factor", "dff_enabled", "velocity_ff_enabled", "back_emf_decoupling", "dq_decoupling",
     "filters_enabled", "filter_update", "filter_update_threshold", "dff_coulomb_width", "current_input", "velocity_gain_scheduling",
     "velocity_gain_reference_theta2", "dff_model", "dff_elastic", "state_feedback_enabled", "payload_estimation",
-    "payload_estimation_prior_weight", "payload_estimation_memory", "payload_estimation_max_mass"};
+    "payload_estimation_prior_weight", "payload_estimation_memory", "payload_estimation_max_mass",
+    "payload_estimation_filter_cutoff"};
 [[maybe_unused]] void axis_servo_config_fields(const AxisServoConfig& a) {
   [[maybe_unused]] const auto& [position_gain, velocity_command_limit, velocity_gain, velocity_integral_gain,
                                 velocity_filter_cutoff, filters, current_limit, current_gain, current_integral_gain,
@@ -151,6 +153,8 @@ std::vector<Field> servo_fields() {
        [](ServoConfig& s) { s.payload_estimation_memory = 3.0; }},
       {"payload_estimation_max_mass", Role::Irrelevant, "the same estimate's clamp",
        [](ServoConfig& s) { s.payload_estimation_max_mass = 5.0; }},
+      {"payload_estimation_filter_cutoff", Role::Irrelevant, "the same estimate's regressor filter",
+       [](ServoConfig& s) { s.payload_estimation_filter_cutoff = 30.0; }},
   };
 }
 

@@ -175,7 +175,9 @@ struct ConfigFields<ServoConfig> {
       field("payload_estimation_prior_weight", &S::payload_estimation_prior_weight,
             "weight of the model's payload mass [A²·s/kg²]"),
       field("payload_estimation_memory", &S::payload_estimation_memory, "excitation the estimate remembers [A²·s/kg²]"),
-      field("payload_estimation_max_mass", &S::payload_estimation_max_mass, "clamp of the estimate [kg]"));
+      field("payload_estimation_max_mass", &S::payload_estimation_max_mass, "clamp of the estimate [kg]"),
+      field("payload_estimation_filter_cutoff", &S::payload_estimation_filter_cutoff,
+            "low-pass on the estimator's regressor and residual [Hz], 0 = none"));
 };
 
 }  // namespace ddscara

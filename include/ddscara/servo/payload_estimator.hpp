@@ -10,8 +10,11 @@
 //! m · I_model / m_model) at the tool point, the coefficients a, b, c of eqs. (12)-(14) are affine in m, so
 //! both feedforwards are too: I_FF(m) = I_FF(0) + m · y, y = I_FF(1 kg) − I_FF(0) [A/kg] (the regressor,
 //! evaluated on the reference). With i the measured q-axis currents, i − I_FF(0) ≈ m y wherever the servo
-//! tracks; recursive least squares on both axes, regularized by the model's mass:
-//!   S_yy ← (1 − κ) S_yy + |y|² dt,   S_yz ← (1 − κ) S_yz + yᵀ(i − I_FF(0)) dt,   κ = |y|² dt / memory,
+//! tracks. Both sides pass through the same first-order low-pass F at filter_cutoff (a filtered regressor: F is
+//! linear, so F[i − I_FF(0)] ≈ m F[y] still holds, while the closed loop's ringing and the feedforward's own fast
+//! errors, which would otherwise correlate with y, are attenuated). Then recursive least squares on both axes,
+//! regularized by the model's mass m_model, with yf = F[y], zf = F[i − I_FF(0)]:
+//!   S_yy ← (1 − κ) S_yy + |yf|² dt,   S_yz ← (1 − κ) S_yz + yfᵀ zf dt,   κ = |yf|² dt / memory,
 //!   m̂ = (S_yz + w m_model) / (S_yy + w),  clamped to [0, max_mass].
 //! The forgetting κ is per unit of excitation, not per second: the estimate holds at rest and through any
 //! pause, and new moves replace old data once they carry about `memory` worth of |y|² dt. Under steady
@@ -33,20 +36,30 @@ class PayloadEstimator {
  public:
   PayloadEstimator() = default;
   //! prior_mass: the model's payload [kg], >= 0; prior_weight w [A²·s/kg²], > 0; memory [A²·s/kg²], > 0;
-  //! max_mass: the clamp [kg], > 0 (validated by ServoConfig::validate).
-  PayloadEstimator(double prior_mass, double prior_weight, double memory, double max_mass) noexcept
-      : prior_mass_(prior_mass), prior_weight_(prior_weight), memory_(memory), max_mass_(max_mass) {
+  //! max_mass: the clamp [kg], > 0; filter_cutoff [Hz], >= 0 (0 = no filter); dt: the sample period [s], > 0
+  //! (validated by ServoConfig::validate and the servo).
+  PayloadEstimator(double prior_mass, double prior_weight, double memory, double max_mass, double filter_cutoff,
+                   double dt) noexcept
+      : prior_mass_(prior_mass), prior_weight_(prior_weight), memory_(memory), max_mass_(max_mass), dt_(dt),
+        // F exact for a first-order lag at filter_cutoff sampled at dt (1 = no filter).
+        filter_gain_(filter_cutoff > 0.0 ? 1.0 - std::exp(-6.28318530717958647692 * filter_cutoff * dt) : 1.0) {
     reset();
   }
-  //! Back to the prior (no data).
+  //! Back to the prior (no data, filters at 0).
   void reset() noexcept {
     s_yy_ = s_yz_ = 0.0;
+    y_filtered_.setZero();
+    z_filtered_.setZero();
     mass_ = std::clamp(prior_mass_, 0.0, max_mass_);
   }
-  //! One sample over dt [s]: y = ∂I_FF/∂m [A/kg] and residual = i_measured − I_FF(0) [A], both axes.
-  void update(const JointVec<>& y, const JointVec<>& residual, double dt) noexcept {
-    const double yy = y.squaredNorm() * dt;
-    const double yz = y.dot(residual) * dt;
+  //! One sample: y = ∂I_FF/∂m [A/kg] and residual = i_measured − I_FF(0) [A], both axes. A sample that is not
+  //! finite is skipped (the filters hold).
+  void update(const JointVec<>& y_sample, const JointVec<>& residual_sample) noexcept {
+    if (!y_sample.allFinite() || !residual_sample.allFinite()) return;
+    y_filtered_ += filter_gain_ * (y_sample - y_filtered_);
+    z_filtered_ += filter_gain_ * (residual_sample - z_filtered_);
+    const double yy = y_filtered_.squaredNorm() * dt_;
+    const double yz = y_filtered_.dot(z_filtered_) * dt_;
     if (!std::isfinite(yy) || !std::isfinite(yz) || yy <= 0.0) return;
     const double keep = 1.0 - std::min(yy / memory_, 1.0);
     s_yy_ = keep * s_yy_ + yy;
@@ -59,7 +72,10 @@ class PayloadEstimator {
 
  private:
   double prior_mass_{0.0}, prior_weight_{1.0}, memory_{1.0}, max_mass_{1.0};
+  double dt_{5e-5};
+  double filter_gain_{1.0};
   double s_yy_{0.0}, s_yz_{0.0};
+  JointVec<> y_filtered_{JointVec<>::Zero()}, z_filtered_{JointVec<>::Zero()};
   double mass_{0.0};
 };
 

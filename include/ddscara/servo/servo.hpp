@@ -190,7 +190,8 @@ inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
       model_unit_payload_(model.with_payload_mass(1.0)), dt_(1.0 / config.current_loop_rate),
       axes_(make_axes(model, config)), elastic_(config.dff_elastic, dt_ * config.outer_loop_divider),
       payload_(model.params().payload.mass, config.payload_estimation_prior_weight, config.payload_estimation_memory,
-               config.payload_estimation_max_mass),
+               config.payload_estimation_max_mass, config.payload_estimation_filter_cutoff,
+               dt_ * config.outer_loop_divider),
       state_feedback_(config.state_feedback_enabled ? &paper_state_feedback_table() : nullptr) {
   std::ostringstream payload;
   payload << ">= the model's payload mass (" << model.params().payload.mass << " kg) with payload_estimation";
@@ -382,7 +383,7 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
   }
   // The payload estimate from this outer tick's currents (not while a clamp acts or a fault is latched).
   if (c.payload_estimation && outer && sp_finite && !out.saturated && faults_.faults() == 0u)
-    payload_.update(ff_regressor_, out.current_q_measured - ff_zero_current_, outer_dt());
+    payload_.update(ff_regressor_, out.current_q_measured - ff_zero_current_);
   out.payload_mass = payload_mass();
   // x̂ for the next tick; the reference predictor on the position references and the feedforward current.
   if (c.state_feedback_enabled) {
