@@ -191,11 +191,11 @@ def test_paper_default_feedforward_is_elastic_and_meets_the_link_target(robot):
 
 def test_payload_estimation_meets_the_model_error_target(table):
     # ServoConfig.payload_estimation (issue 13, item 1: Elastic >= 2x Rigid with the stiffness off by +-20 % and the
-    # payload by +-50 %). Measured (10 Hz regressor filter): rigid / (elastic + estimate) >= x2.6 and
+    # payload by +-50 %). Measured (10 Hz regressor filter): rigid / (elastic + estimate) >= x2.7 and
     # (rigid + estimate) / (elastic + estimate) >= x2.8 on both axes in all 8 cases. The estimate with Elastic within
-    # 0.014 kg of the plant's payload (0.775 / 1.55 / 2.325 kg); with Rigid 3-4 % high (0.80 / 1.60 / 2.42 kg): the
+    # 0.014 kg of the plant's payload (0.775 / 1.55 / 2.325 kg); with Rigid 3-4 % high (0.80 / 1.60 / 2.40 kg): the
     # compliance the rigid model leaves out (on PlantConfig.rigid the Rigid estimate is within 1 %: 0.785 / 1.550 /
-    # 2.316 kg; without the plant's base 1.581 kg at the nominal payload).
+    # 2.316 kg; without the plant's base 1.579 kg at the nominal payload).
     for key, v in table["mismatch"].items():
         rigid, rigid_est, el_est = (np.asarray(v[k]["mae_link_deg"]) for k in ("rigid", "rigid_est", "elastic_est"))
         if key != "nominal":

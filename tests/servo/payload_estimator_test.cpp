@@ -4,8 +4,8 @@
 //  - the model it feeds: ScaraModel::with_payload_mass equals a model built from the changed parameters, and both
 //    feedforwards are affine in the payload mass (the regressor y = I_FF(1 kg) − I_FF(0) is exact);
 //  - in the servo: before any data the feedforward is the model's; step() never allocates; configuration errors
-//    name the field. The closed-loop figures (the estimate on the compliant plant, the link MAE) are in
-//    tests/python/test_payload_estimation.py (the simulator is a separate library).
+//    name the field; no sample at rest or with a large following error. The closed-loop figures (the estimate on
+//    the compliant plant, the link MAE) are in tests/python/test_elastic_ff.py (the simulator is a separate library).
 #include <support/alloc_counter.hpp>  // the one TU of payload_estimator_tests with the counting allocator
 
 #include <ddscara/core/elastic_feedforward.hpp>
@@ -124,12 +124,23 @@ TEST(PayloadModel, WithPayloadMassEqualsTheModelOfTheChangedParameters) {
   }
   const ScaraModel same = model().with_payload_mass(-1.0);
   EXPECT_EQ(same.a(), model().a());
+  // A massless payload with an inertia (valid RobotParams) keeps that inertia: the model itself at its own mass.
+  RobotParams p = paper_ddscara();
+  p.payload = LumpedBody{0.0, 0.01};
+  const ScaraModel inertia_only(p);
+  EXPECT_EQ(inertia_only.with_payload_mass(0.0).c(), inertia_only.c());
+  p.payload = LumpedBody{0.5, 0.01};
+  EXPECT_NEAR(inertia_only.with_payload_mass(0.5).c(), ScaraModel(p).c(), 1e-15);
 }
 
 TEST(PayloadModel, BothFeedforwardsAreAffineInThePayloadMass) {
-  // I_FF(m) = I_FF(0) + m (I_FF(1) − I_FF(0)), checked at 2.3 kg against the feedforward of a model built with it.
-  const ScaraModel m0 = model().with_payload_mass(0.0), m1 = model().with_payload_mass(1.0);
+  // I_FF(m) = I_FF(0) + m (I_FF(1) − I_FF(0)), checked at 2.3 kg against the feedforward of a model built with it,
+  // on friction-free models (the servo's regressor models: the elastic model's friction acts at θ̇L + δ̇, which
+  // moves with m), with the servo's Coulomb smoothing and rates down to 0.
   RobotParams p = paper_ddscara();
+  for (JointParams& jp : p.joints) jp.viscous = jp.coulomb = 0.0;
+  const ScaraModel free(p);
+  const ScaraModel m0 = free.with_payload_mass(0.0), m1 = free.with_payload_mass(1.0);
   p.payload = LumpedBody{2.3, p.payload.inertia * 2.3 / p.payload.mass};
   const ScaraModel m23(p);
   const ElasticFeedforwardConfig ec = ElasticFeedforwardConfig::paper_default(model());
@@ -137,23 +148,24 @@ TEST(PayloadModel, BothFeedforwardsAreAffineInThePayloadMass) {
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   double worst_rigid = 0.0, worst_elastic = 0.0, scale = 0.0;
   for (int k = 0; k < 50; ++k) {
-    const JointVec<> q(u(rng), u(rng)), v(u(rng), u(rng)), a(5 * u(rng), 5 * u(rng)), j(50 * u(rng), 50 * u(rng)),
+    const double vs = k % 2 == 0 ? 1.0 : 1e-3;  // half the samples near zero rate, where tanh is steepest
+    const JointVec<> q(u(rng), u(rng)), v(vs * u(rng), vs * u(rng)), a(5 * u(rng), 5 * u(rng)),
+        j(50 * u(rng), 50 * u(rng)),
         s(500 * u(rng), 500 * u(rng));
-    const JointVec<> r0 = feedforward_current<double>(m0, q, v, a), r1 = feedforward_current<double>(m1, q, v, a);
-    const JointVec<> r = feedforward_current<double>(m23, q, v, a);
+    const JointVec<> r0 = feedforward_current<double>(m0, q, v, a, 0.01), r1 = feedforward_current<double>(m1, q, v, a, 0.01);
+    const JointVec<> r = feedforward_current<double>(m23, q, v, a, 0.01);
     worst_rigid = std::max(worst_rigid, (r0 + 2.3 * (r1 - r0) - r).cwiseAbs().maxCoeff());
     BaseMotion<double> base;
     base.d = {1e-4 * u(rng), 1e-3 * u(rng), 0.1 * u(rng), u(rng), 10 * u(rng)};
-    const auto e = [&](const ScaraModel& mm) { return elastic_feedforward<double>(mm, ec, q, v, a, j, s, base, 0.0); };
+    const auto e = [&](const ScaraModel& mm) { return elastic_feedforward<double>(mm, ec, q, v, a, j, s, base, 0.01); };
     const ElasticReference<double> e0 = e(m0), e1 = e(m1), e23 = e(m23);
-    // Affine except through the friction at the motor-side rate θ̇L + δ̇ (Coulomb exact with width 0: a sign).
     worst_elastic = std::max(worst_elastic, (e0.current + 2.3 * (e1.current - e0.current) - e23.current).cwiseAbs().maxCoeff());
     worst_elastic = std::max(worst_elastic, 1e3 * (e0.deflection + 2.3 * (e1.deflection - e0.deflection) - e23.deflection)
                                                        .cwiseAbs().maxCoeff());
     scale = std::max(scale, r.cwiseAbs().maxCoeff());
   }
   EXPECT_LT(worst_rigid, 1e-12 * scale) << worst_rigid;
-  EXPECT_LT(worst_elastic, 1e-6 * scale) << worst_elastic;
+  EXPECT_LT(worst_elastic, 1e-12 * scale) << worst_elastic;
 }
 
 // The setpoint at t, the encoders at the start of the move (or, with at_setpoint, on the setpoint).
@@ -192,25 +204,34 @@ TEST(PayloadServo, BeforeAnyDataTheFeedforwardIsTheModels) {
     // tick is no data.
     EXPECT_TRUE(ob.saturated);
     EXPECT_EQ(sb.payload_mass(), model().params().payload.mass);
-    // The next tick measures the current it asked for: unsaturated, one sample of data. With Rigid the update
-    // is checked against the estimator's formula on the regressor and residual computed here from eq. (25):
-    // y = I_FF(1 kg) − I_FF(0 kg), residual = i_measured − I_FF(0 kg), one outer period.
+    // The next tick measures the current it asked for: unsaturated. Its current answers the saturated tick's
+    // command, so there is still no data; its own regressor waits for the current of the tick after.
     ServoInput next = input_at(tr, 0.1 + 5e-5, sa, true);
     next.current_q = ob.current_ref;
     const ServoOutput ob2 = sb.step(next);
     EXPECT_FALSE(ob2.saturated);
     EXPECT_EQ(ob2.faults, 0u);
+    EXPECT_EQ(sb.payload_mass(), model().params().payload.mass);
+    ServoInput third = input_at(tr, 0.1 + 1e-4, sa, true);
+    third.current_q = ob2.current_ref + JointVec<>(0.3, -0.2);
+    const ServoOutput ob3 = sb.step(third);
+    EXPECT_FALSE(ob3.saturated);
     EXPECT_NE(sb.payload_mass(), model().params().payload.mass);
     if (dm == DffModel::Rigid) {
+      // One sample, checked against the estimator's formula on the second tick's regressor and residual computed
+      // here from eq. (25) with models built from changed parameters: y = I_FF(1 kg) − I_FF(0 kg), residual = the
+      // third tick's measured current − I_FF(0 kg), one outer period.
       const TrajectorySample& s = next.setpoint;
-      const JointVec<> i0 = feedforward_current<double>(model().with_payload_mass(0.0), s.q, s.v, s.a, b.dff_coulomb_width);
-      const JointVec<> y =
-          feedforward_current<double>(model().with_payload_mass(1.0), s.q, s.v, s.a, b.dff_coulomb_width) - i0;
+      RobotParams p0 = paper_ddscara(), p1 = paper_ddscara();
+      p0.payload = LumpedBody{0.0, 0.0};
+      p1.payload = LumpedBody{1.0, p1.payload.inertia / p1.payload.mass};
+      const JointVec<> i0 = feedforward_current<double>(ScaraModel(p0), s.q, s.v, s.a, b.dff_coulomb_width);
+      const JointVec<> y = feedforward_current<double>(ScaraModel(p1), s.q, s.v, s.a, b.dff_coulomb_width) - i0;
       const double dt = sb.outer_dt(), w = b.payload_estimation_prior_weight, m0 = model().params().payload.mass;
-      const double expected = (y.dot(next.current_q - i0) * dt + w * m0) / (y.squaredNorm() * dt + w);
+      const double expected = (y.dot(third.current_q - i0) * dt + w * m0) / (y.squaredNorm() * dt + w);
       EXPECT_NEAR(sb.payload_mass(), expected, 1e-9 * expected);
     }
-    EXPECT_EQ(ob2.payload_mass, sb.payload_mass());
+    EXPECT_EQ(ob3.payload_mass, model().params().payload.mass);  // the mass that tick's DFF used (before the update)
     EXPECT_EQ(oa.payload_mass, model().params().payload.mass);
     // reset() keeps the estimate; reset_payload_estimate() returns to the model's.
     const double m = sb.payload_mass();
@@ -218,6 +239,41 @@ TEST(PayloadServo, BeforeAnyDataTheFeedforwardIsTheModels) {
     EXPECT_EQ(sb.payload_mass(), m);
     sb.reset_payload_estimate();
     EXPECT_EQ(sb.payload_mass(), model().params().payload.mass);
+  }
+}
+
+TEST(PayloadServo, NoSamplesAtRestOrWithALargeFollowingError) {
+  // Open loop: the encoders on the setpoint, the measured current what the elastic feedforward of a 0.8 kg payload
+  // asks for (its own base model included). A move, then 0.5 s at rest while both base models still ring, with
+  // different amplitudes: the estimate moves towards 0.8 kg during the move and holds at rest.
+  const ScurveTrajectory tr(JointVec<>(0.2, 1.4), JointVec<>(1.1, 0.3), 0.4, 0.2, 0.2, 0.25);
+  for (double offset : {0.0, 0.05}) {  // 0.05 rad of following error > 0.1 x following_error_limit (0.2 rad)
+    ServoConfig c = ServoConfig::paper_default(model());
+    c.dff_elastic.reference_filter_cutoff = 0.0;
+    c.payload_estimation = true;
+    Servo servo(model(), c);
+    servo.reset(tr.sample(0.0).q - JointVec<>(offset, 0.0));
+    const ScaraModel light = model().with_payload_mass(0.8);
+    ElasticFeedforward plant_like(c.dff_elastic, servo.outer_dt());
+    plant_like.reset();
+    JointVec<> i_meas = JointVec<>::Zero();
+    double at_end = 0.0;
+    for (int k = 0; k * 5e-5 < 0.9; ++k) {
+      const double t = k * 5e-5;
+      ServoInput in;
+      in.setpoint = tr.sample(std::min(t, 0.4));
+      if (t > 0.4) in.setpoint.v = in.setpoint.a = in.setpoint.jerk = in.setpoint.snap = JointVec<>::Zero();
+      in.encoder_counts = {servo.link_to_counts(0, in.setpoint.q(0) - offset), servo.link_to_counts(1, in.setpoint.q(1))};
+      in.current_q = i_meas;
+      const ServoOutput o = servo.step(in);
+      ASSERT_EQ(o.faults, 0u) << t;
+      i_meas = plant_like.step(light, in.setpoint, c.dff_coulomb_width).current;  // answers this tick's command
+      if (t <= 0.4 && t + 5e-5 > 0.4) at_end = servo.payload_mass();
+    }
+    const double m0 = model().params().payload.mass;
+    if (offset == 0.0) EXPECT_LT(std::abs(at_end - 0.8), 0.5 * (m0 - 0.8)) << at_end;  // data during the move
+    else EXPECT_EQ(at_end, m0);  // none: the following error is too large
+    EXPECT_NEAR(servo.payload_mass(), at_end, 1e-9) << "the estimate moved at rest";
   }
 }
 

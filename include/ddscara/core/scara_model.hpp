@@ -37,15 +37,15 @@ class ScaraModel {
 
   const RobotParams& params() const noexcept { return params_; }
 
-  //! The same arm with the payload's mass replaced by `mass` [kg] (its inertia scaled with it; none if the
-  //! model has no payload): params().payload and a, b, c updated, nothing else changes. For the servo's payload
+  //! The same arm with the payload's mass replaced by `mass` [kg], its inertia scaled with it (a massless
+  //! payload keeps its inertia): params().payload and a, b, c updated, nothing else changes. For the servo's payload
   //! estimate (servo/payload_estimator.hpp); real-time: a copy, no allocation. A mass that is negative or not
   //! finite returns the model unchanged.
   ScaraModel with_payload_mass(double mass) const noexcept {
     ScaraModel r = *this;
     if (!(mass >= 0.0 && mass < 1e300)) return r;
     const LumpedBody& b = params_.payload;
-    r.params_.payload = LumpedBody{mass, b.mass > 0.0 ? b.inertia * (mass / b.mass) : 0.0};
+    r.params_.payload = LumpedBody{mass, b.mass > 0.0 ? b.inertia * (mass / b.mass) : b.inertia};
     const InertiaCoefficients k = inertia_coefficients(r.params_);
     r.a_ = k.a;
     r.b_ = k.b;

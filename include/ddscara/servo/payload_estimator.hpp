@@ -7,21 +7,26 @@
 //! the cascade must reject and a deflection that no fixed model can know (docs/servo.md, "Payload estimation").
 //!
 //! The model: with the payload a point body of mass m (and inertia about its own centre of mass
-//! m · I_model / m_model) at the tool point, the coefficients a, b, c of eqs. (12)-(14) are affine in m, so
-//! both feedforwards are too: I_FF(m) = I_FF(0) + m · y, y = I_FF(1 kg) − I_FF(0) [A/kg] (the regressor,
-//! evaluated on the reference). With i the measured q-axis currents, i − I_FF(0) ≈ m y wherever the servo
-//! tracks. Both sides pass through the same first-order low-pass F at filter_cutoff (a filtered regressor: F is
-//! linear, so F[i − I_FF(0)] ≈ m F[y] still holds, while the closed loop's ringing and the feedforward's own fast
-//! errors, which would otherwise correlate with y, are attenuated). Then recursive least squares on both axes,
-//! regularized by the model's mass m_model, with yf = F[y], zf = F[i − I_FF(0)]:
+//! m · I_model / m_model) at the tool point, the coefficients a, b, c of eqs. (12)-(14) are affine in m, so the
+//! rigid feedforward (eq. 25) is too: I_FF(m) = I_FF(0) + m · y, y = I_FF(1 kg) − I_FF(0) [A/kg] (the
+//! regressor, evaluated on the reference). The elastic one is affine in m too with its friction term (at the
+//! motor-side rate θ̇L + δ̇, which moves with m) and its base motion held; the servo takes y that way: from
+//! friction-free 0 kg and 1 kg models, with the base motion of the m̂ evaluation. With i the measured q-axis
+//! currents and r = I_FF(m̂) − m̂ y (= I_FF(0) for Rigid), i − r ≈ m y wherever the servo tracks. Both sides pass
+//! through the same first-order low-pass F at filter_cutoff (a filtered regressor: F is linear, so F[i − r] ≈
+//! m F[y] still holds, while the closed loop's ringing and the feedforward's own fast errors, which would otherwise
+//! correlate with y, are attenuated). Then recursive least squares on both axes, regularized by the model's mass
+//! m_model, with yf = F[y], zf = F[i − r]:
 //!   S_yy ← (1 − κ) S_yy + |yf|² dt,   S_yz ← (1 − κ) S_yz + yfᵀ zf dt,   κ = |yf|² dt / memory,
 //!   m̂ = (S_yz + w m_model) / (S_yy + w),  clamped to [0, max_mass].
-//! The forgetting κ is per unit of excitation, not per second: the estimate holds at rest and through any
-//! pause, and new moves replace old data once they carry about `memory` worth of |y|² dt. Under steady
-//! excitation S_yy tends to `memory`, so the prior keeps the weight w / (memory + w) (0.4 % by default).
-//! At a resting reference y = 0 (no acceleration, no velocity; with the Elastic base model once the modelled
-//! base has settled), so the estimate does not change there and the linearized servo (closed_loop_stability,
-//! bode) is the one with the feedforward's mass frozen.
+//! The forgetting κ is per unit of excitation, not per second: new moves replace old data once they carry about
+//! `memory` worth of |y|² dt. Under steady excitation S_yy tends to `memory`, so the prior keeps the weight
+//! w / (memory + w) (0.4 % by default). The servo feeds only samples taken while the reference moves (pause()
+//! otherwise): the estimate holds at rest and through any pause (the Elastic base model rings on after a move,
+//! and its y is not zero then), and the linearized servo about a resting reference (closed_loop_stability, bode)
+//! is the one with the feedforward's mass frozen.
+//! m̂ is an effective mass: it absorbs any model error that correlates with y (docs/servo.md, "Payload
+//! estimation": e.g. the base model of the Elastic feedforward on a plant without a flexible base).
 //!
 //! Real-time: update() and mass() are noexcept, allocate nothing, and ignore non-finite samples.
 
@@ -52,8 +57,14 @@ class PayloadEstimator {
     z_filtered_.setZero();
     mass_ = std::clamp(prior_mass_, 0.0, max_mass_);
   }
-  //! One sample: y = ∂I_FF/∂m [A/kg] and residual = i_measured − I_FF(0) [A], both axes. A sample that is not
-  //! finite is skipped (the filters hold).
+  //! No data for a while (the reference at rest, a tick the servo rejects): the filters restart from 0 at the next
+  //! sample, the estimate and its data are kept.
+  void pause() noexcept {
+    y_filtered_.setZero();
+    z_filtered_.setZero();
+  }
+  //! One sample: y = ∂I_FF/∂m [A/kg] and residual = i_measured − (I_FF(m̂) − m̂ y) [A], both axes. A sample that
+  //! is not finite is skipped (the filters hold).
   void update(const JointVec<>& y_sample, const JointVec<>& residual_sample) noexcept {
     if (!y_sample.allFinite() || !residual_sample.allFinite()) return;
     y_filtered_ += filter_gain_ * (y_sample - y_filtered_);

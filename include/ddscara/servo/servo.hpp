@@ -19,9 +19,12 @@
 //! core/elastic_feedforward.hpp: I_FF from it, and q_ref, v_ref above are its motor-side references θL + δ,
 //! θ̇L + δ̇ (ServoOutput::position_reference), also for the following-error trip.
 //! With ServoConfig::payload_estimation either feedforward runs on the model with the payload mass replaced by
-//! an online estimate m̂ (payload_estimator.hpp; ScaraModel::with_payload_mass each outer tick). Its regressor
-//! y = I_FF(1 kg) − I_FF(0) comes from two more evaluations (for Elastic with the base motion of the m̂ one),
-//! and the estimator regresses the measured current minus I_FF(m̂) − m̂ y on y (not while saturated or faulted).
+//! an online estimate m̂ (payload_estimator.hpp; ScaraModel::with_payload_mass when m̂ changes). Its regressor
+//! y = I_FF(1 kg) − I_FF(0) comes from two more evaluations on friction-free models (for Elastic with the base
+//! motion of the m̂ one); the estimator regresses the current measured at the next outer tick (the response to
+//! this one's command) minus I_FF(m̂) − m̂ y on y. No sample while the reference rests, while a clamp acts, a
+//! fault is latched or a following error exceeds kPayloadErrorGate × following_error_limit (a collision, a
+//! stalled axis: not the payload).
 //!
 //! The blocks, each with its own comment and tests:
 //!   encoder.hpp                 AxisEncoder (counts, unwrapping, jump check), VelocityEstimator
@@ -91,7 +94,10 @@ class Servo {
   void reset(const JointVec<>& q_link) noexcept;
   //! The payload estimator back to the model's payload mass, without data.
   void reset_payload_estimate() noexcept { payload_.reset(); }
-  //! The payload mass the feedforward uses [kg]: the estimate with payload_estimation, else the model's.
+  //! Following errors above this fraction of following_error_limit stop the payload estimate's samples [-].
+  static constexpr double kPayloadErrorGate = 0.1;
+  //! The payload mass the next outer tick's feedforward uses [kg]: the estimate with payload_estimation, else the
+  //! model's (ServoOutput::payload_mass: the one this tick's used).
   double payload_mass() const noexcept {
     return config_.payload_estimation ? payload_.mass() : model_.params().payload.mass;
   }
@@ -145,9 +151,18 @@ class Servo {
   const AxisState& axis(int i) const noexcept { return axes_[static_cast<std::size_t>(i)]; }
   void outer_loops(const TrajectorySample& sp, bool sp_finite, const JointVec<>& q, const JointVec<>& e_q) noexcept;
   void safe_state(ServoOutput* out) noexcept;
+  void payload_sample(const TrajectorySample& sp, bool sp_finite, bool outer, const JointVec<>& e_q,
+                      const ServoOutput& out) noexcept;
 
   //! The regressor y = I_FF(1 kg) − I_FF(0) and I_FF(m̂) − m̂ y of payload_estimation, from I_FF(m̂) (the
-  //! feedforward applied) and the 0 kg and 1 kg evaluations.
+  //! feedforward applied) and the 0 kg and 1 kg evaluations (friction-free models).
+  //! `model` without friction (viscous, Coulomb) and with `mass` kg of payload: payload_estimation's regressor
+  //! models (eq. 25's friction does not depend on the mass; the elastic model's does only through θ̇L + δ̇).
+  static ScaraModel regressor_model(const ScaraModel& model, double mass) {
+    RobotParams p = model.params();
+    for (JointParams& j : p.joints) j.viscous = j.coulomb = 0.0;
+    return ScaraModel(p).with_payload_mass(mass);
+  }
   void set_payload_regression(const JointVec<>& i_applied, const JointVec<>& i_zero, const JointVec<>& i_unit) noexcept {
     ff_regressor_ = i_unit - i_zero;
     ff_zero_current_ = i_applied - payload_.mass() * ff_regressor_;
@@ -165,8 +180,11 @@ class Servo {
   std::array<AxisState, kNumJoints> axes_;
   ElasticFeedforward elastic_{};                        // DffModel::Elastic state (base model, filter)
   PayloadEstimator payload_{};                          // payload_estimation: m̂
-  JointVec<> ff_zero_current_{JointVec<>::Zero()};      // I_FF(0) of the last outer tick [A]
+  JointVec<> ff_zero_current_{JointVec<>::Zero()};      // I_FF(m̂) − m̂ y of the last outer tick [A]
   JointVec<> ff_regressor_{JointVec<>::Zero()};         // y = I_FF(1 kg) − I_FF(0) [A/kg]
+  JointVec<> pending_regressor_{JointVec<>::Zero()};     // the last outer tick's y and I_FF(m̂) − m̂ y, waiting
+  JointVec<> pending_zero_current_{JointVec<>::Zero()};  // for the current its command produces
+  bool payload_sample_ok_{false};  // that sample is usable (moving reference, no clamp, fault or large error since)
   JointVec<> elastic_offset_{JointVec<>::Zero()};       // δ of the last outer tick [rad]
   JointVec<> elastic_rate_offset_{JointVec<>::Zero()};  // δ̇ of the last outer tick [rad/s]
   JointVec<> elastic_current_{JointVec<>::Zero()};      // its feedforward current [A]
@@ -186,8 +204,8 @@ inline std::array<Servo::AxisState, kNumJoints> Servo::make_axes(const ScaraMode
 }
 
 inline Servo::Servo(const ScaraModel& model, const ServoConfig& config)
-    : model_(model), config_(config), model_ff_(model), model_zero_payload_(model.with_payload_mass(0.0)),
-      model_unit_payload_(model.with_payload_mass(1.0)), dt_(1.0 / config.current_loop_rate),
+    : model_(model), config_(config), model_ff_(model), model_zero_payload_(regressor_model(model, 0.0)),
+      model_unit_payload_(regressor_model(model, 1.0)), dt_(1.0 / config.current_loop_rate),
       axes_(make_axes(model, config)), elastic_(config.dff_elastic, dt_ * config.outer_loop_divider),
       payload_(model.params().payload.mass, config.payload_estimation_prior_weight, config.payload_estimation_memory,
                config.payload_estimation_max_mass, config.payload_estimation_filter_cutoff,
@@ -222,6 +240,8 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   elastic_.reset();
   ff_zero_current_.setZero();
   ff_regressor_.setZero();
+  payload_sample_ok_ = false;
+  payload_.pause();
   elastic_offset_.setZero();
   elastic_rate_offset_.setZero();
   elastic_current_.setZero();
@@ -229,6 +249,26 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
   state_feedback_.set_posture(q_link(1));
   state_feedback_current_.setZero();
   tick_ = 0;
+}
+
+// The payload estimator's sample: the current measured at this outer tick answers the previous outer tick's
+// command, so it pairs with that tick's regressor; then this tick's regressor waits for the next outer tick.
+inline void Servo::payload_sample(const TrajectorySample& sp, bool sp_finite, bool outer, const JointVec<>& e_q,
+                                  const ServoOutput& out) noexcept {
+  const bool clean = !out.saturated && faults_.faults() == 0u;
+  if (!outer) {
+    payload_sample_ok_ = payload_sample_ok_ && clean;
+    return;
+  }
+  if (payload_sample_ok_) payload_.update(pending_regressor_, out.current_q_measured - pending_zero_current_);
+  else payload_.pause();
+  bool small_error = true;
+  for (int i = 0; i < kNumJoints; ++i)
+    small_error = small_error && std::abs(e_q(i)) <= kPayloadErrorGate * config_.axes[static_cast<std::size_t>(i)].following_error_limit;
+  const bool moving = sp_finite && (sp.v.cwiseAbs().maxCoeff() > 0.0 || sp.a.cwiseAbs().maxCoeff() > 0.0);
+  payload_sample_ok_ = clean && moving && small_error;
+  pending_regressor_ = ff_regressor_;
+  pending_zero_current_ = ff_zero_current_;
 }
 
 inline void Servo::safe_state(ServoOutput* out) noexcept {
@@ -315,7 +355,9 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
 
   // --- outer loops (velocity estimate, position P, velocity PI, filter bank, DFF) every k-th tick
   const bool outer = tick_ == 0;
-  if (outer && c.payload_estimation) model_ff_ = model_.with_payload_mass(payload_.mass());
+  if (outer && c.payload_estimation && payload_.mass() != model_ff_.params().payload.mass)
+    model_ff_ = model_.with_payload_mass(payload_.mass());
+  out.payload_mass = model_ff_.params().payload.mass;
   if (outer && elastic && sp_finite) {  // motor-side references and current of the elastic model
     const ElasticReference<double> r = elastic_.step(model_ff_, sp, c.dff_coulomb_width);
     if (c.payload_estimation)
@@ -381,10 +423,7 @@ inline ServoOutput Servo::step(const ServoInput& in) noexcept {
     out.voltage_q(i) = v.q;
     out.voltage_d(i) = v.d;
   }
-  // The payload estimate from this outer tick's currents (not while a clamp acts or a fault is latched).
-  if (c.payload_estimation && outer && sp_finite && !out.saturated && faults_.faults() == 0u)
-    payload_.update(ff_regressor_, out.current_q_measured - ff_zero_current_);
-  out.payload_mass = payload_mass();
+  if (c.payload_estimation) payload_sample(sp, sp_finite, outer, e_q, out);
   // x̂ for the next tick; the reference predictor on the position references and the feedforward current.
   if (c.state_feedback_enabled) {
     const JointVec<> y_ref = sp_finite ? out.position_reference : q;
