@@ -340,7 +340,7 @@ PlantConfig.paper_default(robot): compliant joints + flexible base with modes 20
       .def_property_readonly("settling_time", [](const SimLog& l) { return l.metrics.settling_time; }, "(2,) [s]")
       .def_property_readonly("final_error_deg", [](const SimLog& l) { return l.metrics.final_error_deg; }, "(2,) [deg]")
       .def_property_readonly("payload_mass", [](const SimLog& l) { return l.metrics.payload_mass; },
-                             "payload mass the DFF used at the end [kg]: the online estimate with "
+                             "the servo's payload mass at the end [kg]: the online estimate with "
                              "ServoConfig.payload_estimation, else the model's")
       .def_property_readonly("real_time_factor", [](const SimLog& l) { return l.metrics.real_time_factor; })
       .def_property_readonly("wall_time", [](const SimLog& l) { return l.metrics.wall_time; }, "[s]")

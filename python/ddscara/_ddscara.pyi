@@ -2989,7 +2989,7 @@ class SimLog:
     @property
     def payload_mass(self) -> float:
         """
-        payload mass the DFF used at the end [kg]: the online estimate with ServoConfig.payload_estimation, else the model's
+        the servo's payload mass at the end [kg]: the online estimate with ServoConfig.payload_estimation, else the model's
         """
     @property
     def peak_current(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:

@@ -185,7 +185,7 @@ def model_error_runs(dd: ModuleType, robot: Robot, traj: AnyTrajectory,
     ``ServoConfig.payload_estimation``) of the paper servo on the paper plant along ``traj`` (a C4 reference), with
     the servo's joint stiffness (``dff_elastic``) scaled by K and the plant's payload by the payload scale, for
     each (K, payload) in ``cases``. Returns {case name: {variant: {"mae_link_deg", "mae_deg" (per axis, deg),
-    "payload_mass" (kg: what the DFF used at the end)}}}; the plant's payload is in each case's "plant_payload_kg".
+    "payload_mass" (kg: the servo's estimate at the end)}}}; the plant's payload is in each case's "plant_payload_kg".
     Raises RuntimeError if a run faults."""
     require(dd, "simulate", "ServoConfig.payload_estimation")
     out: dict[str, dict[str, dict]] = {}

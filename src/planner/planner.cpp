@@ -305,8 +305,12 @@ struct Planner::Impl {
   }
 
   // The second start and the continuation of PlanOptions::second_start, after a cold first result.
+  // only_from_scurve: a cold-Newton result that only its S-curve start reached (the start from eq. (33) failed):
+  // Ipopt from eq. (33) is its second start, as for the damped Newton (measured, session 8: over 180 random moves
+  // of seeds 14-19, 31 such results; on one, seed 16 move 10, Ipopt from eq. (33) is 1.7 % lower, at CasADi's
+  // optimum; the 31 Ipopt solves cost 9 % of the set's time).
   PlanResult second_start(const JointVec<>& q0, const JointVec<>& q1, double tm, PlanResult first,
-                          std::chrono::steady_clock::time_point t0) {
+                          std::chrono::steady_clock::time_point t0, bool only_from_scurve = false) {
     if (!opt.second_start || opt.derivative_test != "none" || first.path == "precheck" ||
         first.status == PlanStatus::InvalidOption || first.status == PlanStatus::Timeout)
       return first;
@@ -317,7 +321,7 @@ struct Planner::Impl {
     const bool always = first.ok() && opt.best_of_two_starts && !first.newton_kkt;
     // The damped Newton can end in another local minimum than Ipopt from eq. (33) (measured on one
     // random move of seed 15: 0.35 % above the reference's): its second start is Ipopt from eq. (33).
-    const bool damped = first.ok() && opt.best_of_two_starts && first.path == "newton_damped";
+    const bool damped = first.ok() && opt.best_of_two_starts && (first.path == "newton_damped" || only_from_scurve);
     if (first.ok() && !poor && !always && !damped) return first;
     // After a failed first start the S-curve start is not tried; the continuation below runs at once.
     // Measured (session 7): on 45 failing moves (tm 1-1.8x the bang-bang estimate, N = 50) it rescued none
@@ -436,7 +440,7 @@ PlanResult Planner::solve(const JointVec<>& q_start, const JointVec<>& q_end, do
     if (impl_->newton(zs, std::vector<double>(static_cast<std::size_t>(impl_->tr->num_constraints()), 0.0),
                       o.cold_newton_max_iter, true, false, "cold", r, t0)) {
       r.message += " from the S-curve guess";
-      return impl_->second_start(q_start, q_end, tm, std::move(r), t0);
+      return impl_->second_start(q_start, q_end, tm, std::move(r), t0, true);
     }
     detail::NewtonOutcome from_scurve = std::move(impl_->last_newton);
     std::string why = std::string("; Newton-KKT refused (from eq. (33): ") + detail::to_string(from_eq33.stop) +

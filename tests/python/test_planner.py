@@ -490,3 +490,27 @@ def test_band_linear_solver_matches_mumps_and_casadi(preset):
         refs = [default_mumps.loss] + ([c["objective"]] if c["status"] == "Solve_Succeeded" else [])
         assert default.loss <= max(refs) * (1 + 1e-8)
     assert checked >= 3
+
+
+def test_a_newton_result_only_the_scurve_start_reached_gets_ipopt_from_eq33() -> None:
+    # Seed 16 move 10 of random_moves_bench.py (session 8): the cold Newton start from eq. (33) fails, the one from
+    # the S-curve guess converges and is certified at J = 2.3622 J, 1.7 % above Ipopt's from eq. (33) (2.3233 J, also
+    # CasADi's optimum). Such a result now gets Ipopt from eq. (33) as its second start.
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "bench", "planner"))
+    import random_moves_bench as rmb
+
+    robot = dd.Robot.paper_ddscara()
+    a, b, tm = rmb.random_moves(robot, 30, 16)[10]
+    o = dd.PlanOptions()
+    o.segments = 50
+    o.tol = o.constr_viol_tol = 1e-9
+    d = dd.plan_ptp(robot, a, b, tm, options=o)
+    oi = dd.PlanOptions()
+    oi.segments = 50
+    oi.tol = oi.constr_viol_tol = 1e-9
+    oi.cold_newton = False
+    oi.second_start = False
+    i = dd.plan_ptp(robot, a, b, tm, options=oi)
+    assert d.ok and i.ok
+    assert d.loss <= i.loss * (1.0 + 1e-9), (d.loss, i.loss, d.path, d.message)
+    assert "second start from eq. (33)" in d.message, d.message

@@ -19,6 +19,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -242,39 +243,101 @@ TEST(PayloadServo, BeforeAnyDataTheFeedforwardIsTheModels) {
   }
 }
 
-TEST(PayloadServo, NoSamplesAtRestOrWithALargeFollowingError) {
-  // Open loop: the encoders on the setpoint, the measured current what the elastic feedforward of a 0.8 kg payload
-  // asks for (its own base model included). A move, then 0.5 s at rest while both base models still ring, with
-  // different amplitudes: the estimate moves towards 0.8 kg during the move and holds at rest.
-  const ScurveTrajectory tr(JointVec<>(0.2, 1.4), JointVec<>(1.1, 0.3), 0.4, 0.2, 0.2, 0.25);
-  for (double offset : {0.0, 0.05}) {  // 0.05 rad of following error > 0.1 x following_error_limit (0.2 rad)
+// An open-loop bench for the sample gates: no position gain and no current loop (zero gains, no back-EMF
+// decoupling), so nothing saturates whatever current is fed back; the encoders on the setpoint (minus `offset` on
+// axis 0); the measured current what the elastic feedforward of a 0.8 kg payload asks for (its own base model
+// included), one tick late like a current loop's answer.
+struct GateBench {
+  explicit GateBench(double offset, int divider = 1) : offset_(offset) {
     ServoConfig c = ServoConfig::paper_default(model());
     c.dff_elastic.reference_filter_cutoff = 0.0;
     c.payload_estimation = true;
-    Servo servo(model(), c);
-    servo.reset(tr.sample(0.0).q - JointVec<>(offset, 0.0));
-    const ScaraModel light = model().with_payload_mass(0.8);
-    ElasticFeedforward plant_like(c.dff_elastic, servo.outer_dt());
-    plant_like.reset();
-    JointVec<> i_meas = JointVec<>::Zero();
-    double at_end = 0.0;
-    for (int k = 0; k * 5e-5 < 0.9; ++k) {
-      const double t = k * 5e-5;
-      ServoInput in;
-      in.setpoint = tr.sample(std::min(t, 0.4));
-      if (t > 0.4) in.setpoint.v = in.setpoint.a = in.setpoint.jerk = in.setpoint.snap = JointVec<>::Zero();
-      in.encoder_counts = {servo.link_to_counts(0, in.setpoint.q(0) - offset), servo.link_to_counts(1, in.setpoint.q(1))};
-      in.current_q = i_meas;
-      const ServoOutput o = servo.step(in);
-      ASSERT_EQ(o.faults, 0u) << t;
-      i_meas = plant_like.step(light, in.setpoint, c.dff_coulomb_width).current;  // answers this tick's command
-      if (t <= 0.4 && t + 5e-5 > 0.4) at_end = servo.payload_mass();
+    c.outer_loop_divider = divider;
+    c.filters_enabled = false;
+    c.back_emf_decoupling = false;
+    for (AxisServoConfig& ax : c.axes) {
+      ax.position_gain = 0.0;
+      ax.current_gain = ax.current_integral_gain = 0.0;
+      ax.following_error_limit = 0.02;  // the gate: 0.1 x 0.02 rad
     }
-    const double m0 = model().params().payload.mass;
-    if (offset == 0.0) EXPECT_LT(std::abs(at_end - 0.8), 0.5 * (m0 - 0.8)) << at_end;  // data during the move
-    else EXPECT_EQ(at_end, m0);  // none: the following error is too large
-    EXPECT_NEAR(servo.payload_mass(), at_end, 1e-9) << "the estimate moved at rest";
+    servo_.emplace(model(), c);
+    plant_like_.emplace(c.dff_elastic, 5e-5);
+    plant_like_->reset();
+    coulomb_width_ = c.dff_coulomb_width;
+    servo_->reset(tr_.sample(0.0).q - JointVec<>(offset, 0.0));
   }
+  //! One tick at time t (the reference rests after 0.4 s); returns the output.
+  ServoOutput tick(double t, bool nan_current = false) {
+    ServoInput in;
+    in.setpoint = tr_.sample(std::min(t, 0.4));
+    if (t > 0.4) in.setpoint.v = in.setpoint.a = in.setpoint.jerk = in.setpoint.snap = JointVec<>::Zero();
+    in.encoder_counts = {servo_->link_to_counts(0, in.setpoint.q(0) - offset_), servo_->link_to_counts(1, in.setpoint.q(1))};
+    in.current_q = nan_current ? JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()) : i_meas_;
+    const ServoOutput o = servo_->step(in);
+    i_meas_ = plant_like_->step(light_, in.setpoint, coulomb_width_).current;
+    if (!o.saturated && o.faults == 0u && t <= 0.4) ++clean_moving_;
+    return o;
+  }
+  Servo& servo() { return *servo_; }
+  int clean_moving() const { return clean_moving_; }
+
+ private:
+  ScurveTrajectory tr_{JointVec<>(0.2, 1.4), JointVec<>(1.1, 0.3), 0.4, 0.2, 0.2, 0.25};
+  ScaraModel light_ = model().with_payload_mass(0.8);
+  std::optional<Servo> servo_;
+  std::optional<ElasticFeedforward> plant_like_;
+  double offset_{0.0}, coulomb_width_{0.01};
+  JointVec<> i_meas_{JointVec<>::Zero()};
+  int clean_moving_{0};
+};
+
+TEST(PayloadServo, NoSamplesAtRestOrWithALargeFollowingError) {
+  // A move, then 0.5 s at rest while both base models still ring with different amplitudes: with the arm on the
+  // setpoint the estimate moves towards 0.8 kg during the move and holds at rest; 0.005 rad off (above the
+  // 0.002 rad gate) it never moves. Every moving tick is unsaturated, so only the gates decide. Outer-loop
+  // dividers 1 and 4 (the current pairs with the previous outer tick's regressor).
+  const double m0 = model().params().payload.mass;
+  for (int divider : {1, 4}) {
+    for (double offset : {0.0, 0.005}) {
+      GateBench bench(offset, divider);
+      double at_end = 0.0;
+      for (int k = 0; k * 5e-5 < 0.9; ++k) {
+        const double t = k * 5e-5;
+        ASSERT_EQ(bench.tick(t).faults, 0u) << t;
+        if (t <= 0.4 && t + 5e-5 > 0.4) at_end = bench.servo().payload_mass();
+      }
+      EXPECT_GT(bench.clean_moving(), 7900) << "saturated or faulted ticks: the gates would not be what is tested";
+      if (offset == 0.0) {
+        EXPECT_LT(std::abs(at_end - 0.8), 0.5 * (m0 - 0.8)) << divider << " " << at_end;  // data during the move
+      } else {
+        EXPECT_EQ(at_end, m0) << divider;  // none: the following error is above the gate
+      }
+      EXPECT_NEAR(bench.servo().payload_mass(), at_end, 1e-9) << divider << ": the estimate moved at rest";
+    }
+  }
+}
+
+TEST(PayloadServo, AFaultedTickOrAResetIsNoSample) {
+  // Mid-move, a tick whose measured current is NaN (read as 0 A, NonFiniteInput): the estimate holds. After
+  // reset() the first tick's current pairs with no regressor: the estimate holds again, then data resume.
+  GateBench bench(0.0);
+  int k = 0;
+  for (; k * 5e-5 < 0.1; ++k) bench.tick(k * 5e-5);
+  const double before = bench.servo().payload_mass();
+  EXPECT_NE(before, model().params().payload.mass);
+  const ServoOutput o = bench.tick(k++ * 5e-5, true);
+  EXPECT_NE(o.faults, 0u);
+  EXPECT_EQ(bench.servo().payload_mass(), before);
+  bench.servo().reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));
+  bench.tick(k++ * 5e-5);
+  EXPECT_EQ(bench.servo().payload_mass(), before);
+  for (int n = 0; n < 200; ++n) bench.tick(k++ * 5e-5);
+  const double resumed = bench.servo().payload_mass();
+  EXPECT_NE(resumed, before);  // data resume
+  // A reset between two clean ticks: the sample pending from before it is dropped.
+  bench.servo().reset(JointVec<>::Constant(std::numeric_limits<double>::quiet_NaN()));
+  bench.tick(k++ * 5e-5);
+  EXPECT_EQ(bench.servo().payload_mass(), resumed);
 }
 
 TEST(PayloadServo, StepNeverAllocates) {
@@ -335,7 +398,15 @@ TEST(PayloadServo, ConfigurationErrorsNameTheField) {
   bad.payload_estimation_max_mass = 1.0;
   EXPECT_EQ(message(bad), "ServoConfig.payload_estimation_max_mass = 1 is invalid: must be >= the model's payload "
                           "mass (1.55 kg) with payload_estimation");
-  // Off, the estimator's fields are still checked (they are the configuration), but not against the model.
+  bad = c;
+  bad.payload_estimation_filter_cutoff = 9500.0;
+  EXPECT_EQ(message(bad), "ServoConfig.payload_estimation_filter_cutoff = 9500 is invalid: must be >= 0 Hz and < 0.45 x "
+                          "outer loop rate (9000.000000 Hz)");
+  bad.payload_estimation = false;  // the cutoff is checked only with the estimate on
+  EXPECT_EQ(message(bad), "no error");
+  bad = c;
+  bad.payload_estimation_max_mass = 1.0;
+  // Off, the other estimator fields are still checked (they are the configuration), but not against the model.
   bad.payload_estimation = false;
   EXPECT_EQ(message(bad), "no error");
 }

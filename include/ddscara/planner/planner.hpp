@@ -104,6 +104,8 @@ struct PlanOptions {
   //! slightly worse local optimum than the reference on some moves, measured 7e-5 and 3e-4 relative;
   //! from the S-curve it reaches the reference's). Costs a second Ipopt solve (about 60 % of the first).
   //! Not after a converged interior-point S-curve start (cold_interior_point), which is that start.
+  //! A certified Newton result that only the damped Newton or the S-curve start reached (the start from eq. 33
+  //! failed) gets Ipopt from eq. (33) as its second start instead.
   bool best_of_two_starts{true};
   // ---- limits beyond the seed's eqs. (30)-(32) (issues 13 and 14); all off by default ----
   //! Smooth boundaries (issue 13): the motor currents (torques) are zero at the start and the end of

@@ -255,18 +255,23 @@ inline void Servo::reset(const JointVec<>& q_link) noexcept {
 // command, so it pairs with that tick's regressor; then this tick's regressor waits for the next outer tick.
 inline void Servo::payload_sample(const TrajectorySample& sp, bool sp_finite, bool outer, const JointVec<>& e_q,
                                   const ServoOutput& out) noexcept {
-  const bool clean = !out.saturated && faults_.faults() == 0u;
+  bool small_error = true;
+  for (int i = 0; i < kNumJoints; ++i)
+    small_error = small_error && std::abs(e_q(i)) <= kPayloadErrorGate * config_.axes[static_cast<std::size_t>(i)].following_error_limit;
+  const bool clean = !out.saturated && faults_.faults() == 0u && small_error;
   if (!outer) {
     payload_sample_ok_ = payload_sample_ok_ && clean;
     return;
   }
-  if (payload_sample_ok_) payload_.update(pending_regressor_, out.current_q_measured - pending_zero_current_);
-  else payload_.pause();
-  bool small_error = true;
-  for (int i = 0; i < kNumJoints; ++i)
-    small_error = small_error && std::abs(e_q(i)) <= kPayloadErrorGate * config_.axes[static_cast<std::size_t>(i)].following_error_limit;
-  const bool moving = sp_finite && (sp.v.cwiseAbs().maxCoeff() > 0.0 || sp.a.cwiseAbs().maxCoeff() > 0.0);
-  payload_sample_ok_ = clean && moving && small_error;
+  // This tick's own faults (e.g. a non-finite measured current, read as 0 A) spoil its current as well.
+  if (payload_sample_ok_ && faults_.faults() == 0u)
+    payload_.update(pending_regressor_, out.current_q_measured - pending_zero_current_);
+  else
+    payload_.pause();
+  // "Moving": a rate or acceleration above round-off (a streamed setpoint may rest at 1e-17 rad/s).
+  constexpr double kAtRest = 1e-9;  // [rad/s], [rad/s²]
+  const bool moving = sp_finite && (sp.v.cwiseAbs().maxCoeff() > kAtRest || sp.a.cwiseAbs().maxCoeff() > kAtRest);
+  payload_sample_ok_ = clean && moving;
   pending_regressor_ = ff_regressor_;
   pending_zero_current_ = ff_zero_current_;
 }

@@ -124,7 +124,7 @@ struct ServoConfig {
   //! Clamp of the estimate [kg], > 0 and >= the model's payload mass.
   double payload_estimation_max_mass{20.0};
   //! The first-order low-pass on the estimator's regressor and residual [Hz], >= 0 (0 = none) and < 0.45 × the
-  //! outer-loop rate. 10 Hz: below the slowest closed-loop mode of the paper arm (10-18 Hz), whose ringing would
+  //! outer-loop rate (checked with payload_estimation). 10 Hz: below the slowest closed-loop mode of the paper arm (10-18 Hz), whose ringing would
   //! otherwise enter the estimate (docs/servo.md, "Payload estimation", measured 5-100 Hz).
   double payload_estimation_filter_cutoff{10.0};
 
@@ -195,8 +195,8 @@ bool ServoConfig::validate(std::string* why) const {
             "ServoConfig.payload_estimation_max_mass", payload_estimation_max_mass, "> 0 kg");
   if (!c.ok()) return false;
   const double f_outer = current_loop_rate / outer_loop_divider;
-  c.require(fin(payload_estimation_filter_cutoff) && payload_estimation_filter_cutoff >= 0.0 &&
-                payload_estimation_filter_cutoff < kMaxFilterFrequencyRatio * f_outer,
+  c.require(!payload_estimation || (fin(payload_estimation_filter_cutoff) && payload_estimation_filter_cutoff >= 0.0 &&
+                                    payload_estimation_filter_cutoff < kMaxFilterFrequencyRatio * f_outer),
             "ServoConfig.payload_estimation_filter_cutoff", payload_estimation_filter_cutoff,
             ">= 0 Hz and < 0.45 x outer loop rate (" + std::to_string(kMaxFilterFrequencyRatio * f_outer) + " Hz)");
   if (!c.ok()) return false;

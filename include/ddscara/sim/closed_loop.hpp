@@ -82,8 +82,8 @@ struct SimMetrics {
   double trajectory_duration{0.0};               ///< T_traj [s].
   double wall_time{0.0};                         ///< Wall-clock time of the run [s].
   double real_time_factor{0.0};                  ///< Simulated time / wall time [-].
-  //! Payload mass the servo's DFF used at the end of the run (ServoOutput::payload_mass): the online estimate
-  //! with ServoConfig::payload_estimation, else the model's [kg].
+  //! The servo's payload mass at the end of the run (Servo::payload_mass): the online estimate with
+  //! ServoConfig::payload_estimation, else the model's [kg].
   double payload_mass{0.0};
 };
 
