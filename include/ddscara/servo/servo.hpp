@@ -154,8 +154,6 @@ class Servo {
   void payload_sample(const TrajectorySample& sp, bool sp_finite, bool outer, const JointVec<>& e_q,
                       const ServoOutput& out) noexcept;
 
-  //! The regressor y = I_FF(1 kg) − I_FF(0) and I_FF(m̂) − m̂ y of payload_estimation, from I_FF(m̂) (the
-  //! feedforward applied) and the 0 kg and 1 kg evaluations (friction-free models).
   //! `model` without friction (viscous, Coulomb) and with `mass` kg of payload: payload_estimation's regressor
   //! models (eq. 25's friction does not depend on the mass; the elastic model's does only through θ̇L + δ̇).
   static ScaraModel regressor_model(const ScaraModel& model, double mass) {
@@ -163,6 +161,8 @@ class Servo {
     for (JointParams& j : p.joints) j.viscous = j.coulomb = 0.0;
     return ScaraModel(p).with_payload_mass(mass);
   }
+  //! The regressor y = I_FF(1 kg) − I_FF(0) and I_FF(m̂) − m̂ y of payload_estimation, from I_FF(m̂) (the
+  //! feedforward applied) and the 0 kg and 1 kg evaluations of the regressor models.
   void set_payload_regression(const JointVec<>& i_applied, const JointVec<>& i_zero, const JointVec<>& i_unit) noexcept {
     ff_regressor_ = i_unit - i_zero;
     ff_zero_current_ = i_applied - payload_.mass() * ff_regressor_;
@@ -172,7 +172,7 @@ class Servo {
   ScaraModel model_;
   ServoConfig config_;
   ScaraModel model_ff_;            // the model the DFF uses: model_, or with payload_estimation its payload at m̂
-  ScaraModel model_zero_payload_;  // payload_estimation: the model with 0 kg and with 1 kg of payload
+  ScaraModel model_zero_payload_;  // payload_estimation: the friction-free model with 0 kg and with 1 kg of payload
   ScaraModel model_unit_payload_;
   double dt_{5e-5};
   JointVec<> reference_inertia_{JointVec<>::Ones()};  // J(θ2_ref) per axis [kg·m²]
