@@ -214,11 +214,7 @@ def square_estimation_figures(dd: Any, robot: Any, tm: float = 0.3) -> dict[str,
     _, wq = st.square_waypoints(dd, robot)
     out: dict[str, str] = {}
     for ref, smoothing in (("seed", 0.0), ("c4", MODEL_ERROR_SMOOTHING)):
-        seq = dd.TrajectorySequence()
-        for a, b in zip(wq[:-1], wq[1:]):
-            seq.add_move(dd.Trajectory(dd.scurve(a, b, tm, alpha=0.2, beta=0.2, jerk_smoothing=smoothing)))
-            seq.add_rest(0.1)
-        traj = dd.Trajectory(seq)
+        traj = st.scurve_sequence(dd, list(wq), tm, jerk_smoothing=smoothing)
         for ps, pkey in ((1.0, "P10"), (0.5, "P05")):
             plant = dd.PlantConfig.paper_default(robot)
             plant.payload_mass_scale = ps

@@ -309,10 +309,11 @@ def square_trajectories(dd: ModuleType, robot: Robot, tm: float, segments: int, 
 
 
 def scurve_sequence(dd: ModuleType, waypoints: Sequence[np.ndarray], tm: float, rest: float = 0.1,
-                    alpha: float = 0.2, beta: float = 0.2) -> Trajectory:
-    """S-curve moves between joint waypoints, each followed by a rest (core only)."""
+                    alpha: float = 0.2, beta: float = 0.2, jerk_smoothing: float = 0.0) -> Trajectory:
+    """S-curve moves between joint waypoints, each followed by a rest (core only); jerk-smoothed (C4) if
+    ``jerk_smoothing`` > 0."""
     seq = dd.TrajectorySequence()
     for a, b in zip(waypoints[:-1], waypoints[1:]):
-        seq.add_move(dd.Trajectory(dd.scurve(a, b, tm, alpha=alpha, beta=beta)))
+        seq.add_move(dd.Trajectory(dd.scurve(a, b, tm, alpha=alpha, beta=beta, jerk_smoothing=jerk_smoothing)))
         seq.add_rest(rest)
     return dd.Trajectory(seq)
