@@ -31,3 +31,7 @@ if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
   set_tests_properties(planner_warm_python_bench PROPERTIES LABELS bench TIMEOUT 300
     ENVIRONMENT "OPENBLAS_NUM_THREADS=1;DDSCARA_EXT_DIR=${CMAKE_BINARY_DIR}/python/ddscara_ext;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
 endif()
+# Not a ctest: the start study behind docs/planner.md, "Why the total stays above 1/3" (start_study.py runs it).
+add_executable(planner_start_study start_study.cpp)
+target_include_directories(planner_start_study PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(planner_start_study PRIVATE ddscara_planner ddscara_warnings)

@@ -139,6 +139,20 @@ def summary(rows):
     s["max_gap_band"] = max(gb) if gb else float("nan")
     s["min_gap_band"] = min(gb) if gb else float("nan")
     s["band_worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gb)
+    # Ipopt alone with "band" (from eq. 33, the reference's start) against CasADi.
+    gib = [(r["ipband_objective"] - r["casadi_objective"]) / r["casadi_objective"] for r in rows
+           if r["casadi_status"] == "Solve_Succeeded" and r["ipband_status"].startswith("solved")]
+    s["max_gap_ipband"] = max(gib) if gib else float("nan")
+    s["ipband_worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gib)
+    # The floor of docs/planner.md, "Why the total stays above 1/3": the moves the default ("band") solved on a
+    # Newton path without a second start (cold, active set) at their own cost, every other move at the cost of
+    # one Ipopt solve from eq. (33) (the Ipopt-only "band" planner's), against CasADi's total; and that Ipopt
+    # part alone.
+    newton = [r for r in rows if r["band_path"] in ("newton_cold", "newton_active_set")]
+    others = [r for r in rows if r not in newton]
+    cas_cpu = s["casadi_total_cpu_s"]
+    s["off_newton_ipband_vs_casadi_cpu"] = sum(r["ipband_cpu_s"] for r in others) / cas_cpu
+    s["floor_vs_casadi_cpu"] = (sum(r["band_cpu_s"] for r in newton) + sum(r["ipband_cpu_s"] for r in others)) / cas_cpu
     gi = [r["ipopt_gap"] for r in rows if np.isfinite(r["ipopt_gap"])]
     s["max_gap_ipopt_only"] = max(gi) if gi else float("nan")
     s["worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gaps)
