@@ -4,6 +4,7 @@
 // limit row would be active at its result (and Ipopt then solves within the limit), and its refusal (not a
 // wrong result) for non-finite input, bad bounds and an infeasible move.
 #include "planner/interior_point.hpp"
+#include "planner/default_problem.hpp"
 
 #include <ddscara/core/dynamics.hpp>
 #include <ddscara/core/presets.hpp>
@@ -20,67 +21,21 @@
 using namespace ddscara;           // NOLINT: test file
 using namespace ddscara::planner;  // NOLINT
 namespace pd = ddscara::planner::detail;
+namespace pt = ddscara::planner::testing;
 
 namespace {
 constexpr int kN = 50;
 constexpr int kV = HermiteSimpson::kVarsPerPoint;
 
-struct Move {
-  JointVec<> a, b;
-  double tm;
-};
-// Moves 6 and 12 of tests/bench/planner/random_moves_bench.py (seed 14), as in
-// tests/python/test_planner_interior_point.py; on move 12 the joint-2 limit is active along the optimum.
+using pt::Move;
 const Move kMove6{JointVec<>(2.277253848771251, 1.1912215174355358), JointVec<>(2.5498178774715297, 1.223896727347213),
                   0.5729829315610656};
 const Move kMove12{JointVec<>(-0.1820323127449135, 0.38146797259554255),
                    JointVec<>(2.659534324785271, 1.8702422596201185), 0.30051045802083665};
 
-// The bounds of PlanOptions' defaults, written out here from docs/planner.md (eq. 30: rest to rest,
-// fixed; eq. 31: q_start ± 2 |Δ| ∩ joint limits, containing both ends; eq. 32: the torque box).
-pd::Bounds bounds_of(const ScaraModel& m, const HermiteSimpson& tr, const Move& mv) {
-  pd::Bounds b;
-  const auto n = static_cast<std::size_t>(tr.num_vars());
-  b.x_l.assign(n, 0.0);
-  b.x_u.assign(n, 0.0);
-  for (int p = 0; p < tr.num_points(); ++p)
-    for (int i = 0; i < 2; ++i) {
-      const auto j = static_cast<std::size_t>(kV * p + i);
-      const JointParams& jp = m.params().joints[static_cast<std::size_t>(i)];
-      const double d = std::abs(mv.b(i) - mv.a(i));
-      b.x_l[j] = std::min({std::max(mv.a(i) - 2.0 * d, jp.position_min), mv.a(i), mv.b(i)});
-      b.x_u[j] = std::max({std::min(mv.a(i) + 2.0 * d, jp.position_max), mv.a(i), mv.b(i)});
-      b.x_l[j + 2] = -1e20;
-      b.x_u[j + 2] = 1e20;
-      b.x_l[j + 4] = -m.torque_limit()(i);
-      b.x_u[j + 4] = m.torque_limit()(i);
-    }
-  const auto e = static_cast<std::size_t>(kV * (tr.num_points() - 1));
-  for (std::size_t i = 0; i < 2; ++i) {
-    b.x_l[i] = b.x_u[i] = mv.a(static_cast<int>(i));
-    b.x_l[i + 2] = b.x_u[i + 2] = 0.0;
-    b.x_l[e + i] = b.x_u[e + i] = mv.b(static_cast<int>(i));
-    b.x_l[e + i + 2] = b.x_u[e + i + 2] = 0.0;
-  }
-  return b;
-}
-
-// The S-curve start (Table 5, α = β = 0.2) with inverse-dynamics torques, not clipped: the iteration
-// must push it into the bounds itself.
-std::vector<double> scurve_start(const ScaraModel& m, const HermiteSimpson& tr, const Move& mv) {
-  const ScurveTrajectory s(mv.a, mv.b, mv.tm, 0.2, 0.2);
-  std::vector<double> z(static_cast<std::size_t>(tr.num_vars()), 0.0);
-  for (int p = 0; p < tr.num_points(); ++p) {
-    const TrajectorySample x = s.sample(tr.time(p));
-    const JointVec<> tau = motor_torque<double>(m, x.q, x.v, x.a, tr.coulomb_width());
-    for (int i = 0; i < 2; ++i) {
-      z[static_cast<std::size_t>(kV * p + i)] = x.q(i);
-      z[static_cast<std::size_t>(kV * p + 2 + i)] = x.v(i);
-      z[static_cast<std::size_t>(kV * p + 4 + i)] = tau(i);
-    }
-  }
-  return z;
-}
+// The bounds of PlanOptions' defaults (pt::default_bounds) and the S-curve start (pt::scurve_start: Table 5,
+// α = β = 0.2, inverse-dynamics torques, not clipped: the iteration must push it into the bounds itself) come
+// from tests/planner/default_problem.hpp.
 
 PlanOptions ipopt_reference_options() {
   PlanOptions o;
@@ -101,11 +56,11 @@ struct IpRun {
 IpRun interior_point(const ScaraModel& m, const Move& mv, const TranscriptionLimits& lim = {}, double tol = 1e-10,
                    int max_iter = 300) {
   HermiteSimpson tr(m, kN, mv.tm, PlanOptions{}.coulomb_width, lim);
-  const pd::Bounds b = bounds_of(m, tr, mv);
+  const pd::Bounds b = pt::default_bounds(m, tr, mv);
   pd::KktBuffers buf;
   pd::InteriorPointKkt ip;
   IpRun r;
-  r.out = ip.solve(tr, b, buf, scurve_start(m, tr, mv), max_iter, tol, tol);
+  r.out = ip.solve(tr, b, buf, pt::scurve_start(m, tr, mv), max_iter, tol, tol);
   if (r.out.ok()) r.objective = tr.objective(r.out.z.data());
   return r;
 }
@@ -143,8 +98,8 @@ TEST(PlannerInteriorPointBounds, StartOnAndBeyondTheBoundsIsPushedInside) {
   const IpRun ref = interior_point(m, kMove6);
   ASSERT_TRUE(ref.out.ok()) << pd::to_string(ref.out.stop);
   HermiteSimpson tr(m, kN, kMove6.tm, PlanOptions{}.coulomb_width);
-  const pd::Bounds b = bounds_of(m, tr, kMove6);
-  std::vector<double> z = scurve_start(m, tr, kMove6);
+  const pd::Bounds b = pt::default_bounds(m, tr, kMove6);
+  std::vector<double> z = pt::scurve_start(m, tr, kMove6);
   for (int p = 1; p + 1 < tr.num_points(); ++p)
     for (int i = 0; i < 2; ++i) {
       z[static_cast<std::size_t>(kV * p + 4 + i)] = b.x_u[static_cast<std::size_t>(kV * p + 4 + i)];
@@ -225,20 +180,20 @@ TEST(PlannerInteriorPointLimits, RefusesAnActiveRmsRowAndIpoptSolvesWithinIt) {
 TEST(PlannerInteriorPointRefusal, NonFiniteStartIsRefused) {
   const ScaraModel m(paper_ddscara());
   HermiteSimpson tr(m, kN, kMove6.tm, PlanOptions{}.coulomb_width);
-  const pd::Bounds b = bounds_of(m, tr, kMove6);
+  const pd::Bounds b = pt::default_bounds(m, tr, kMove6);
   pd::KktBuffers buf;
   pd::InteriorPointKkt ip;
   // 1e300 is finite, but the dynamics overflow on it (θ̇² = inf, inf - inf = NaN in the defects).
   for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e300,
                            -1e300}) {
-    std::vector<double> z = scurve_start(m, tr, kMove6);
+    std::vector<double> z = pt::scurve_start(m, tr, kMove6);
     z[static_cast<std::size_t>(kV * kN + 3)] = bad;  // θ̇2 at the middle knot: a free, unbounded variable
     const pd::NewtonOutcome o = ip.solve(tr, b, buf, z, 100, 1e-8, 1e-8);
     EXPECT_EQ(o.stop, pd::NewtonStop::NonFinite) << pd::to_string(o.stop);
     EXPECT_TRUE(o.z.empty());
   }
   // The same object solves the clean start afterwards (no state left from the refusals).
-  const pd::NewtonOutcome o = ip.solve(tr, b, buf, scurve_start(m, tr, kMove6), 300, 1e-8, 1e-8);
+  const pd::NewtonOutcome o = ip.solve(tr, b, buf, pt::scurve_start(m, tr, kMove6), 300, 1e-8, 1e-8);
   EXPECT_TRUE(o.ok()) << pd::to_string(o.stop);
 }
 
@@ -248,17 +203,17 @@ TEST(PlannerInteriorPointRefusal, NanOrCrossedBoundIsRefused) {
   pd::KktBuffers buf;
   pd::InteriorPointKkt ip;
   const std::size_t j = static_cast<std::size_t>(kV * kN + 4);  // τ1 at the middle knot
-  pd::Bounds nan_bound = bounds_of(m, tr, kMove6);
+  pd::Bounds nan_bound = pt::default_bounds(m, tr, kMove6);
   nan_bound.x_u[j] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(ip.solve(tr, nan_bound, buf, scurve_start(m, tr, kMove6), 100, 1e-8, 1e-8).stop,
+  EXPECT_EQ(ip.solve(tr, nan_bound, buf, pt::scurve_start(m, tr, kMove6), 100, 1e-8, 1e-8).stop,
             pd::NewtonStop::BadInput);
-  pd::Bounds crossed = bounds_of(m, tr, kMove6);
+  pd::Bounds crossed = pt::default_bounds(m, tr, kMove6);
   crossed.x_l[j] = 1.0;
   crossed.x_u[j] = -1.0;
-  EXPECT_EQ(ip.solve(tr, crossed, buf, scurve_start(m, tr, kMove6), 100, 1e-8, 1e-8).stop,
+  EXPECT_EQ(ip.solve(tr, crossed, buf, pt::scurve_start(m, tr, kMove6), 100, 1e-8, 1e-8).stop,
             pd::NewtonStop::BadInput);
   std::vector<double> short_z(10, 0.0);
-  EXPECT_EQ(ip.solve(tr, bounds_of(m, tr, kMove6), buf, short_z, 100, 1e-8, 1e-8).stop, pd::NewtonStop::BadInput);
+  EXPECT_EQ(ip.solve(tr, pt::default_bounds(m, tr, kMove6), buf, short_z, 100, 1e-8, 1e-8).stop, pd::NewtonStop::BadInput);
 }
 
 TEST(PlannerInteriorPointRefusal, InfeasibleMoveIsRefused) {

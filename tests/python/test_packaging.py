@@ -110,3 +110,18 @@ def test_tracked_symlinks_stay_inside_the_checkout() -> None:
             outside.append(f"{path} -> {target}")
     assert outside == [], f"tracked symlinks leaving the checkout: {outside}"
     assert ".venv" not in links and "build" not in links
+
+
+def test_tools_check_configures_the_test_tree_as_the_wheel_build_does() -> None:
+    """tools/check builds the wheel in its test tree (stage 3 in stage 1's build/check): every cmake define of
+    pyproject.toml but the test switches must be set the same way in stage 1, or the two configurations would
+    flip the tree back and forth and stages 1-2 would test an extension unlike the wheel."""
+    defines = _pyproject()["tool"]["scikit-build"]["cmake"]["define"]
+    check = (ROOT / "tools" / "check").read_text()
+    stage1 = check[check.index("configure_check() {"):check.index("\n}", check.index("configure_check() {"))]
+    for key, value in defines.items():
+        if key in ("DDSCARA_BUILD_TESTS", "DDSCARA_BUILD_BENCHMARKS"):
+            assert f"-C cmake.define.{key}=ON" in check, key  # stage 3 turns them on for the shared tree
+            assert f"-D{key}=ON" in stage1, key
+        else:
+            assert f"-D{key}={value}" in stage1, f"tools/check stage 1 lacks -D{key}={value} (pyproject.toml)"

@@ -33,5 +33,5 @@ if(DDSCARA_BUILD_PYTHON AND Python_EXECUTABLE)
 endif()
 # Not a ctest: the start study behind docs/planner.md, "Why the total stays above 1/3" (start_study.py runs it).
 add_executable(planner_start_study start_study.cpp)
-target_include_directories(planner_start_study PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(planner_start_study PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(planner_start_study PRIVATE ddscara_planner ddscara_warnings)

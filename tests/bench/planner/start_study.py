@@ -9,8 +9,11 @@ eq. (33); this script adds CasADi's objective from eq. (33) (tests/python/casadi
 - cost: CPU of one interior-point solve against one Ipopt solve (sums over the moves both converge on), and how
   often each start converges;
 - quality: per start, and for the lowest of 2-3 interior-point starts, the moves whose result is above CasADi's
-  (> 1e-6 relative) - i.e. what a cheap guard instead of Ipopt from eq. (33) would lose;
-- agreement rules: when 2-3 interior-point starts agree (1e-6), how often Ipopt or CasADi is still lower.
+  (> 1e-6 relative; a start that did not converge counts as above) - i.e. what a cheap guard instead of Ipopt
+  from eq. (33) would lose; CasADi's moves are those it ends Solve_Succeeded;
+- agreement rules: when 2-3 interior-point starts agree (1e-6), how often Ipopt or CasADi is still lower;
+- the totals of Ipopt alone and of the default planner (both as plan_ptp calls in the C++ tool) against CasADi's, and
+  the floor (the default's Newton-path moves at their cost, one Ipopt solve from eq. 33 on every other move).
 Process CPU times, one run. Exit 77 without casadi or the tool. Run (about 2 minutes per 120 moves):
   OPENBLAS_NUM_THREADS=1 PYTHONPATH=$PWD/python:$PWD/tests/python DDSCARA_EXT_DIR=$PWD/build/check/python/ddscara_ext \
     .venv/bin/python tests/bench/planner/start_study.py --tool build/check/tests/bench/planner/planner_start_study \
@@ -50,8 +53,10 @@ def run_tool(tool: str, robot: str, segments: int, moves) -> list[dict]:
     for line in out.splitlines():
         row = {}
         for field in line.split("|"):
-            name, j, it, ms = field.split()
+            name, j, it, ms, *path = field.split()
             row[name] = {"objective": float(j) if float(j) >= 0 else None, "iterations": int(it), "cpu_ms": float(ms)}
+            if path:
+                row[name]["path"] = path[0]
         rows.append(row)
     if len(rows) != len(moves):
         raise RuntimeError(f"{tool}: {len(rows)} result lines for {len(moves)} moves")
@@ -69,15 +74,29 @@ def summary(rows: list[dict]) -> dict:
     s["converged"] = {n: sum(r[n]["objective"] is not None for r in rows) for n in IP_STARTS}
     for n in ("S.2", "eq33"):
         pair = [r for r in both if r[n]["objective"] is not None]
+        # Over the moves both converge on, and over all moves (failed solves included on both sides).
         s[f"cpu_ratio_ip_{n}_vs_ipopt"] = (sum(r[n]["cpu_ms"] for r in pair) / sum(r["ipopt"]["cpu_ms"] for r in pair)
                                            if pair else float("nan"))
+        s[f"cpu_ratio_ip_{n}_vs_ipopt_all_moves"] = (sum(r[n]["cpu_ms"] for r in rows) /
+                                                     sum(r["ipopt"]["cpu_ms"] for r in rows))
         s[f"iterations_ip_{n}_vs_ipopt"] = (sum(r[n]["iterations"] for r in pair) /
                                             sum(r["ipopt"]["iterations"] for r in pair) if pair else float("nan"))
     s["cpu_ms_per_iteration_ip_S.2"] = (sum(r["S.2"]["cpu_ms"] for r in rows) / max(1, sum(r["S.2"]["iterations"]
                                                                                           for r in rows)))
     s["cpu_ms_per_iteration_ipopt"] = (sum(r["ipopt"]["cpu_ms"] for r in rows) /
                                        max(1, sum(r["ipopt"]["iterations"] for r in rows)))
+    # The planners' totals in this C++ harness against CasADi's (Python, its own harness) over all moves, and the floor
+    # of docs/planner.md: the default's Newton moves (cold, active set) at their cost, one Ipopt solve on every other.
+    cas = sum(r["casadi_cpu_ms"] for r in rows)
+    s["default_vs_casadi_cpu"] = sum(r["default"]["cpu_ms"] for r in rows) / cas
+    s["ipopt_only_vs_casadi_cpu_all_moves"] = sum(r["ipopt"]["cpu_ms"] for r in rows) / cas
+    newton = [r for r in rows if r["default"].get("path") in ("newton_cold", "newton_active_set")]
+    others = [r for r in rows if r not in newton]
+    s["default_newton_moves"] = len(newton)
+    s["off_newton_ipopt_vs_casadi_cpu"] = sum(r["ipopt"]["cpu_ms"] for r in others) / cas
+    s["floor_vs_casadi_cpu"] = (sum(r["default"]["cpu_ms"] for r in newton) + sum(r["ipopt"]["cpu_ms"] for r in others)) / cas
     solved = [r for r in rows if r["casadi_objective"] is not None]
+    s["default_above_casadi"] = sum(above(r["default"]["objective"], r["casadi_objective"]) for r in solved)
     s["casadi_solved"] = len(solved)
     s["ipopt_vs_casadi_cpu"] = (sum(r["ipopt"]["cpu_ms"] for r in solved) / sum(r["casadi_cpu_ms"] for r in solved)
                                 if solved else float("nan"))
@@ -145,12 +164,12 @@ def main() -> int:
             c0 = time.process_time()
             c = ref.run(prob)
             row["casadi_cpu_ms"] = 1e3 * (time.process_time() - c0)
-            ok = c["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+            ok = c["status"] == "Solve_Succeeded"  # as random_moves_bench.py counts CasADi's solved moves
             row["casadi_objective"] = c["objective"] if ok else None
             row.update(seed=seed, move=k, tm=float(tm))
             rows.append(row)
             fmt = " ".join(f"{n}={'-' if row[n]['objective'] is None else format(row[n]['objective'], '.5g')}"
-                           for n in IP_STARTS + ("ipopt",))
+                           for n in IP_STARTS + ("ipopt", "default"))
             print(f"{seed} {k:2d} casadi={'-' if not ok else format(c['objective'], '.5g')} {fmt}", flush=True)
     s = summary(rows)
     print(json.dumps({k: v for k, v in s.items() if k not in ("guards", "agreement_rules")}, indent=1))
