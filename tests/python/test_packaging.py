@@ -119,9 +119,13 @@ def test_tools_check_configures_the_test_tree_as_the_wheel_build_does() -> None:
     defines = _pyproject()["tool"]["scikit-build"]["cmake"]["define"]
     check = (ROOT / "tools" / "check").read_text()
     stage1 = check[check.index("configure_check() {"):check.index("\n}", check.index("configure_check() {"))]
+    # Stage 3's configure-only check of pyproject's own setup (the lines up to its dry run).
+    start = check.index("-B build/wheel-config")
+    wheel_config = check[start:check.index("ninja -C build/wheel-config", start)]
     for key, value in defines.items():
         if key in ("DDSCARA_BUILD_TESTS", "DDSCARA_BUILD_BENCHMARKS"):
             assert f"-C cmake.define.{key}=ON" in check, key  # stage 3 turns them on for the shared tree
             assert f"-D{key}=ON" in stage1, key
         else:
             assert f"-D{key}={value}" in stage1, f"tools/check stage 1 lacks -D{key}={value} (pyproject.toml)"
+        assert f"-D{key}={value}" in wheel_config, f"tools/check's wheel-config lacks -D{key}={value} (pyproject.toml)"

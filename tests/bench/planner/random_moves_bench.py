@@ -145,9 +145,9 @@ def summary(rows):
     s["max_gap_ipband"] = max(gib) if gib else float("nan")
     s["ipband_worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gib)
     # The floor of docs/planner.md, "Why the total stays above 1/3": the moves the default ("band") solved on a
-    # Newton path without a second start (cold, active set) at their own cost, every other move at the cost of
-    # one Ipopt solve from eq. (33) (the Ipopt-only "band" planner's), against CasADi's total; and that Ipopt
-    # part alone.
+    # Newton path (cold, active set) at their own cost (a Newton result only the S-curve start reached includes
+    # its Ipopt second start), every other move at the cost of one Ipopt solve from eq. (33) (the Ipopt-only
+    # "band" planner's), against CasADi's total; and that Ipopt part alone.
     newton = [r for r in rows if r["band_path"] in ("newton_cold", "newton_active_set")]
     others = [r for r in rows if r not in newton]
     cas_cpu = s["casadi_total_cpu_s"]
