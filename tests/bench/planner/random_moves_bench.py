@@ -88,6 +88,20 @@ def run_moves(robot, moves, segments=50, tol=1e-9, default_options=None):
     return rows
 
 
+#: The paths of the default planner that solve a move without Ipopt from eq. (33) unless a second start asks for it.
+NEWTON_PATHS = ("newton_cold", "newton_active_set")
+
+
+def floor_vs_casadi(rows, path, default_cost, ipopt_cost, casadi_total):
+    """(Ipopt alone on the moves off the Newton path, floor) as fractions of casadi_total: the floor counts the
+    moves the default planner solved on a Newton path (NEWTON_PATHS) at their own cost, every other move at the
+    cost of one Ipopt solve from eq. (33). path, default_cost, ipopt_cost: accessors of a row."""
+    newton = [r for r in rows if path(r) in NEWTON_PATHS]
+    others = [r for r in rows if path(r) not in NEWTON_PATHS]
+    off = sum(ipopt_cost(r) for r in others)
+    return off / casadi_total, (sum(default_cost(r) for r in newton) + off) / casadi_total
+
+
 def summary(rows):
     both = [r for r in rows if r["casadi_status"] == "Solve_Succeeded" and r["dd_status"].startswith("solved")]
     fast = [r for r in rows if r["dd_path"].startswith("newton")]
@@ -148,11 +162,8 @@ def summary(rows):
     # Newton path (cold, active set) at their own cost (a Newton result only the S-curve start reached includes
     # its Ipopt second start), every other move at the cost of one Ipopt solve from eq. (33) (the Ipopt-only
     # "band" planner's), against CasADi's total; and that Ipopt part alone.
-    newton = [r for r in rows if r["band_path"] in ("newton_cold", "newton_active_set")]
-    others = [r for r in rows if r not in newton]
-    cas_cpu = s["casadi_total_cpu_s"]
-    s["off_newton_ipband_vs_casadi_cpu"] = sum(r["ipband_cpu_s"] for r in others) / cas_cpu
-    s["floor_vs_casadi_cpu"] = (sum(r["band_cpu_s"] for r in newton) + sum(r["ipband_cpu_s"] for r in others)) / cas_cpu
+    s["off_newton_ipband_vs_casadi_cpu"], s["floor_vs_casadi_cpu"] = floor_vs_casadi(
+        rows, lambda r: r["band_path"], lambda r: r["band_cpu_s"], lambda r: r["ipband_cpu_s"], s["casadi_total_cpu_s"])
     gi = [r["ipopt_gap"] for r in rows if np.isfinite(r["ipopt_gap"])]
     s["max_gap_ipopt_only"] = max(gi) if gi else float("nan")
     s["worse_than_casadi_1e6"] = sum(g > 1e-6 for g in gaps)

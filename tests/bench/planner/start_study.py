@@ -35,7 +35,7 @@ import ddscara as dd
 
 try:
     import casadi_hs_reference as ref
-    from random_moves_bench import random_moves
+    from random_moves_bench import NEWTON_PATHS, floor_vs_casadi, random_moves
 except ImportError as e:  # casadi is a test-only dependency
     print(f"skipped: {e}", file=sys.stderr)
     sys.exit(77)
@@ -90,11 +90,9 @@ def summary(rows: list[dict]) -> dict:
     cas = sum(r["casadi_cpu_ms"] for r in rows)
     s["default_vs_casadi_cpu"] = sum(r["default"]["cpu_ms"] for r in rows) / cas
     s["ipopt_only_vs_casadi_cpu_all_moves"] = sum(r["ipopt"]["cpu_ms"] for r in rows) / cas
-    newton = [r for r in rows if r["default"].get("path") in ("newton_cold", "newton_active_set")]
-    others = [r for r in rows if r not in newton]
-    s["default_newton_moves"] = len(newton)
-    s["off_newton_ipopt_vs_casadi_cpu"] = sum(r["ipopt"]["cpu_ms"] for r in others) / cas
-    s["floor_vs_casadi_cpu"] = (sum(r["default"]["cpu_ms"] for r in newton) + sum(r["ipopt"]["cpu_ms"] for r in others)) / cas
+    s["default_newton_moves"] = sum(r["default"].get("path") in NEWTON_PATHS for r in rows)
+    s["off_newton_ipopt_vs_casadi_cpu"], s["floor_vs_casadi_cpu"] = floor_vs_casadi(
+        rows, lambda r: r["default"].get("path"), lambda r: r["default"]["cpu_ms"], lambda r: r["ipopt"]["cpu_ms"], cas)
     solved = [r for r in rows if r["casadi_objective"] is not None]
     s["default_above_casadi"] = sum(above(r["default"]["objective"], r["casadi_objective"]) for r in solved)
     s["casadi_solved"] = len(solved)
@@ -103,9 +101,9 @@ def summary(rows: list[dict]) -> dict:
     s["ipopt_above_casadi"] = sum(above(r["ipopt"]["objective"], r["casadi_objective"]) for r in solved)
     # Guards: the lowest of a set of interior-point starts (always with S.2, the planner's own), against CasADi.
     guards = {}
-    others = [n for n in IP_STARTS if n != "S.2"]
+    extra_starts = [n for n in IP_STARTS if n != "S.2"]
     for k in range(0, 3):
-        for extra in itertools.combinations(others, k):
+        for extra in itertools.combinations(extra_starts, k):
             names = ("S.2",) + extra
             bad = []
             for r in solved:
